@@ -1,0 +1,86 @@
+"""Errors a user can act on: each names the file, the key path and what is wrong."""
+from __future__ import annotations
+
+import re
+import types
+import typing
+
+from pydantic import BaseModel, ValidationError
+
+
+class SceneError(Exception):
+    """Bad scene input. `path` is the key path, e.g. ("forces", 1, "kd")."""
+
+    def __init__(self, path: tuple | list = (), message: str = "", file: str | None = None):
+        super().__init__(message)
+        self.path = tuple(path)
+        self.message = message
+        self.file = file
+
+    def where(self) -> str:
+        return ".".join(str(p) for p in self.path)
+
+    def __str__(self) -> str:
+        parts = [p for p in (self.file, self.where()) if p]
+        return ": ".join(parts + [self.message])
+
+
+class SimulationBlowUp(Exception):
+    """The watchdog found a non-finite or out-of-bounds particle."""
+
+    def __init__(self, step: int, particle: int, what: str, hint: str):
+        super().__init__(f"step {step}: particle {particle} {what}; {hint}")
+        self.step, self.particle = step, particle
+
+
+def _inner(annotation):
+    """The model class a field annotation leads to for a key path, if any."""
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(annotation):
+            found = _inner(arg)
+            if found is not None:
+                return found
+        return None
+    if origin in (list, tuple):
+        args = typing.get_args(annotation)
+        return _inner(args[0]) if args else None
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    return None
+
+
+def _model_at(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    model = root
+    for key in loc:
+        if isinstance(key, int):
+            continue
+        if model is None or key not in model.model_fields:
+            return None
+        model = _inner(model.model_fields[key].annotation)
+    return model
+
+
+def from_validation_error(err: ValidationError, root: type[BaseModel], prefix: tuple = ()) -> SceneError:
+    """Turn pydantic's first error into a one-line SceneError with the key path."""
+    first = err.errors()[0]
+    loc = tuple(first["loc"])
+    message = first["msg"].removeprefix("Value error, ")
+    if first["type"] == "extra_forbidden":
+        parent = _model_at(root, loc[:-1])
+        valid = ", ".join(sorted(parent.model_fields)) if parent else ""
+        message = f"unknown key (valid keys: {valid})" if valid else "unknown key"
+    elif first["type"] == "missing":
+        message = "required key is missing"
+    elif first["type"] == "finite_number":
+        message = f"must be a finite number, got {first.get('input')!r}"
+    else:
+        match = re.match(r"^(\w+): (.*)$", message)
+        if match and _model_at(root, loc) and match.group(1) in _model_at(root, loc).model_fields:
+            loc, message = loc + (match.group(1),), match.group(2)
+        if "input" in first and first["type"] not in ("value_error", "assertion_error"):
+            message += f" (got {first['input']!r})"
+    extra = len(err.errors()) - 1
+    if extra:
+        message += f" (and {extra} more problem{'s' if extra > 1 else ''})"
+    return SceneError(prefix + loc, message)

@@ -1,0 +1,47 @@
+"""Unary forces: each particle feels them from its own state alone."""
+
+import taichi as ti
+
+from ..scene.schema import Vec3
+from .base import ParamsModel, UnaryForce, register_force
+
+
+@register_force("gravity")
+class Gravity(UnaryForce):
+    """Uniform gravity f = m g."""
+
+    class Params(ParamsModel):
+        g: Vec3 = (0.0, -9.81, 0.0)
+        """gravitational acceleration [m/s²]"""
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return m * self.g[None]
+
+
+@register_force("drag")
+class Drag(UnaryForce):
+    """Viscous drag f = −k_d v."""
+
+    class Params(ParamsModel):
+        kd: float = 0.1
+        """drag coefficient [N·s/m]"""
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return -self.kd[None] * v
+
+
+@register_force("wind")
+class Wind(UnaryForce):
+    """Constant wind f = k v_wind (course notes' form; pair with drag for a terminal velocity)."""
+
+    class Params(ParamsModel):
+        k: float = 0.1
+        """coupling [N·s/m]"""
+        velocity: Vec3 = (1.0, 0.0, 0.0)
+        """wind velocity [m/s]"""
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return self.k[None] * self.velocity[None]

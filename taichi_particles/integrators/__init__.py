@@ -1,0 +1,6 @@
+"""Integrators. To add one: a small module with a class decorated by
+`@register_integrator("name")` (see symplectic_euler.py), imported below."""
+from .base import INTEGRATORS, Integrator, register_integrator
+from . import explicit_euler, midpoint, rk4, symplectic_euler, verlet  # noqa: F401
+
+__all__ = ["INTEGRATORS", "Integrator", "register_integrator"]

@@ -1,0 +1,16 @@
+
+import taichi as ti
+
+from .base import Integrator, register_integrator
+
+
+@register_integrator("explicit_euler")
+class ExplicitEuler(Integrator):
+    """Forward Euler: y(t+h) = y(t) + h ẏ(t). First order; gains energy on oscillators."""
+
+    order, stages = 1, 1
+
+    @ti.func
+    def stage(self, k: ti.template(), i, dx, dv, dt):
+        self.x[i] += dt * dx
+        self.v[i] += dt * dv

@@ -1,0 +1,22 @@
+
+import taichi as ti
+
+from .base import Integrator, register_integrator
+
+
+@register_integrator("midpoint")
+class Midpoint(Integrator):
+    """Explicit midpoint (RK2): y_mid = y + h/2 ẏ(y), then y(t+h) = y + h ẏ(y_mid)."""
+
+    order, stages = 2, 2
+    scratch = ("x0", "v0")
+
+    @ti.func
+    def stage(self, k: ti.template(), i, dx, dv, dt):
+        if ti.static(k == 0):
+            self.x0[i], self.v0[i] = self.x[i], self.v[i]
+            self.x[i] += 0.5 * dt * dx
+            self.v[i] += 0.5 * dt * dv
+        else:
+            self.x[i] = self.x0[i] + dt * dx
+            self.v[i] = self.v0[i] + dt * dv

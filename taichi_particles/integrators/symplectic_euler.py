@@ -1,0 +1,17 @@
+
+import taichi as ti
+
+from .base import Integrator, register_integrator
+
+
+@register_integrator("symplectic_euler")
+class SymplecticEuler(Integrator):
+    """Semi-implicit Euler: v(t+h) = v + h a(t), then x(t+h) = x + h v(t+h).
+    First order, symplectic: energy error stays bounded."""
+
+    order, stages = 1, 1
+
+    @ti.func
+    def stage(self, k: ti.template(), i, dx, dv, dt):
+        self.v[i] += dt * dv
+        self.x[i] += dt * self.v[i]

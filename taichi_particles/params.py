@@ -1,0 +1,41 @@
+"""Tunable parameters live in 0-d Taichi fields, so changing them never recompiles."""
+
+import taichi as ti
+from pydantic import BaseModel, ConfigDict
+
+
+class ParamsModel(BaseModel):
+    """Base of a force's or collider's parameter model (unknown keys are errors)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+@ti.data_oriented
+class Parametric:
+    """Creates one 0-d field per parameter of `Params` and keeps them in sync.
+
+    A scalar parameter becomes `ti.field(real, ())`, a 3-vector a
+    `ti.Vector.field(3, real, ())`; read them in a `@ti.func` as `self.kd[None]`.
+    """
+
+    Params: type[ParamsModel]
+
+    def __init__(self, params: ParamsModel, real):
+        self.params = params
+        for name, value in params.model_dump().items():
+            if isinstance(value, (list, tuple)):
+                setattr(self, name, ti.Vector.field(len(value), real, ()))
+            else:
+                setattr(self, name, ti.field(real, ()))
+            self.set(name, value)
+
+    def set(self, name: str, value) -> None:
+        """Change a parameter of the running simulation (validated; no recompile)."""
+        data = self.params.model_dump()
+        data[name] = value
+        self.params = type(self.params).model_validate(data)
+        getattr(self, name)[None] = self.prepare(name, getattr(self.params, name))
+
+    def prepare(self, name: str, value):
+        """Hook to transform a validated value before it is stored (e.g. normalise)."""
+        return value

@@ -1,0 +1,173 @@
+"""Simulation: builds Model, State and ParticleSystem from a Scene and runs it."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import runtime
+from .errors import SimulationBlowUp
+from .forces import build_springs
+from .integrators import INTEGRATORS
+from .model import Model
+from .scene.schema import Scene, validated
+from .state import State
+from .system import ParticleSystem
+from .trajectory import Trajectory
+
+WATCH_EVERY = 100  # steps between watchdog reads when nothing is being recorded
+HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
+
+
+def initial_arrays(scene: Scene) -> dict[str, np.ndarray]:
+    """Concatenate the particle groups (in file order) into float64 numpy arrays."""
+    rng = np.random.default_rng(scene.simulation.seed)
+    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "color", "radius")}
+    for g in scene.particles:
+        n = g.size
+        if g.position is not None:
+            x = np.asarray(g.position, dtype=np.float64)
+        else:
+            lo, hi = np.asarray(g.box, dtype=np.float64)
+            x = lo + (hi - lo) * rng.random((n, 3))
+        pinned = np.zeros(n, dtype=bool)
+        pinned[list(g.pinned)] = True
+        v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
+        v[pinned] = 0.0
+        parts["x"].append(x)
+        parts["v"].append(v)
+        parts["mass"].append(np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)))
+        parts["pinned"].append(pinned)
+        parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
+        parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, g.radius))
+    empty = {"x": (0, 3), "v": (0, 3), "color": (0, 3)}
+    return {k: np.concatenate(v) if v else np.zeros(empty.get(k, (0,))) for k, v in parts.items()}
+
+
+@dataclass
+class RunStats:
+    steps: int = 0
+    compile_s: float = 0.0
+    step_s: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+class Simulation:
+    """A scene made runnable. `Simulation(scene).run()` returns a Trajectory.
+
+    Building validates the scene again through `Scene.model_validate`, so a
+    scene built in code passes exactly the checks a scene file does.
+    """
+
+    def __init__(self, scene: Scene):
+        self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
+        sim = scene.simulation
+        runtime.init(sim.arch)
+        real = runtime.real_type(sim.precision)
+        arrays = initial_arrays(scene)
+        n = len(arrays["mass"])
+        self.state = State(n, real)
+        self.state.load(arrays["x"], arrays["v"], arrays["lifespan"], arrays["color"], arrays["radius"])
+        self.forces = [cls(params, real) for cls, params in scene.typed_params("forces")]
+        self.colliders = [cls(params, real) for cls, params in scene.typed_params("colliders")]
+        self.springs = build_springs(scene, arrays["x"], real)
+        self.model = Model(arrays["mass"], arrays["pinned"], real, self.forces, self.springs, self.colliders,
+                           sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit)
+        self.integrator = INTEGRATORS[sim.integrator](self.state)
+        self.system = ParticleSystem(self.model, self.state, self.integrator)
+        self.arrays = arrays
+        self.step_count = 0
+        self.stats = RunStats()
+
+    # -- parameters ---------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        return self.scene.simulation.dt
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s], from the integer step count (never accumulated)."""
+        return self.step_count * self.dt
+
+    def set_param(self, path: str, value) -> None:
+        """Change a tunable parameter without recompiling, e.g. ("forces.1.kd", 0.3)."""
+        key, index, name = path.split(".")
+        objects = {"forces": self.forces, "colliders": self.colliders}[key]
+        objects[int(index)].set(name, value)
+
+    def tunables(self) -> list[tuple[str, float]]:
+        """(path, value) for each scalar force/collider parameter, for sliders and sweeps."""
+        rows = []
+        for key, objects in (("forces", self.forces), ("colliders", self.colliders)):
+            for k, obj in enumerate(objects):
+                for name, value in obj.params.model_dump().items():
+                    if isinstance(value, float):
+                        rows.append((f"{key}.{k}.{name}", value))
+        return rows
+
+    # -- running ------------------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        return self.state.x.to_numpy()
+
+    def velocities(self) -> np.ndarray:
+        return self.state.v.to_numpy()
+
+    def step(self, count: int = 1, every: int = 0) -> list[tuple[int, dict]]:
+        """Advance `count` steps; return the frames recorded at multiples of
+        `every`. Raises SimulationBlowUp (with `.frames`, the good ones) if the
+        watchdog fired."""
+        frames = []
+        if count > 0 and self.stats.compile_s == 0.0:
+            # The first step includes JIT compilation: time it on its own.
+            t0 = time.perf_counter()
+            frames += self._advance(1, every)
+            self.stats.compile_s = time.perf_counter() - t0
+            count -= 1
+        t0 = time.perf_counter()
+        frames += self._advance(count, every)
+        self.stats.step_s += time.perf_counter() - t0
+        self.stats.steps = self.step_count
+        return frames
+
+    def _advance(self, count: int, every: int) -> list[tuple[int, dict]]:
+        frames = self.system.advance(self.step_count, count, every)
+        self.step_count += count
+        bad = self.system.blow_up()
+        if bad is not None:
+            step, particle, what = bad
+            err = SimulationBlowUp(step + 1, particle, what, HINT)
+            err.frames = [(k, f) for k, f in frames if k <= step]
+            raise err
+        return frames
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        return self.system.snapshot()
+
+    def run(self, steps: int | None = None, every: int | None = None, on_frame=None) -> Trajectory:
+        """Run `steps` (default: the scene's), recording every `every` steps
+        (and the last step). On a watchdog stop the SimulationBlowUp carries
+        `.trajectory` with every good frame recorded so far."""
+        steps = self.scene.simulation.step_count() if steps is None else steps
+        every = every or self.scene.output.every
+        traj = Trajectory.start(self)
+        traj.add(self.time, self.snapshot())
+        end = self.step_count + steps
+        # steps between watchdog reads: every frame, or every WATCH_EVERY steps
+        chunk = every * 1024 if self.system.serial else every * max(1, WATCH_EVERY // every)
+        try:
+            while self.step_count < end:
+                for k, frame in self.step(min(chunk, end - self.step_count), every):
+                    traj.add(k * self.dt, frame)
+                    if on_frame is not None:
+                        on_frame(self, traj)
+            if steps and self.step_count % every:
+                traj.add(self.time, self.snapshot())
+        except SimulationBlowUp as err:
+            for k, frame in err.frames:
+                traj.add(k * self.dt, frame)
+            err.trajectory = traj
+            raise
+        return traj
