@@ -1,0 +1,235 @@
+"""GGUI renderer: Taichi's Vulkan scene renderer, offscreen.
+
+Needs a Vulkan driver (on a GPU-less Linux box Debian's ``mesa-vulkan-drivers``
+gives the software "lavapipe"/llvmpipe device).  Works with ``ti.init(arch=ti.cpu)``
+(checked with taichi 1.7.4); no Vulkan arch is needed.  Creating the window
+can crash or hang the process where Vulkan is broken, so check
+``probe.vulkan_available()`` (a subprocess test) first, or use ``probe.make_renderer``.
+
+Differences from the software renderer (taichi 1.7.4 GGUI):
+
+- particles are lit point sprites with per-vertex colour and radius
+  (``per_vertex_radius`` is used).  GGUI sizes sprites with the image *width*
+  where its projection uses the height, so radii are scaled by height / width
+  here to match the camera model;
+- GGUI has one blend mode: "additive" and "alpha" particles are both drawn
+  alpha-blended (colour over background with opacity alpha), after the opaque
+  geometry; they are not order independent and additive ones do not add up;
+- the ground is a finite checkerboard mesh (64 tiles each way, or ≥ 30 camera
+  distances) around the point looked at;
+- lighting: ambient + one distant point light placed like the software
+  renderer's key light, so colours are close but not identical.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from .base import AMBIENT, DIFFUSE, Ground, Renderer, light_world
+from .camera import Camera
+
+nd_any1 = ti.types.ndarray(ndim=1)
+nd_any2 = ti.types.ndarray(ndim=2)
+
+
+@ti.kernel
+def _fill_points(n: ti.i32, pos: nd_any2, col: nd_any2, cs: ti.i32, rad: nd_any1, rs: ti.i32,
+                 alpha: nd_any1, as_: ti.i32, rscale: ti.f32,
+                 fpos: ti.template(), fcol: ti.template(), frad: ti.template()):
+    for i in range(n):
+        fpos[i] = ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32)
+        fcol[i] = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2], alpha[i * as_]], ti.f32)
+        frad[i] = ti.cast(rad[i * rs], ti.f32) * rscale
+
+
+@ti.kernel
+def _fill_lines(n: ti.i32, a: nd_any2, b: nd_any2, col: nd_any2, cs: ti.i32,
+                fpos: ti.template(), fcol: ti.template()):
+    for i in range(n):
+        c = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2]], ti.f32)
+        fpos[2 * i] = ti.Vector([a[i, 0], a[i, 1], a[i, 2]], ti.f32)
+        fpos[2 * i + 1] = ti.Vector([b[i, 0], b[i, 1], b[i, 2]], ti.f32)
+        fcol[2 * i] = c
+        fcol[2 * i + 1] = c
+
+
+@ti.kernel
+def _fill_mesh(nv: ti.i32, nt: ti.i32, verts: nd_any2, col: nd_any2, cs: ti.i32, tris: nd_any2,
+               fpos: ti.template(), fnrm: ti.template(), fcol: ti.template(), fidx: ti.template()):
+    for i in range(nv):
+        fpos[i] = ti.Vector([verts[i, 0], verts[i, 1], verts[i, 2]], ti.f32)
+        fcol[i] = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2]], ti.f32)
+        fnrm[i] = ti.math.vec3(0.0)
+    for t in range(nt):
+        for k in ti.static(range(3)):
+            fidx[3 * t + k] = ti.cast(tris[t, k], ti.i32)
+    for t in range(nt):  # area-weighted vertex normals (GGUI's own would read stale indices)
+        ia, ib, ic = fidx[3 * t], fidx[3 * t + 1], fidx[3 * t + 2]
+        fn = (fpos[ib] - fpos[ia]).cross(fpos[ic] - fpos[ia])
+        fnrm[ia] += fn
+        fnrm[ib] += fn
+        fnrm[ic] += fn
+    for i in range(nv):
+        fnrm[i] = fnrm[i].normalized(1e-20)
+
+
+class _Slot:
+    """Taichi fields for one draw call, reused across frames, grown by doubling.
+
+    GGUI reads the fields when the scene is rendered, so each draw call of a
+    frame needs its own slot.
+    """
+
+    def __init__(self, **specs):
+        self.specs = specs  # name -> (n components or 0 for scalar, dtype, items per primitive)
+        self.capacity = 0
+        self.f: dict = {}
+
+    def ensure(self, n: int) -> dict:
+        if n > self.capacity:
+            from taichi.ui import staging_buffer
+
+            for fld in self.f.values():  # GGUI caches a staging buffer per field
+                staging_buffer.vbo_field_cache.pop(fld, None)
+            cap = max(1024, 1 << (n - 1).bit_length())
+            self.f = {k: (ti.Vector.field(c, dt, shape=cap * per) if c else ti.field(dt, shape=cap * per))
+                      for k, (c, dt, per) in self.specs.items()}
+            self.capacity = cap
+        return self.f
+
+
+def _ground_mesh(g: Ground, camera: Camera):
+    """Checkerboard (or flat) quads around the look-at point: vertices (V, 3), tris (T, 3), colours (V, 3)."""
+    dist = float(np.linalg.norm(np.subtract(camera.position, camera.lookat)))
+    k = int(min(64, max(8, math.ceil(30 * dist / g.tile))))
+    cx = math.floor(camera.lookat[0] / g.tile)
+    cz = math.floor(camera.lookat[2] / g.tile)
+    i, j = np.meshgrid(np.arange(cx - k, cx + k), np.arange(cz - k, cz + k), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
+    x = (i[:, None] + corners[None, :, 0]) * g.tile
+    z = (j[:, None] + corners[None, :, 1]) * g.tile
+    verts = np.stack([x, np.full_like(x, g.height, dtype=np.float64), z], axis=-1).reshape(-1, 3)
+    base = 4 * np.arange(len(i))[:, None]
+    tris = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]]).astype(np.int32)
+    shade = np.where((i + j) % 2 == 1, 0.7, 1.0) if g.checker else np.ones(len(i))
+    cols = (np.repeat(shade, 4)[:, None] * np.asarray(g.color)[None, :]).astype(np.float32)
+    return verts.astype(np.float32), tris, cols
+
+
+class GGUIRenderer(Renderer):
+    """Renderer on Taichi GGUI's offscreen window (see module docstring for caveats).
+
+    Args:
+        width, height: image size [px].
+    """
+
+    name = "ggui"
+
+    def __init__(self, width: int, height: int):
+        super().__init__(width, height)
+        from .. import runtime
+
+        if not runtime.is_initialised():
+            raise RuntimeError("call taichi_particles.init() (ti.init) before creating a renderer")
+        self._window = ti.ui.Window("taichi_particles", (self.width, self.height), show_window=False, vsync=False)
+        self._canvas = self._window.get_canvas()
+        self._scene = self._window.get_scene()
+        self._ti_camera = ti.ui.Camera()
+        self._slots: dict[str, list[_Slot]] = {"points": [], "lines": [], "mesh": []}
+        self._used: dict[str, int] = {}
+        self._deferred: list = []
+        self._ground_key = None
+        self._ground_data = None
+
+    def _slot(self, kind: str) -> _Slot:
+        specs = {
+            "points": dict(pos=(3, ti.f32, 1), col=(4, ti.f32, 1), rad=(0, ti.f32, 1)),
+            "lines": dict(pos=(3, ti.f32, 2), col=(3, ti.f32, 2)),
+            "mesh": dict(pos=(3, ti.f32, 1), nrm=(3, ti.f32, 1), col=(3, ti.f32, 1), idx=(0, ti.i32, 3)),
+        }[kind]
+        k = self._used.get(kind, 0)
+        self._used[kind] = k + 1
+        pool = self._slots[kind]
+        if k == len(pool):
+            pool.append(_Slot(**specs))
+        return pool[k]
+
+    def _begin(self, camera: Camera, background: np.ndarray) -> None:
+        self._used = {}
+        self._deferred = []
+        c = self._ti_camera
+        c.position(*camera.position)
+        c.lookat(*camera.lookat)
+        c.up(*camera.up)
+        c.fov(camera.fov)
+        c.z_near(camera.near)
+        c.z_far(camera.far)
+        self._scene.set_camera(c)
+        self._canvas.set_background_color(tuple(float(v) for v in background))
+        self._scene.ambient_light((AMBIENT,) * 3)
+        dist = float(np.linalg.norm(np.subtract(camera.position, camera.lookat)))
+        light_pos = np.asarray(camera.lookat) + light_world(camera) * 1e3 * max(dist, 1.0)
+        self._scene.point_light(tuple(float(v) for v in light_pos), (DIFFUSE,) * 3)
+
+    def _draw_particles(self, pos, col, rad, blend, alpha) -> None:
+        if blend == "opaque":
+            alpha = np.ones(1, np.float32)
+            self._points(pos, col, rad, alpha)
+        else:  # GGUI has no additive blending: draw blended, after opaque geometry
+            self._deferred.append((pos, col, rad, alpha))
+
+    def _points(self, pos, col, rad, alpha) -> None:
+        n = len(pos)
+        f = self._slot("points").ensure(n)
+        _fill_points(n, pos, col, int(len(col) > 1), rad, int(len(rad) > 1), alpha, int(len(alpha) > 1),
+                     self.height / self.width, f["pos"], f["col"], f["rad"])
+        self._scene.particles(f["pos"], radius=float(rad.mean()), per_vertex_color=f["col"],
+                              per_vertex_radius=f["rad"], index_count=n)
+
+    def _draw_lines(self, a, b, col, width_px) -> None:
+        n = len(a)
+        f = self._slot("lines").ensure(n)
+        _fill_lines(n, a, b, col, int(len(col) > 1), f["pos"], f["col"])
+        self._scene.lines(f["pos"], width=float(width_px), per_vertex_color=f["col"], vertex_count=2 * n)
+
+    def _draw_mesh(self, vertices, triangles, col) -> None:
+        nv, nt = len(vertices), len(triangles)
+        f = self._slot("mesh").ensure(max(nv, nt))
+        _fill_mesh(nv, nt, vertices, col, int(len(col) > 1), triangles, f["pos"], f["nrm"], f["col"], f["idx"])
+        self._scene.mesh(f["pos"], indices=f["idx"], normals=f["nrm"], per_vertex_color=f["col"],
+                         two_sided=True, vertex_count=nv, index_count=3 * nt)
+
+    def _draw_ground(self, ground: Ground) -> None:
+        cam = self.camera
+        key = (ground, cam.lookat, cam.position)
+        if key != self._ground_key:
+            self._ground_data = _ground_mesh(ground, cam)
+            self._ground_key = key
+        v, t, c = self._ground_data
+        self._draw_mesh(v, t, c)
+
+    def _end(self) -> np.ndarray:
+        for pos, col, rad, alpha in self._deferred:
+            self._points(pos, col, rad, alpha)
+        self._deferred = []
+        self._canvas.scene(self._scene)
+        return to_rgb8(self._window.get_image_buffer_as_numpy(), self.width, self.height)
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.destroy()
+            self._window = None
+
+
+def to_rgb8(buf: np.ndarray, width: int, height: int) -> np.ndarray:
+    """GGUI image buffer (width, height, 4) float in [0, 1], row 0 at the *bottom*
+    → (height, width, 3) uint8 with row 0 at the top."""
+    buf = np.asarray(buf)
+    if buf.shape[:2] != (width, height):
+        raise RuntimeError(f"unexpected GGUI image buffer shape {buf.shape} for a {width}x{height} window")
+    rgb = buf[:, :, :3].transpose(1, 0, 2)[::-1]
+    if rgb.dtype == np.uint8:
+        return np.ascontiguousarray(rgb)
+    return (np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
