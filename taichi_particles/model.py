@@ -16,14 +16,13 @@ class Model:
         self.n, self.real = n, real
         self.uniform_mass = bool(n == 0 or (np.all(masses == masses[0]) and not pinned.any()))
         inv = np.where(pinned, 0.0, 1.0 / np.where(masses > 0, masses, 1.0))
-        shape = () if self.uniform_mass else n
-        self.mass_field = ti.field(real, shape)
-        self.inv_mass_field = ti.field(real, shape)
-        if self.uniform_mass:
-            self.mass_field[None] = float(masses[0]) if n else 1.0
-            self.inv_mass_field[None] = float(inv[0]) if n else 1.0
-        else:
+        # A uniform mass is compiled in as a constant (mass is not a tunable).
+        self.uniform_mass_value = float(masses[0]) if n else 1.0
+        self.uniform_inv_mass_value = float(inv[0]) if n else 1.0
+        if not self.uniform_mass:
             dtype = np.float64 if real == ti.f64 else np.float32
+            self.mass_field = ti.field(real, n)
+            self.inv_mass_field = ti.field(real, n)
             self.mass_field.from_numpy(masses.astype(dtype))
             self.inv_mass_field.from_numpy(inv.astype(dtype))
         self.masses, self.pinned = masses, pinned
@@ -33,26 +32,21 @@ class Model:
         """Springs or None"""
         self.colliders = colliders
         self.has_lifespan = has_lifespan
-        self.dt = ti.field(real, ())
-        """time step [s] (a field: changing it does not recompile)"""
-        self.dt[None] = dt
-        self.position_limit = ti.field(real, ())
-        self.position_limit[None] = position_limit
+        self.dt = dt
+        """time step [s]; passed to the step kernels as an argument, so changing it does not recompile"""
+        self.position_limit = position_limit
+        """watchdog bound on |x| [m], compiled in"""
 
     @ti.func
     def mass(self, i):
-        m = ti.cast(0, self.real)
         if ti.static(self.uniform_mass):
-            m = self.mass_field[None]
+            return ti.cast(self.uniform_mass_value, self.real)
         else:
-            m = self.mass_field[i]
-        return m
+            return self.mass_field[i]
 
     @ti.func
     def inv_mass(self, i):
-        w = ti.cast(0, self.real)
         if ti.static(self.uniform_mass):
-            w = self.inv_mass_field[None]
+            return ti.cast(self.uniform_inv_mass_value, self.real)
         else:
-            w = self.inv_mass_field[i]
-        return w
+            return self.inv_mass_field[i]

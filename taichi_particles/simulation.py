@@ -17,7 +17,7 @@ from .state import State
 from .system import ParticleSystem
 from .trajectory import Trajectory
 
-WATCH_EVERY = 100  # steps between watchdog reads when nothing is being recorded
+WATCH_READ_EVERY = 100  # steps between watchdog reads when nothing is being recorded
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
 
 
@@ -70,17 +70,16 @@ class Simulation:
         arrays = initial_arrays(scene)
         n = len(arrays["mass"])
         self.state = State(n, real)
-        self.state.load(arrays["x"], arrays["v"], arrays["lifespan"], arrays["color"], arrays["radius"])
         self.forces = [cls(params, real) for cls, params in scene.typed_params("forces")]
         self.colliders = [cls(params, real) for cls, params in scene.typed_params("colliders")]
         self.springs = build_springs(scene, arrays["x"], real)
         self.model = Model(arrays["mass"], arrays["pinned"], real, self.forces, self.springs, self.colliders,
                            sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit)
         self.integrator = INTEGRATORS[sim.integrator](self.state)
-        self.system = ParticleSystem(self.model, self.state, self.integrator)
+        self.system = ParticleSystem(self.model, self.state, self.integrator, sim.arch)
         self.arrays = arrays
-        self.step_count = 0
         self.stats = RunStats()
+        self.reset()
 
     # -- parameters ---------------------------------------------------------------
     @property
@@ -91,6 +90,20 @@ class Simulation:
     def time(self) -> float:
         """Simulated time [s], from the integer step count (never accumulated)."""
         return self.step_count * self.dt
+
+    def set_dt(self, dt: float) -> None:
+        """Change the time step [s] (a kernel argument: no recompile)."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+        self.model.dt = float(dt)
+        self.scene.simulation.dt = float(dt)
+
+    def reset(self) -> None:
+        """Back to the initial state (same compiled kernels)."""
+        a = self.arrays
+        self.state.load(a["x"], a["v"], a["lifespan"], a["color"], a["radius"])
+        self.system.reset_watchdog()
+        self.step_count = 0
 
     def set_param(self, path: str, value) -> None:
         """Change a tunable parameter without recompiling, e.g. ("forces.1.kd", 0.3)."""
@@ -155,8 +168,8 @@ class Simulation:
         traj = Trajectory.start(self)
         traj.add(self.time, self.snapshot())
         end = self.step_count + steps
-        # steps between watchdog reads: every frame, or every WATCH_EVERY steps
-        chunk = every * 1024 if self.system.serial else every * max(1, WATCH_EVERY // every)
+        # steps between watchdog reads: every frame, or every WATCH_READ_EVERY steps
+        chunk = every * self.system.history_frames if self.system.serial else every * max(1, WATCH_READ_EVERY // every)
         try:
             while self.step_count < end:
                 for k, frame in self.step(min(chunk, end - self.step_count), every):

@@ -12,16 +12,23 @@ Everything a scene does not use is removed at compile time with
 `v += g dt; x += v dt` plus the watchdog's compare.
 """
 
+import numpy as np
 import taichi as ti
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
-SERIAL_BELOW = 64  # scenes with fewer particles run many steps per kernel launch
-HISTORY = 1024  # frames a serial launch can record before returning to Python
+# Below this many particles a step costs less than a kernel launch (~70 µs on
+# the CPU), so many steps run serially inside one launch instead.
+SERIAL_BELOW = {"cpu": 4096}
+# The watchdog costs ~40% of a gravity-only step (the loop no longer
+# vectorises), so parallel runs check every WATCH_EVERY-th step, every step
+# before a recorded frame, and the last step of each advance() call.
+WATCH_EVERY = 25
+HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
 
 
 @ti.data_oriented
 class ParticleSystem:
-    def __init__(self, model, state, integrator):
+    def __init__(self, model, state, integrator, arch: str = "cpu"):
         self.model, self.state, self.integrator = model, state, integrator
         self.has_springs = model.springs is not None
         self.nonfinite_key = ti.field(ti.i64, ())
@@ -29,11 +36,13 @@ class ParticleSystem:
         self.bound_key = ti.field(ti.i64, ())
         """min over (step·n + particle) with |x| beyond the position limit"""
         self.reset_watchdog()
-        self.serial = model.n < SERIAL_BELOW
+        self.serial = model.n < SERIAL_BELOW.get(arch, 64)
         if self.serial:
-            self.history_x = ti.Vector.field(3, state.real, (HISTORY, max(model.n, 1)))
-            self.history_v = ti.Vector.field(3, state.real, (HISTORY, max(model.n, 1)))
-            self.history_alive = ti.field(ti.i8, (HISTORY, max(model.n, 1)))
+            n = max(model.n, 1)
+            self.history_frames = max(1, min(1024, HISTORY_VALUES // n))
+            self.history_x = ti.Vector.field(3, state.real, (self.history_frames, n))
+            self.history_v = ti.Vector.field(3, state.real, (self.history_frames, n))
+            self.history_alive = ti.field(ti.i8, (self.history_frames, n))
             self.history_count = ti.field(ti.i32, ())
 
     def reset_watchdog(self):
@@ -57,8 +66,8 @@ class ParticleSystem:
         return v, f * m.inv_mass(i)
 
     @ti.func
-    def finish_step(self, i, step):
-        """Collision response, aging and the watchdog after the last stage."""
+    def finish_step(self, i, step, dt, check: ti.template()):
+        """Collision response, aging and (when `check`) the watchdog after the last stage."""
         s, m = self.state, self.model
         if ti.static(len(m.colliders) > 0):
             x, v = s.x[i], s.v[i]
@@ -66,63 +75,66 @@ class ParticleSystem:
                 x, v = collider.respond(x, v)
             s.x[i], s.v[i] = x, v
         if ti.static(m.has_lifespan):
-            s.age[i] += m.dt[None]
+            s.age[i] += dt
             if s.age[i] >= s.lifespan[i]:
                 s.alive[i] = 0
-        self.watch(i, step)
+        if ti.static(check):
+            self.watch(i, step)
 
     @ti.func
     def watch(self, i, step):
-        # Bit tests, not `x != x`: fast-math lets the compiler assume no NaNs.
-        x, v = self.state.x[i], self.state.v[i]
-        bad = False
+        # One integer compare per coordinate: for a float's bits with the sign
+        # cleared, NaN and inf compare above every finite bound. (A bad
+        # velocity shows up in x one step later.) Bit tests, not `x != x`,
+        # because fast-math lets the compiler assume there are no NaNs.
+        x = self.state.x[i]
+        itype = ti.i64 if ti.static(self.state.real == ti.f64) else ti.i32
+        abs_mask = ti.static(0x7FFFFFFFFFFFFFFF if self.state.real == ti.f64 else 0x7FFFFFFF)
+        exponent = ti.static(0x7FF0000000000000 if self.state.real == ti.f64 else 0x7F800000)
+        limit = ti.static(float_bits(self.model.position_limit, self.state.real))
+        worst = ti.cast(0, itype)
         for c in ti.static(range(3)):
-            bad = bad or self.not_finite(x[c]) or self.not_finite(v[c])
-        key = ti.cast(step, ti.i64) * self.model.n + i
-        if bad:
-            ti.atomic_min(self.nonfinite_key[None], key)
-        elif ti.abs(x).max() > self.model.position_limit[None]:
-            ti.atomic_min(self.bound_key[None], key)
-
-    @ti.func
-    def not_finite(self, value):
-        """True for NaN or ±inf: all exponent bits set."""
-        bad = False
-        if ti.static(self.state.real == ti.f64):
-            bad = (ti.bit_cast(value, ti.i64) & ti.i64(0x7FF0000000000000)) == ti.i64(0x7FF0000000000000)
-        else:
-            bad = (ti.bit_cast(value, ti.i32) & 0x7F800000) == 0x7F800000
-        return bad
+            worst = ti.max(worst, ti.bit_cast(x[c], itype) & itype(abs_mask))
+        if worst > itype(limit):
+            key = ti.cast(step, ti.i64) * self.model.n + i
+            if worst >= itype(exponent):
+                ti.atomic_min(self.nonfinite_key[None], key)
+            else:
+                ti.atomic_min(self.bound_key[None], key)
 
     # -- one step over all particles -------------------------------------------
     @ti.func
-    def one_step(self, step):
+    def one_step(self, step, dt, check: ti.template()):
         s, m, integ = self.state, self.model, self.integrator
         for k in ti.static(range(integ.stages)):
             if ti.static(self.has_springs):
                 for i in range(m.n):
                     s.f[i] = m.springs.force(i, s.x, s.v)
             for i in range(m.n):
-                active = True
                 if ti.static(m.has_lifespan):
-                    active = s.alive[i] != 0
-                if active:
-                    dx, dv = self.derivative(i)
-                    integ.stage(k, i, dx, dv, m.dt[None])
-                    if ti.static(k == integ.stages - 1):
-                        self.finish_step(i, step)
+                    if s.alive[i] != 0:
+                        self.particle_stage(k, i, step, dt, check)
+                else:
+                    self.particle_stage(k, i, step, dt, check)
+
+    @ti.func
+    def particle_stage(self, k: ti.template(), i, step, dt, check: ti.template()):
+        dx, dv = self.derivative(i)
+        self.integrator.stage(k, i, dx, dv, dt)
+        if ti.static(k == self.integrator.stages - 1):
+            self.finish_step(i, step, dt, check)
 
     @ti.kernel
-    def step_parallel(self, step: ti.i64):
-        self.one_step(step)
+    def step_parallel(self, step: ti.i64, dt: ti.f64, check: ti.template()):
+        self.one_step(step, ti.cast(dt, self.state.real), check)
 
     @ti.kernel
-    def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32):
+    def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, dt: ti.f64):
         """`count` steps in one launch; copies the state into the history
         buffer after every step whose number is a multiple of `every`."""
         ti.loop_config(serialize=True)
         for k in range(count):
-            self.one_step(first + k)
+            self.one_step(first + k, ti.cast(dt, self.state.real), True)
             if every > 0 and (first + k + 1) % every == 0:
                 slot = self.history_count[None]
                 for i in range(self.model.n):
@@ -145,9 +157,9 @@ class ParticleSystem:
             todo = count
             while todo > 0:
                 # never more frames than the history buffer holds
-                chunk = min(todo, every * HISTORY - (first_step % every) if every else todo)
+                chunk = min(todo, every * self.history_frames - (first_step % every) if every else todo)
                 self.history_count[None] = 0
-                self.steps_serial(first_step, chunk, every)
+                self.steps_serial(first_step, chunk, every, self.model.dt)
                 recorded = self.history_count[None]
                 if recorded:
                     xs, vs, alive = (h.to_numpy()[:recorded] for h in (self.history_x, self.history_v, self.history_alive))
@@ -158,17 +170,26 @@ class ParticleSystem:
                 first_step += chunk
                 todo -= chunk
         else:
-            for k in range(first_step, first_step + count):
-                self.step_parallel(k)
-                if every and (k + 1) % every == 0:
+            last = first_step + count - 1
+            for k in range(first_step, last + 1):
+                frame = every and (k + 1) % every == 0
+                self.step_parallel(k, self.model.dt, bool(frame or k == last or (k + 1) % WATCH_EVERY == 0))
+                if frame:
                     frames.append((k + 1, self.snapshot()))
         return frames
 
     def blow_up(self):
-        """(step, particle, kind) of the first bad particle seen, or None."""
+        """(step, particle, kind) of the first bad particle seen at a checked step, or None."""
         nonfinite, bound = self.nonfinite_key[None], self.bound_key[None]
         key = min(nonfinite, bound)
         if key == NO_KEY:
             return None
         kind = "is not finite (NaN or inf)" if nonfinite <= bound else "left the position limit"
         return key // self.model.n, key % self.model.n, kind
+
+
+def float_bits(value: float, real) -> int:
+    """The bit pattern of a float as an integer (f32 or f64)."""
+    if real == ti.f64:
+        return int(np.array(value, np.float64).view(np.int64))
+    return int(np.array(value, np.float32).view(np.int32))

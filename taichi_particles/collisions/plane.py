@@ -4,7 +4,8 @@ With d = N·(x − p) the signed distance and v_N = (N·v) N, v_T = v − v_N:
 
 - collision when d < ε and N·v < 0: response v' = −k_r v_N + v_T, and a
   particle below the plane is put back on it (x −= d N). A rebound slower
-  than ε is zeroed so a ball comes to rest instead of bouncing forever.
+  than ε is zeroed and the particle placed on the surface, so a ball comes
+  to rest on the floor instead of bouncing forever or hovering within ε.
 - contact when |d| < ε, |N·v| < ε and N·f < 0: the plane pushes back with
   f_c = −(N·f) N and friction f_f = −k_f (−N·f) v_T.
 """
@@ -59,9 +60,9 @@ class Plane(Parametric):
         vn = n.dot(v)
         if d < eps and vn < 0:
             rebound = -self.restitution[None] * vn
-            if rebound < eps:
+            if rebound < eps:  # too slow to bounce: come to rest on the surface
                 rebound = 0.0
             v = (v - vn * n) + rebound * n
-            if d < 0:
+            if d < 0 or rebound == 0:
                 x -= d * n
         return x, v

@@ -1,0 +1,36 @@
+"""Benchmarks behind `taichi-particles bench WHAT`. Each writes Markdown (and CSV) under --out."""
+import platform
+import subprocess
+from datetime import date
+from pathlib import Path
+
+
+def machine_line() -> str:
+    """One line naming the machine, for every table."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+
+    import taichi as ti
+
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, taichi {ti.__version__}, {date.today()}"
+
+
+def git_revision() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def run_benchmark(what: str, args) -> int:
+    from . import core
+
+    runners = {"core": core.main}
+    return runners[what](args)

@@ -1,0 +1,143 @@
+"""Core-engine throughput: particle-steps per second beside hand-written kernels.
+
+Both sides run in the same process on the same arrays' sizes; the ratio
+(ours / hand-written step time) is the figure of merit: features a scene
+does not use must cost nothing. Compile time is reported apart.
+"""
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import taichi as ti
+
+from .. import runtime
+from ..scene import Scene
+from ..simulation import Simulation
+from . import git_revision, machine_line
+
+G, KD, DT = -9.81, 0.1, 1e-3
+EPS, KR, KF = 1e-3, 0.5, 0.2
+
+
+def scene_for(case: str, n: int) -> Scene:
+    scene = Scene.create(dt=DT, steps=0)
+    scene.add_particles(count=n, box=[[-1, 0, -1], [1, 2, 1]], velocity=[0.3, 0.0, 0.0])
+    scene.add_force("gravity", g=[0, G, 0])
+    if case == "gravity+drag+plane":
+        scene.add_force("drag", kd=KD)
+        scene.add_collider("plane", point=[0, 0, 0], normal=[0, 1, 0], restitution=KR, friction=KF, epsilon=EPS)
+    return scene
+
+
+def hand_written(case: str, n: int, tunable: bool):
+    """The same math as a minimal Taichi kernel, written out by hand.
+
+    tunable=True keeps g, k_d and the plane's parameters in 0-d fields and dt
+    as an argument, exactly as tunable as the engine; tunable=False compiles
+    them in as constants (the compiler then folds g's zero components away).
+    """
+    x = ti.Vector.field(3, ti.f32, n)
+    v = ti.Vector.field(3, ti.f32, n)
+    rng = np.random.default_rng(0)
+    x.from_numpy((rng.random((n, 3)) * [2, 2, 2] - [1, 0, 1]).astype(np.float32))
+    v.from_numpy(np.tile(np.float32([0.3, 0, 0]), (n, 1)))
+    g = ti.Vector.field(3, ti.f32, ())
+    normal = ti.Vector.field(3, ti.f32, ())
+    point = ti.Vector.field(3, ti.f32, ())
+    kd, eps, kr, kf = (ti.field(ti.f32, ()) for _ in range(4))
+    g[None], kd[None], eps[None], kr[None], kf[None] = [0, G, 0], KD, EPS, KR, KF
+    normal[None], point[None] = [0, 1, 0], [0, 0, 0]
+
+    @ti.func
+    def params():
+        if ti.static(tunable):
+            return g[None], kd[None], eps[None], kr[None], kf[None], normal[None], point[None]
+        else:
+            return ti.Vector([0.0, G, 0.0]), KD, EPS, KR, KF, ti.Vector([0.0, 1.0, 0.0]), ti.Vector([0.0, 0.0, 0.0])
+
+    @ti.kernel
+    def gravity(dt_arg: ti.f64):
+        for i in range(n):
+            dt = ti.cast(dt_arg, ti.f32) if ti.static(tunable) else DT
+            gv = params()[0]
+            v[i] += gv * dt
+            x[i] += v[i] * dt
+
+    @ti.kernel
+    def gravity_drag_plane(dt_arg: ti.f64):
+        for i in range(n):
+            dt = ti.cast(dt_arg, ti.f32) if ti.static(tunable) else DT
+            gv, k, e, r, fr, nrm, p = params()
+            xi, vi = x[i], v[i]
+            f = gv - k * vi  # mass 1
+            d, vn, fn = nrm.dot(xi - p), nrm.dot(vi), nrm.dot(f)
+            if ti.abs(d) < e and ti.abs(vn) < e and fn < 0:  # resting contact and friction
+                f += -fn * nrm + fr * fn * (vi - vn * nrm)
+            vi += f * dt
+            xi += vi * dt
+            d, vn = nrm.dot(xi - p), nrm.dot(vi)
+            if d < e and vn < 0:  # bounce
+                rebound = -r * vn
+                if rebound < e:
+                    rebound = 0.0
+                vi += (rebound - vn) * nrm
+                if d < 0 or rebound == 0:
+                    xi -= d * nrm
+            x[i], v[i] = xi, vi
+
+    return gravity if case == "gravity" else gravity_drag_plane
+
+
+def timed(step, steps: int) -> float:
+    t0 = time.perf_counter()
+    step(steps)
+    ti.sync()
+    return time.perf_counter() - t0
+
+
+def measure(case: str, n: int, steps: int, repeats: int) -> dict:
+    """Ours and both hand-written kernels, alternating run by run so machine noise hits all."""
+    sim = Simulation(scene_for(case, n))
+    kernels = {"fields": hand_written(case, n, True), "const": hand_written(case, n, False)}
+
+    def hand(kernel):
+        def run(k):
+            for _ in range(k):
+                kernel(DT)
+        return run
+
+    runners = {"ours": lambda k: sim.system.advance(sim.step_count, k),
+               "fields": hand(kernels["fields"]), "const": hand(kernels["const"])}
+    first = {name: timed(run, 1) for name, run in runners.items()}  # includes JIT
+    samples = {name: [] for name in runners}
+    for _ in range(repeats):
+        for name, run in runners.items():
+            samples[name].append(timed(run, steps) / steps)
+    ms = {name: statistics.median(s) * 1e3 for name, s in samples.items()}
+    return {"case": case, "particles": n, "ours_ms": ms["ours"], "fields_ms": ms["fields"], "const_ms": ms["const"],
+            "ratio_fields": ms["ours"] / ms["fields"], "ratio_const": ms["ours"] / ms["const"],
+            "ours_Mps": n / ms["ours"] / 1e3, "ours_compile_s": first["ours"], "hand_compile_s": first["fields"]}
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| scene | particles | ours ms/step | hand, tunable ms/step | ratio | hand, constants ms/step | ratio "
+             "| ours M particle-steps/s | first call (JIT) ours / hand s |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['particles']:,} | {r['ours_ms']:.3f} | {r['fields_ms']:.3f} | {r['ratio_fields']:.3f} "
+                     f"| {r['const_ms']:.3f} | {r['ratio_const']:.3f} | {r['ours_Mps']:.0f} "
+                     f"| {r['ours_compile_s']:.2f} / {r['hand_compile_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    runtime.init("cpu")
+    rows = [measure(case, args.particles, args.steps, args.repeats) for case in ("gravity", "gravity+drag+plane")]
+    text = (f"Core throughput, float32, symplectic Euler, median of {args.repeats} runs of {args.steps} steps "
+            f"(git {git_revision()}; {machine_line()}):\n\n{table(rows)}\n")
+    print(text)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "core.md").write_text(text)
+    return 0
