@@ -40,7 +40,7 @@ def run_scene(scene_path, overrides, steps, dump, args) -> int:
         if dump:
             err.trajectory.save(dump)
             print(f"{scene_path}: wrote {len(err.trajectory)} good frames to {dump}", file=sys.stderr)
-        print(f"{scene_path}: numerical blow-up at {err}", file=sys.stderr)
+        print(f"{scene_path}: {err}", file=sys.stderr)
         return BLOW_UP
     st = sim.stats
     say(args, f"{scene_path}: {st.steps} steps of {sim.model.n} particles ({scene.simulation.integrator}, "

@@ -29,7 +29,7 @@ class SimulationBlowUp(Exception):
     """The watchdog found a non-finite or out-of-bounds particle."""
 
     def __init__(self, step: int, particle: int, what: str, hint: str):
-        super().__init__(f"step {step}: particle {particle} {what}; {hint}")
+        super().__init__(f"numerical blow-up at step {step}: particle {particle} {what}; {hint}")
         self.step, self.particle = step, particle
 
 
@@ -50,6 +50,21 @@ def _inner(annotation):
     return None
 
 
+def _clean_loc(root: type[BaseModel], loc: tuple) -> tuple:
+    """Drop the union-member tags pydantic puts in locations ("float", "list[float]")."""
+    model, kept = root, []
+    for key in loc:
+        if isinstance(key, int):
+            kept.append(key)
+        elif model is not None and key in model.model_fields:
+            kept.append(key)
+            model = _inner(model.model_fields[key].annotation)
+        elif model is not None and model.model_config.get("extra") == "forbid":
+            kept.append(key)  # an unknown key: keep it, it is the error
+            model = None
+    return tuple(kept)
+
+
 def _model_at(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
     model = root
     for key in loc:
@@ -63,8 +78,9 @@ def _model_at(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
 
 def from_validation_error(err: ValidationError, root: type[BaseModel], prefix: tuple = ()) -> SceneError:
     """Turn pydantic's first error into a one-line SceneError with the key path."""
-    first = err.errors()[0]
-    loc = tuple(first["loc"])
+    errors = err.errors()
+    first = errors[0]
+    loc = _clean_loc(root, tuple(first["loc"]))
     message = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         parent = _model_at(root, loc[:-1])
@@ -80,7 +96,7 @@ def from_validation_error(err: ValidationError, root: type[BaseModel], prefix: t
             loc, message = loc + (match.group(1),), match.group(2)
         if "input" in first and first["type"] not in ("value_error", "assertion_error"):
             message += f" (got {first['input']!r})"
-    extra = len(err.errors()) - 1
+    extra = len({_clean_loc(root, tuple(e["loc"])) for e in errors}) - 1
     if extra:
         message += f" (and {extra} more problem{'s' if extra > 1 else ''})"
     return SceneError(prefix + loc, message)

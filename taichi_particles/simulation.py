@@ -14,7 +14,7 @@ from .integrators import INTEGRATORS
 from .model import Model
 from .scene.schema import Scene, validated
 from .state import State
-from .system import ParticleSystem
+from .system import WATCH_EVERY, ParticleSystem
 from .trajectory import Trajectory
 
 WATCH_READ_EVERY = 100  # steps between watchdog reads when nothing is being recorded
@@ -150,7 +150,11 @@ class Simulation:
         self.step_count += count
         bad = self.system.blow_up()
         if bad is not None:
-            step, particle, what = bad
+            step, particle, kind = bad
+            what = ("is not finite (NaN or inf)" if kind == "nonfinite" else
+                    f"left the position limit |x| <= {self.model.position_limit:g} m (simulation.position_limit)")
+            if not self.system.serial:
+                what += f" (seen at a watchdog check; they run every {WATCH_EVERY} steps)"
             err = SimulationBlowUp(step + 1, particle, what, HINT)
             err.frames = [(k, f) for k, f in frames if k <= step]
             raise err

@@ -179,12 +179,13 @@ class ParticleSystem:
         return frames
 
     def blow_up(self):
-        """(step, particle, kind) of the first bad particle seen at a checked step, or None."""
+        """(step index, particle, "nonfinite" | "bound") of the first bad particle
+        seen at a checked step, or None."""
         nonfinite, bound = self.nonfinite_key[None], self.bound_key[None]
         key = min(nonfinite, bound)
         if key == NO_KEY:
             return None
-        kind = "is not finite (NaN or inf)" if nonfinite <= bound else "left the position limit"
+        kind = "nonfinite" if nonfinite <= bound else "bound"
         return key // self.model.n, key % self.model.n, kind
 
 

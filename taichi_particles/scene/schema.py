@@ -174,7 +174,11 @@ class Scene(Strict):
     def typed_params(self, key: str):
         """(class, validated Params) for each force or collider entry."""
         registry = _registry(key)
-        return [(registry[e.type], _params(registry, e, (key, k))) for k, e in enumerate(getattr(self, key))]
+        rows = []
+        for k, entry in enumerate(getattr(self, key)):
+            params = _params(registry, entry, (key, k))
+            rows.append((registry[entry.type], params))
+        return rows
 
     @model_validator(mode="after")
     def _cross_checks(self):
