@@ -34,6 +34,8 @@ class Model:
         self.has_lifespan = has_lifespan
         self.dt = dt
         """time step [s]; passed to the step kernels as an argument, so changing it does not recompile"""
+        self.substeps = 1
+        """integrator steps of length dt/substeps per step (runtime setting, no recompile)"""
         self.position_limit = position_limit
         """watchdog bound on |x| [m], compiled in"""
 

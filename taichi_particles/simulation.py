@@ -77,6 +77,7 @@ class Simulation:
                            sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit)
         self.integrator = INTEGRATORS[sim.integrator](self.state)
         self.system = ParticleSystem(self.model, self.state, self.integrator, sim.arch)
+        self.model.substeps = self.resolve_substeps(sim.substeps)
         self.arrays = arrays
         self.stats = RunStats()
         self.reset()
@@ -104,6 +105,15 @@ class Simulation:
         self.state.load(a["x"], a["v"], a["lifespan"], a["color"], a["radius"])
         self.system.reset_watchdog()
         self.step_count = 0
+
+    def resolve_substeps(self, substeps) -> int:
+        """An integer substep count; "auto" asks the stable-step estimate."""
+        if substeps != "auto":
+            return int(substeps)
+        from .stability import stable_dt_for
+
+        limit = stable_dt_for(self)
+        return max(1, math.ceil(self.dt / (0.9 * limit))) if math.isfinite(limit) and limit > 0 else 1
 
     def set_param(self, path: str, value) -> None:
         """Change a tunable parameter without recompiling, e.g. ("forces.1.kd", 0.3)."""

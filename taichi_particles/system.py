@@ -129,12 +129,13 @@ class ParticleSystem:
         self.one_step(step, ti.cast(dt, self.state.real), check)
 
     @ti.kernel
-    def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, dt: ti.f64):
-        """`count` steps in one launch; copies the state into the history
-        buffer after every step whose number is a multiple of `every`."""
+    def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, h: ti.f64, substeps: ti.i32):
+        """`count` steps of `substeps` substeps of length h in one launch; copies the
+        state into the history buffer after every step whose number is a multiple of `every`."""
         ti.loop_config(serialize=True)
         for k in range(count):
-            self.one_step(first + k, ti.cast(dt, self.state.real), True)
+            for _ in range(substeps):
+                self.one_step(first + k, ti.cast(h, self.state.real), True)
             if every > 0 and (first + k + 1) % every == 0:
                 slot = self.history_count[None]
                 for i in range(self.model.n):
@@ -153,13 +154,15 @@ class ParticleSystem:
         frames = []
         if count <= 0:
             return frames
+        substeps = self.model.substeps
+        h = self.model.dt / substeps
         if self.serial:
             todo = count
             while todo > 0:
                 # never more frames than the history buffer holds
                 chunk = min(todo, every * self.history_frames - (first_step % every) if every else todo)
                 self.history_count[None] = 0
-                self.steps_serial(first_step, chunk, every, self.model.dt)
+                self.steps_serial(first_step, chunk, every, h, substeps)
                 recorded = self.history_count[None]
                 if recorded:
                     xs, vs, alive = (h.to_numpy()[:recorded] for h in (self.history_x, self.history_v, self.history_alive))
@@ -173,7 +176,9 @@ class ParticleSystem:
             last = first_step + count - 1
             for k in range(first_step, last + 1):
                 frame = every and (k + 1) % every == 0
-                self.step_parallel(k, self.model.dt, bool(frame or k == last or (k + 1) % WATCH_EVERY == 0))
+                check = bool(frame or k == last or (k + 1) % WATCH_EVERY == 0)
+                for sub in range(substeps):
+                    self.step_parallel(k, h, check and sub == substeps - 1)
                 if frame:
                     frames.append((k + 1, self.snapshot()))
         return frames

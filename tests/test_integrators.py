@@ -77,3 +77,15 @@ def test_precision_selects_field_type(precision, dtype):
     scene = oscillator("symplectic_euler", 1e-2, precision=precision)
     sim = Simulation(scene)
     assert sim.positions().dtype == dtype
+
+
+@pytest.mark.parametrize("count", [1, 5000])  # serial and parallel step kernels
+def test_substeps_divide_the_step(count):
+    scene = Scene.create(dt=1e-2, steps=100, integrator="explicit_euler", precision="f64", substeps=4)
+    scene.add_particles(position=[[0, 0, 0]] * count)
+    scene.add_force("gravity", g=list(G))
+    t, x, v, _ = run(scene, every=25)
+    # explicit Euler with h = dt/4 lags the closed form by exactly ½ g t h
+    exact = 0.5 * G[1] * t**2 - 0.5 * G[1] * t * 2.5e-3
+    np.testing.assert_allclose(x[:, 0, 1], exact, atol=1e-12)
+    assert len(t) == 5

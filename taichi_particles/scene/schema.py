@@ -34,6 +34,7 @@ class SimulationSpec(Strict):
     steps: int | None = Field(default=None, ge=0, description="number of steps")
     duration: float | None = Field(default=None, ge=0, description="simulated time [s]; steps = round(duration/dt)")
     integrator: str = "symplectic_euler"
+    substeps: int | Literal["auto"] = Field(default=1, description='integrator steps per dt; "auto" picks enough for stability')
     precision: Literal["f32", "f64"] = "f32"
     seed: int = 0
     arch: Literal["cpu", "gpu", "cuda", "vulkan"] = "cpu"
@@ -47,6 +48,13 @@ class SimulationSpec(Strict):
         if name not in INTEGRATORS:
             raise ValueError(f"unknown integrator {name!r} (choose from: {', '.join(sorted(INTEGRATORS))})")
         return name
+
+    @field_validator("substeps")
+    @classmethod
+    def _positive(cls, n):
+        if isinstance(n, int) and n < 1:
+            raise ValueError("must be at least 1 (or \"auto\")")
+        return n
 
     @model_validator(mode="after")
     def _steps_xor_duration(self):
