@@ -3,7 +3,13 @@
 Importing the package never calls `ti.init`; call `taichi_particles.init()`
 (or let `Simulation` do it on first use).
 """
+from .errors import SceneError, SimulationBlowUp
+from .forces import ParamsModel, UnaryForce, register_force
+from .integrators import register_integrator
 from .runtime import init
+from .scene import Scene, load_scene
+from .simulation import Simulation
 
-__all__ = ["init"]
+__all__ = ["init", "Scene", "load_scene", "Simulation", "SceneError", "SimulationBlowUp",
+           "register_force", "register_integrator", "UnaryForce", "ParamsModel"]
 __version__ = "0.1.0"

@@ -1,0 +1,32 @@
+"""The README's examples work as written."""
+import re
+from pathlib import Path
+
+import numpy as np
+
+from taichi_particles.scene import load_scene
+
+README = (Path(__file__).parent.parent / "README.md").read_text()
+
+
+def block(heading: str, language: str) -> str:
+    section = README.split(heading, 1)[1]
+    return re.search(rf"```{language}\n(.*?)```", section, re.S).group(1)
+
+
+def test_python_example_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    exec(block("## Using it from Python", "python"), namespace)
+    traj = namespace["traj"]
+    assert len(traj) == 201
+    assert np.all(traj.x[:, 0] == 0.0)  # the pinned anchor
+    assert (tmp_path / "out" / "spring.npz").exists()
+
+
+def test_scene_format_example_is_a_valid_scene(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(block("## Scene files", "toml"))
+    scene = load_scene(path)
+    assert [f.type for f in scene.forces] == ["gravity", "drag", "wind"]
+    assert scene.particle_count == 2 and scene.simulation.step_count() == 2000
