@@ -1,4 +1,4 @@
-"""Command line: taichi-particles run | bench | demo.
+"""Command line: taichi-particles run | render | demo | bench.
 
 Exit status: 0 success, 2 bad input (one line naming file, key and problem),
 3 the numerical watchdog stopped the run (the good frames are still written).
@@ -8,9 +8,9 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from .errors import SceneError, SimulationBlowUp
+from .errors import SceneError
 
-BAD_INPUT, BLOW_UP = 2, 3
+BAD_INPUT = 2
 
 
 def bundled_scene(name: str) -> Path:
@@ -22,50 +22,38 @@ def bundled_scenes() -> list[str]:
                   if p.name.endswith(".toml"))
 
 
-def say(args, message: str) -> None:
-    if not getattr(args, "quiet", False):
-        print(message, flush=True)
-
-
-def run_scene(scene_path, overrides, steps, dump, args) -> int:
-    from .scene import load_scene
-    from .simulation import Simulation
-
-    scene = load_scene(scene_path, overrides)
-    sim = Simulation(scene)
-    dump = dump or scene.output.trajectory
-    try:
-        traj = sim.run(steps=steps)
-    except SimulationBlowUp as err:
-        if dump:
-            err.trajectory.save(dump)
-            print(f"{scene_path}: wrote {len(err.trajectory)} good frames to {dump}", file=sys.stderr)
-        print(f"{scene_path}: {err}", file=sys.stderr)
-        return BLOW_UP
-    st = sim.stats
-    say(args, f"{scene_path}: {st.steps} steps of {sim.model.n} particles ({scene.simulation.integrator}, "
-              f"{scene.simulation.precision}): compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s")
-    if dump:
-        traj.save(dump)
-        say(args, f"wrote {len(traj)} frames to {dump}")
-    return 0
-
-
 def cmd_run(args) -> int:
-    return run_scene(args.scene, args.set, args.steps, args.dump, args)
+    from .jobs import run_scene
+
+    return run_scene(args.scene, args.set, args.steps, args.dump, args.out, args.frames, args.renderer, args.quiet)
 
 
 def cmd_demo(args) -> int:
+    from .jobs import run_scene
+
     if args.name not in bundled_scenes():
         raise SceneError((), f"unknown demo {args.name!r} (choose from: {', '.join(bundled_scenes())})")
-    out = Path(args.out or f"out/{args.name}.npz")
-    return run_scene(bundled_scene(args.name), args.set, None, str(out), args)
+    out = args.out or f"out/{args.name}.mp4"
+    return run_scene(bundled_scene(args.name), args.set, None, None, out, None, args.renderer, args.quiet)
+
+
+def cmd_render(args) -> int:
+    from .jobs import render_trajectory
+
+    return render_trajectory(args.trajectory, args.out, args.frames, args.renderer, args.quiet,
+                             fps=args.fps, width=args.width, height=args.height)
 
 
 def cmd_bench(args) -> int:
     from .bench import run_benchmark
 
     return run_benchmark(args.what, args)
+
+
+def add_common(parser) -> None:
+    parser.add_argument("--renderer", choices=["auto", "ggui", "software"],
+                        help="auto (default): GGUI on a hardware Vulkan, else the software renderer")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,15 +66,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scene key, e.g. simulation.dt=5e-4 or forces.1.kd=0.3")
     run.add_argument("--dump", metavar="TRAJ.npz", help="write the trajectory here")
     run.add_argument("--steps", type=int, help="number of steps (overrides the scene)")
-    run.add_argument("--quiet", action="store_true")
+    run.add_argument("--out", metavar="VIDEO", help="render to a .mp4 or .gif")
+    run.add_argument("--frames", metavar="DIR", help="render PNG frames into DIR")
+    add_common(run)
     run.set_defaults(func=cmd_run)
 
-    demo = sub.add_parser("demo", help="run a bundled scene")
-    demo.add_argument("name", nargs="?", default="bouncing_balls")
-    demo.add_argument("--out", help="output path (default out/NAME.npz)")
+    demo = sub.add_parser("demo", help="run a bundled scene and render it")
+    demo.add_argument("name", nargs="?", default="bouncing_balls", help=f"one of: {', '.join(bundled_scenes())}")
+    demo.add_argument("--out", metavar="VIDEO", help="output video (default out/NAME.mp4)")
     demo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
-    demo.add_argument("--quiet", action="store_true")
+    add_common(demo)
     demo.set_defaults(func=cmd_demo)
+
+    render = sub.add_parser("render", help="render a dumped trajectory without simulating again")
+    render.add_argument("trajectory", metavar="TRAJ.npz")
+    render.add_argument("--out", metavar="VIDEO", help="a .mp4 or .gif")
+    render.add_argument("--frames", metavar="DIR", help="PNG frames into DIR")
+    render.add_argument("--fps", type=float)
+    render.add_argument("--width", type=int)
+    render.add_argument("--height", type=int)
+    add_common(render)
+    render.set_defaults(func=cmd_render)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
     bench.add_argument("what", choices=["core"])

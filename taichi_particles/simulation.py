@@ -173,28 +173,39 @@ class Simulation:
     def snapshot(self) -> dict[str, np.ndarray]:
         return self.system.snapshot()
 
-    def run(self, steps: int | None = None, every: int | None = None, on_frame=None) -> Trajectory:
-        """Run `steps` (default: the scene's), recording every `every` steps
-        (and the last step). On a watchdog stop the SimulationBlowUp carries
-        `.trajectory` with every good frame recorded so far."""
+    def run(self, steps: int | None = None, every: int | None = None, on_frame=None,
+            keep_every: int | None = None) -> Trajectory:
+        """Run `steps` (default: the scene's). A frame is taken every `every`
+        steps (default output.every) and after the last step; each goes to
+        `on_frame(step, frame)` and, when its step is a multiple of `keep_every`
+        (default `every`; 0 keeps only frame 0) or is the last, into the
+        returned Trajectory. On a watchdog stop the SimulationBlowUp carries
+        `.trajectory` with every good frame kept so far."""
         steps = self.scene.simulation.step_count() if steps is None else steps
         every = every or self.scene.output.every
+        keep_every = every if keep_every is None else keep_every
         traj = Trajectory.start(self)
-        traj.add(self.time, self.snapshot())
         end = self.step_count + steps
+
+        def take(k: int, frame: dict) -> None:
+            if (keep_every and (k % keep_every == 0 or k == end)) or k == start:
+                traj.add(k * self.dt, frame)
+            if on_frame is not None:
+                on_frame(k, frame)
+
+        start = self.step_count
+        take(start, self.snapshot())
         # steps between watchdog reads: every frame, or every WATCH_READ_EVERY steps
         chunk = every * self.system.history_frames if self.system.serial else every * max(1, WATCH_READ_EVERY // every)
         try:
             while self.step_count < end:
                 for k, frame in self.step(min(chunk, end - self.step_count), every):
-                    traj.add(k * self.dt, frame)
-                    if on_frame is not None:
-                        on_frame(self, traj)
+                    take(k, frame)
             if steps and self.step_count % every:
-                traj.add(self.time, self.snapshot())
+                take(self.step_count, self.snapshot())
         except SimulationBlowUp as err:
             for k, frame in err.frames:
-                traj.add(k * self.dt, frame)
+                take(k, frame)
             err.trajectory = traj
             raise
         return traj

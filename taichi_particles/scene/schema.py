@@ -133,6 +133,27 @@ class SpringSet(Strict):
 class OutputSpec(Strict):
     trajectory: str | None = Field(default=None, description="path of the .npz trajectory to write")
     every: int = Field(default=1, ge=1, description="record every k steps")
+    video: str | None = Field(default=None, description="path of a .mp4 or .gif to render")
+    frames: str | None = Field(default=None, description="folder for PNG frames")
+
+
+class CameraSpec(Strict):
+    position: Vec3 = Field(description="eye [m]")
+    lookat: Vec3 = (0.0, 0.0, 0.0)
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov: float = Field(default=45.0, gt=0, lt=180, description="vertical field of view [degrees]")
+
+
+class RenderSpec(Strict):
+    width: int = Field(default=1280, ge=16, le=8192)
+    height: int = Field(default=720, ge=16, le=8192)
+    fps: float = Field(default=30.0, gt=0)
+    steps_per_frame: int | None = Field(default=None, ge=1, description="default round(1 / (fps dt))")
+    camera: CameraSpec | None = Field(default=None, description="default: frames the initial particles")
+    background: Vec3 = (0.08, 0.09, 0.11)
+    renderer: Literal["auto", "ggui", "software"] = "auto"
+    ground: bool = Field(default=True, description="draw horizontal plane colliders as a checkered floor")
+    springs: bool = Field(default=True, description="draw springs as lines")
 
 
 class Scene(Strict):
@@ -148,6 +169,7 @@ class Scene(Strict):
     springs: list[SpringSet] = Field(default_factory=list)
     colliders: list[TypedSpec] = Field(default_factory=list)
     output: OutputSpec = Field(default_factory=OutputSpec)
+    render: RenderSpec = Field(default_factory=RenderSpec)
 
     # -- builder API: each call validates its entry, then the whole scene ----
     @classmethod

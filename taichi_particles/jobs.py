@@ -1,0 +1,116 @@
+"""What the `run`, `demo` and `render` commands do, apart from argument parsing."""
+import math
+import sys
+import time
+
+import numpy as np
+
+from .errors import SceneError, SimulationBlowUp
+
+BLOW_UP = 3
+
+
+def say(quiet: bool, message: str) -> None:
+    if not quiet:
+        print(message, flush=True)
+
+
+def open_movie(look, outs, renderer_kind, quiet, where: str):
+    """A Movie for the requested outputs, or None; bad paths and unavailable
+    renderers become SceneErrors (exit status 2) before anything is simulated."""
+    from .movie import Movie
+
+    if not outs:
+        return None
+    try:
+        movie = Movie(look, outs, renderer_kind)
+    except (ValueError, RuntimeError) as err:
+        raise SceneError((), str(err), file=where) from None
+    note = " (auto)" if renderer_kind == "auto" else ""
+    say(quiet, f"renderer: {movie.renderer_name}{note}, {look.spec.width}x{look.spec.height} at {look.spec.fps:g} fps")
+    return movie
+
+
+def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
+              quiet=False) -> int:
+    """Simulate a scene file; write the trajectory, video and frames asked for."""
+    from .movie import look_for_simulation, steps_per_frame
+    from .progress import RunProgress
+    from .scene import load_scene
+    from .simulation import Simulation
+
+    scene = load_scene(scene_path, overrides)
+    sim = Simulation(scene)
+    steps = scene.simulation.step_count() if steps is None else steps
+    dump = dump or scene.output.trajectory
+    outs = [p for p in (out or scene.output.video, frames or scene.output.frames) if p]
+    movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, str(scene_path))
+    spf = steps_per_frame(scene.render, sim.dt)
+    keep = scene.output.every if dump else 0
+    every = math.gcd(spf, keep) if movie and keep else (spf if movie else scene.output.every)
+    progress = RunProgress(steps, quiet)
+    start = sim.step_count
+
+    def on_frame(step, frame):
+        if movie is not None and ((step - start) % spf == 0 or step == start + steps):
+            movie.add(frame["x"], frame["alive"])
+        progress.update(step - start, movie.frames if movie else 0)
+
+    t0 = time.perf_counter()
+    status = 0
+    try:
+        traj = sim.run(steps=steps, every=every, on_frame=on_frame, keep_every=keep)
+    except SimulationBlowUp as err:
+        traj, status = err.trajectory, BLOW_UP
+        progress.close()
+        print(f"{scene_path}: {err}", file=sys.stderr)
+    finally:
+        progress.close()
+        if movie is not None:
+            movie.close()
+    wall = time.perf_counter() - t0
+    if dump:
+        traj.save(dump)
+        say(quiet and not status, f"wrote {len(traj)} {'good ' if status else ''}frames to {dump}")
+    for path in outs:
+        say(quiet and not status, f"wrote {movie.frames} {'good ' if status else ''}frames to {path}")
+    if not status:
+        st = sim.stats
+        render_s = movie.render_s if movie else 0.0
+        share = f", render {render_s:.2f} s ({100 * render_s / max(wall, 1e-9):.0f}% of the run)" if movie else ""
+        say(quiet, f"{scene_path}: {st.steps} steps of {sim.model.n} particles ({scene.simulation.integrator}, "
+                   f"{scene.simulation.precision}): compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
+    return status
+
+
+def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, **overrides) -> int:
+    """Render a dumped trajectory without simulating again."""
+    from . import runtime
+    from .movie import look_for_trajectory
+    from .trajectory import load_trajectory
+
+    try:
+        data = load_trajectory(path)
+    except FileNotFoundError:
+        raise SceneError((), "no such file", file=str(path)) from None
+    except (OSError, ValueError) as err:
+        raise SceneError((), f"not a trajectory file ({err})", file=str(path)) from None
+    missing = [k for k in ("x", "alive", "color", "radius", "springs") if k not in data]
+    if missing:
+        raise SceneError((), f"not a trajectory file: missing {', '.join(missing)}", file=str(path))
+    outs = [p for p in (out, frames) if p]
+    if not outs:
+        raise SceneError((), "nothing to write: give --out VIDEO and/or --frames DIR", file=str(path))
+    try:
+        look = look_for_trajectory(data, overrides)
+    except ValueError as err:
+        raise SceneError((), str(err).splitlines()[0], file=str(path)) from None
+    runtime.init("cpu")
+    movie = open_movie(look, outs, renderer or look.spec.renderer, quiet, str(path))
+    t0 = time.perf_counter()
+    with movie:
+        for x, alive in zip(data["x"], data["alive"]):
+            movie.add(np.asarray(x), np.asarray(alive, bool))
+    for p in outs:
+        say(quiet, f"wrote {movie.frames} frames to {p} in {time.perf_counter() - t0:.2f} s")
+    return 0

@@ -1,0 +1,118 @@
+"""Frames and videos: a running simulation or a recorded trajectory, through a renderer.
+
+`run --out video.mp4` renders while it simulates; `render traj.npz` renders a
+dump without simulating again. Both draw a frame with `draw_frame`.
+"""
+import json
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .render import Camera, FrameWriter, auto_frame, make_renderer
+from .scene.schema import RenderSpec
+
+SPRING_COLOR = (0.75, 0.78, 0.85)
+
+
+@dataclass
+class Look:
+    """Everything about a frame that is not the particles' positions."""
+
+    spec: RenderSpec
+    camera: Camera
+    color: np.ndarray
+    radius: np.ndarray
+    springs: np.ndarray
+    ground: list = field(default_factory=list)
+
+
+def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
+    """The [render] camera, or one framing the particles (and the floor under them)."""
+    if spec.camera is not None:
+        c = spec.camera
+        return Camera(position=c.position, lookat=c.lookat, up=c.up, fov=c.fov)
+    points = positions[np.isfinite(positions).all(axis=1)]
+    if len(points) and ground:
+        floor = points.copy()
+        floor[:, 1] = max(ground)
+        points = np.concatenate([points, floor])
+    return auto_frame(points, aspect=spec.width / spec.height)
+
+
+def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """One picture, (H, W, 3) uint8, of particles at x (N, 3) where alive (N,)."""
+    renderer.begin_frame(look.camera, background=look.spec.background)
+    if look.spec.ground:
+        for height in look.ground:
+            renderer.ground(height=height, tile=ground_tile(look.camera))
+    if look.spec.springs and len(look.springs):
+        pairs = look.springs[alive[look.springs[:, 0]] & alive[look.springs[:, 1]]]
+        renderer.lines(x[pairs[:, 0]], x[pairs[:, 1]], color=SPRING_COLOR)
+    if alive.all():
+        renderer.particles(x, look.color, look.radius)
+    elif alive.any():
+        renderer.particles(x[alive], look.color[alive], look.radius[alive])
+    return renderer.end_frame()
+
+
+def ground_tile(camera: Camera) -> float:
+    """A checker size that reads well at the camera's distance [m]."""
+    distance = float(np.linalg.norm(np.subtract(camera.position, camera.lookat)))
+    return 10 ** math.floor(math.log10(max(distance, 1e-3) / 3))
+
+
+def steps_per_frame(spec: RenderSpec, dt: float) -> int:
+    return spec.steps_per_frame or max(1, round(1.0 / (spec.fps * dt)))
+
+
+class Movie:
+    """One renderer and frame writers (video file, PNG folder); `add(x, alive)`
+    draws a frame once and writes it to each. Output paths are checked here,
+    before any simulating, so a bad path loses no work."""
+
+    def __init__(self, look: Look, outs: list[str], renderer_kind: str):
+        self.look = look
+        self.writers = [FrameWriter(out, fps=look.spec.fps) for out in outs]
+        self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height)
+        self.render_s = 0.0
+        self.frames = 0
+
+    def add(self, x: np.ndarray, alive: np.ndarray) -> None:
+        t0 = time.perf_counter()
+        image = draw_frame(self.renderer, self.look, x, alive)
+        for writer in self.writers:
+            writer.write(image)
+        self.frames += 1
+        self.render_s += time.perf_counter() - t0
+
+    def close(self) -> None:
+        for writer in self.writers:
+            writer.close()
+        self.renderer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def look_for_simulation(sim) -> Look:
+    from .trajectory import floor_heights
+
+    ground = floor_heights(sim.scene)
+    spec = sim.scene.render
+    return Look(spec, camera_for(spec, sim.arrays["x"], ground), sim.arrays["color"].astype(np.float32),
+                sim.arrays["radius"].astype(np.float32),
+                sim.springs.pairs if sim.springs is not None else np.zeros((0, 2), np.int64), ground)
+
+
+def look_for_trajectory(data: dict, overrides: dict) -> Look:
+    """From a loaded .npz: the stored [render] table with `overrides` (width, fps, ...) applied."""
+    stored = json.loads(str(data["render"])) if "render" in data else {}
+    spec = RenderSpec.model_validate({**stored, **{k: v for k, v in overrides.items() if v is not None}})
+    x = data["x"].reshape(-1, 3)
+    ground = [float(h) for h in data.get("ground", [])]
+    return Look(spec, camera_for(spec, x, ground), data["color"], data["radius"], data["springs"], ground)
