@@ -86,8 +86,12 @@ def test_random_box_is_reproducible_from_the_seed(scene_file, tmp_path):
     assert np.all((first >= [-1, 0, -1]) & (first <= [1, 1, 1]))
 
 
-def test_demo_runs(tmp_path):
-    out = tmp_path / "demo.npz"
-    assert main(["demo", "bouncing_balls", "--out", str(out), "--quiet", "--set", "simulation.duration=0.2"]) == 0
-    x = np.load(out)["x"]
-    assert x.shape[1] == 200 and np.all(x[..., 1] >= 0)  # nobody fell through the floor at a frame
+def test_demo_renders_a_video(tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "demo.mp4"
+    args = ["demo", "bouncing_balls", "--out", str(out), "--quiet", "--renderer", "software",
+            "--set", "simulation.duration=0.2", "--set", "render.width=160", "--set", "render.height=90"]
+    assert main(args) == 0
+    # 200 steps, round(1 / (30 fps · 1 ms)) = 33 steps per frame: frames at 0, 33, ..., 198 and 200
+    assert iio.imread(out).shape == (8, 90, 160, 3)
