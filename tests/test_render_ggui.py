@@ -103,3 +103,18 @@ def test_transparent_particles_blend(gr):
     smoke = dict(positions=[[0, 0, 0]], colors=(0, 0, 0), radii=0.3, blend="alpha", alpha=0.5)
     c = int(render(gr, bg=(1, 1, 1), particles=[smoke])[H // 2, W // 2, 0])
     assert 100 < c < 160
+
+
+def test_ground_is_drawn_below_the_horizon(gr):
+    cam = Camera(position=(0.0, 1.0, 4.0), lookat=(0.0, 0.5, 0.0))
+    img = render(gr, cam=cam, bg=(0.0, 0.0, 1.0), ground=[dict(height=0.0, color=(0.8, 0.8, 0.8), tile=0.5)])
+    assert (img[0] == [0, 0, 255]).all()
+    bottom = img[-5:]
+    assert (bottom[..., 0] > 20).all() and len(np.unique(bottom[..., 0])) >= 2  # lit checker tiles
+
+
+def test_auto_prefers_ggui_only_on_hardware_vulkan(gr):
+    r, name = make_renderer("auto", 32, 24)
+    r.close()
+    info = probe_info()
+    assert name == ("software" if info["software_vulkan"] else "ggui")

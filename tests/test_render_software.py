@@ -235,3 +235,44 @@ def test_make_renderer_software_and_bench_rows():
     assert name == "software" and isinstance(r, SoftwareRenderer)
     rows = bench_render(sizes=(200,), width=64, height=48, renderers=("software",), repeats=2)
     assert len(rows) == 1 and rows[0]["status"] == "ok" and rows[0]["median_ms"] > 0 and rows[0]["frames"] == 2
+
+
+# --- visibility paths, buffer growth inside a frame, abandoned frames ----
+
+def mixed_scene(r, rng_seed=4):
+    rng = np.random.default_rng(rng_seed)
+    cam = Camera(position=(0.5, 1.2, 4.0), lookat=(0.0, 0.3, 0.0))
+    r.begin_frame(cam, background=(0.1, 0.1, 0.2))
+    r.ground(height=-0.5, tile=0.4)
+    r.particles(rng.uniform(-1, 1, (300, 3)), rng.uniform(0.2, 1, (300, 3)), rng.uniform(0.02, 0.1, 300))
+    r.mesh(TRI + [0, 0, -0.3], [[0, 1, 2]], color=(0.2, 0.4, 0.9))
+    r.lines(rng.uniform(-1, 1, (20, 3)), rng.uniform(-1, 1, (20, 3)), color=(1, 1, 0), width_px=2)
+    r.particles(rng.normal(0, 0.3, (100, 3)), (1.0, 0.5, 0.1), 0.1, blend="additive", alpha=0.3)
+    r.particles(rng.normal(0, 0.3, (100, 3)) + [0.6, 0.6, 0], (0.5, 0.5, 0.5), 0.15, blend="alpha", alpha=0.3)
+    return r.end_frame()
+
+
+def test_two_pass_visibility_matches_packed():
+    """The 32-bit path (archs without 64-bit atomics) draws the same picture as the packed one."""
+    packed = mixed_scene(SoftwareRenderer(W, H, visibility="packed"))
+    two = mixed_scene(SoftwareRenderer(W, H, visibility="two_pass"))
+    diff = np.abs(packed.astype(int) - two).max(axis=2)
+    assert (diff > 2).mean() < 0.002, (diff > 2).sum()
+
+
+def test_buffers_outgrown_mid_frame_keep_earlier_draws(sr):
+    rng = np.random.default_rng(5)
+    left = rng.uniform([-1.6, -0.6, -0.5], [-0.6, 0.6, 0.5], (800, 3))
+    right = rng.uniform([0.6, -0.6, -0.5], [1.6, 0.6, 0.5], (3000, 3))
+    img = render(sr, particles=[dict(positions=left, colors=(1, 0, 0), radii=0.02),
+                                dict(positions=right, colors=(0, 1, 0), radii=0.02)])
+    assert (img[:, : W // 3, 0] > 40).mean() > 0.1 and (img[:, -W // 3:, 1] > 40).mean() > 0.1
+    assert (img[:, : W // 3, 1] < 5).all()
+
+
+def test_abandoned_frame_leaves_nothing_behind(sr):
+    sr.begin_frame(CAM)
+    sr.particles([[0, 0, 0]], colors=(1, 1, 1), radii=0.5)
+    sr.particles([[0, 0, 0]], colors=(1, 1, 1), radii=0.5, blend="additive")
+    sr.begin_frame(CAM, background=BLACK)  # no end_frame for the first one
+    assert sr.end_frame().max() == 0

@@ -21,6 +21,7 @@ Differences from the software renderer (taichi 1.7.4 GGUI):
   renderer's key light, so colours are close but not identical.
 """
 
+import importlib
 import math
 
 import numpy as np
@@ -31,72 +32,91 @@ from .camera import Camera
 
 nd_any1 = ti.types.ndarray(ndim=1)
 nd_any2 = ti.types.ndarray(ndim=2)
+nd_vbo = ti.types.ndarray(dtype=ti.f32, ndim=2)
+nd_idx = ti.types.ndarray(dtype=ti.i32, ndim=1)
+
+# GGUI vertex layout (taichi 1.7.4): 12 f32 per vertex, position 0:3, normal 3:6
+# (particles: radius at 3), texture coordinates 6:8, RGBA 8:12.
+VBO_STRIDE = 12
 
 
 @ti.kernel
 def _fill_points(n: ti.i32, pos: nd_any2, col: nd_any2, cs: ti.i32, rad: nd_any1, rs: ti.i32,
-                 alpha: nd_any1, as_: ti.i32, rscale: ti.f32,
-                 fpos: ti.template(), fcol: ti.template(), frad: ti.template()):
+                 alpha: nd_any1, as_: ti.i32, rscale: ti.f32, vbo: nd_vbo):
     for i in range(n):
-        fpos[i] = ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32)
-        fcol[i] = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2], alpha[i * as_]], ti.f32)
-        frad[i] = ti.cast(rad[i * rs], ti.f32) * rscale
+        for k in ti.static(range(3)):
+            vbo[i, k] = ti.cast(pos[i, k], ti.f32)
+            vbo[i, 8 + k] = ti.cast(col[i * cs, k], ti.f32)
+        vbo[i, 3] = ti.cast(rad[i * rs], ti.f32) * rscale
+        vbo[i, 11] = ti.cast(alpha[i * as_], ti.f32)
 
 
 @ti.kernel
-def _fill_lines(n: ti.i32, a: nd_any2, b: nd_any2, col: nd_any2, cs: ti.i32,
-                fpos: ti.template(), fcol: ti.template()):
+def _fill_lines(n: ti.i32, a: nd_any2, b: nd_any2, col: nd_any2, cs: ti.i32, vbo: nd_vbo):
     for i in range(n):
-        c = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2]], ti.f32)
-        fpos[2 * i] = ti.Vector([a[i, 0], a[i, 1], a[i, 2]], ti.f32)
-        fpos[2 * i + 1] = ti.Vector([b[i, 0], b[i, 1], b[i, 2]], ti.f32)
-        fcol[2 * i] = c
-        fcol[2 * i + 1] = c
+        for k in ti.static(range(3)):
+            vbo[2 * i, k] = ti.cast(a[i, k], ti.f32)
+            vbo[2 * i + 1, k] = ti.cast(b[i, k], ti.f32)
+            vbo[2 * i, 8 + k] = ti.cast(col[i * cs, k], ti.f32)
+            vbo[2 * i + 1, 8 + k] = ti.cast(col[i * cs, k], ti.f32)
+        vbo[2 * i, 11] = 1.0
+        vbo[2 * i + 1, 11] = 1.0
+
+
+@ti.func
+def _vpos(vbo: ti.template(), i):
+    return ti.Vector([vbo[i, 0], vbo[i, 1], vbo[i, 2]])
 
 
 @ti.kernel
 def _fill_mesh(nv: ti.i32, nt: ti.i32, verts: nd_any2, col: nd_any2, cs: ti.i32, tris: nd_any2,
-               fpos: ti.template(), fnrm: ti.template(), fcol: ti.template(), fidx: ti.template()):
+               vbo: nd_vbo, idx: nd_idx):
     for i in range(nv):
-        fpos[i] = ti.Vector([verts[i, 0], verts[i, 1], verts[i, 2]], ti.f32)
-        fcol[i] = ti.Vector([col[i * cs, 0], col[i * cs, 1], col[i * cs, 2]], ti.f32)
-        fnrm[i] = ti.math.vec3(0.0)
+        for k in ti.static(range(3)):
+            vbo[i, k] = ti.cast(verts[i, k], ti.f32)
+            vbo[i, 3 + k] = 0.0
+            vbo[i, 8 + k] = ti.cast(col[i * cs, k], ti.f32)
+        vbo[i, 11] = 1.0
     for t in range(nt):
         for k in ti.static(range(3)):
-            fidx[3 * t + k] = ti.cast(tris[t, k], ti.i32)
-    for t in range(nt):  # area-weighted vertex normals (GGUI's own would read stale indices)
-        ia, ib, ic = fidx[3 * t], fidx[3 * t + 1], fidx[3 * t + 2]
-        fn = (fpos[ib] - fpos[ia]).cross(fpos[ic] - fpos[ia])
-        fnrm[ia] += fn
-        fnrm[ib] += fn
-        fnrm[ic] += fn
+            idx[3 * t + k] = ti.cast(tris[t, k], ti.i32)
+    for t in range(nt):  # area-weighted vertex normals
+        ia, ib, ic = idx[3 * t], idx[3 * t + 1], idx[3 * t + 2]
+        fn = (_vpos(vbo, ib) - _vpos(vbo, ia)).cross(_vpos(vbo, ic) - _vpos(vbo, ia))
+        for k in ti.static(range(3)):
+            vbo[ia, 3 + k] += fn[k]
+            vbo[ib, 3 + k] += fn[k]
+            vbo[ic, 3 + k] += fn[k]
     for i in range(nv):
-        fnrm[i] = fnrm[i].normalized(1e-20)
+        nrm = ti.Vector([vbo[i, 3], vbo[i, 4], vbo[i, 5]]).normalized(1e-20)
+        for k in ti.static(range(3)):
+            vbo[i, 3 + k] = nrm[k]
 
 
 class _Slot:
-    """Taichi fields for one draw call, reused across frames, grown by doubling.
+    """Vertex (and index) buffers of one draw call, reused across frames, grown by doubling.
 
-    GGUI reads the fields when the scene is rendered, so each draw call of a
-    frame needs its own slot.
+    They are our own zero-initialised numpy arrays handed to GGUI's C++ scene
+    by pointer: GGUI's Python wrappers (SceneV2) build a fresh, *uninitialised*
+    vertex buffer per call, and with garbage in the unused texture-coordinate
+    slots meshes were intermittently not drawn at all.  Each draw call of a
+    frame needs its own slot because GGUI reads the buffers when it renders.
     """
 
-    def __init__(self, **specs):
-        self.specs = specs  # name -> (n components or 0 for scalar, dtype, items per primitive)
+    def __init__(self, verts_per_item: int, with_indices: bool):
+        self.per = verts_per_item
+        self.with_indices = with_indices
         self.capacity = 0
-        self.f: dict = {}
+        self.vbo = self.idx = None
 
-    def ensure(self, n: int) -> dict:
+    def ensure(self, n: int) -> "_Slot":
         if n > self.capacity:
-            from taichi.ui import staging_buffer
-
-            for fld in self.f.values():  # GGUI caches a staging buffer per field
-                staging_buffer.vbo_field_cache.pop(fld, None)
             cap = max(1024, 1 << (n - 1).bit_length())
-            self.f = {k: (ti.Vector.field(c, dt, shape=cap * per) if c else ti.field(dt, shape=cap * per))
-                      for k, (c, dt, per) in self.specs.items()}
+            self.vbo = np.zeros((cap * self.per, VBO_STRIDE), np.float32)
+            if self.with_indices:
+                self.idx = np.zeros(3 * cap, np.int32)
             self.capacity = cap
-        return self.f
+        return self
 
 
 def _ground_mesh(g: Ground, camera: Camera):
@@ -116,6 +136,11 @@ def _ground_mesh(g: Ground, camera: Camera):
     shade = np.where((i + j) % 2 == 1, 0.7, 1.0) if g.checker else np.ones(len(i))
     cols = (np.repeat(shade, 4)[:, None] * np.asarray(g.color)[None, :]).astype(np.float32)
     return verts.astype(np.float32), tris, cols
+
+
+def _field_info(array):
+    """GGUI's description of a host numpy buffer (None: "no buffer")."""
+    return importlib.import_module("taichi.ui.utils").get_field_info(array)
 
 
 class GGUIRenderer(Renderer):
@@ -143,18 +168,13 @@ class GGUIRenderer(Renderer):
         self._ground_key = None
         self._ground_data = None
 
-    def _slot(self, kind: str) -> _Slot:
-        specs = {
-            "points": dict(pos=(3, ti.f32, 1), col=(4, ti.f32, 1), rad=(0, ti.f32, 1)),
-            "lines": dict(pos=(3, ti.f32, 2), col=(3, ti.f32, 2)),
-            "mesh": dict(pos=(3, ti.f32, 1), nrm=(3, ti.f32, 1), col=(3, ti.f32, 1), idx=(0, ti.i32, 3)),
-        }[kind]
+    def _slot(self, kind: str, n: int) -> _Slot:
         k = self._used.get(kind, 0)
         self._used[kind] = k + 1
         pool = self._slots[kind]
         if k == len(pool):
-            pool.append(_Slot(**specs))
-        return pool[k]
+            pool.append(_Slot(2 if kind == "lines" else 1, kind == "mesh"))
+        return pool[k].ensure(n)
 
     def _begin(self, camera: Camera, background: np.ndarray) -> None:
         self._used = {}
@@ -182,24 +202,24 @@ class GGUIRenderer(Renderer):
 
     def _points(self, pos, col, rad, alpha) -> None:
         n = len(pos)
-        f = self._slot("points").ensure(n)
+        sl = self._slot("points", n)
         _fill_points(n, pos, col, int(len(col) > 1), rad, int(len(rad) > 1), alpha, int(len(alpha) > 1),
-                     self.height / self.width, f["pos"], f["col"], f["rad"])
-        self._scene.particles(f["pos"], radius=float(rad.mean()), per_vertex_color=f["col"],
-                              per_vertex_radius=f["rad"], index_count=n)
+                     self.height / self.width, sl.vbo)
+        self._scene.scene.particles(_field_info(sl.vbo), True, True, (0.5, 0.5, 0.5), float(rad.mean()), n, 0)
 
     def _draw_lines(self, a, b, col, width_px) -> None:
         n = len(a)
-        f = self._slot("lines").ensure(n)
-        _fill_lines(n, a, b, col, int(len(col) > 1), f["pos"], f["col"])
-        self._scene.lines(f["pos"], width=float(width_px), per_vertex_color=f["col"], vertex_count=2 * n)
+        sl = self._slot("lines", n)
+        _fill_lines(n, a, b, col, int(len(col) > 1), sl.vbo)
+        self._scene.scene.lines(_field_info(sl.vbo), _field_info(None), True, (0.5, 0.5, 0.5), float(width_px),
+                                2 * n, 0, 2 * n, 0)
 
     def _draw_mesh(self, vertices, triangles, col) -> None:
         nv, nt = len(vertices), len(triangles)
-        f = self._slot("mesh").ensure(max(nv, nt))
-        _fill_mesh(nv, nt, vertices, col, int(len(col) > 1), triangles, f["pos"], f["nrm"], f["col"], f["idx"])
-        self._scene.mesh(f["pos"], indices=f["idx"], normals=f["nrm"], per_vertex_color=f["col"],
-                         two_sided=True, vertex_count=nv, index_count=3 * nt)
+        sl = self._slot("mesh", max(nv, nt))
+        _fill_mesh(nv, nt, vertices, col, int(len(col) > 1), triangles, sl.vbo, sl.idx)
+        self._scene.scene.mesh(_field_info(sl.vbo), True, _field_info(sl.idx), (0.5, 0.5, 0.5), True,
+                               3 * nt, 0, nv, 0, False)
 
     def _draw_ground(self, ground: Ground) -> None:
         cam = self.camera

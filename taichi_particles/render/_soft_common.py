@@ -1,0 +1,152 @@
+"""Shared pieces of the software renderer's kernels: camera maths and the visibility buffer.
+
+Opaque geometry resolves visibility per pixel in one of two ways (chosen per
+renderer, passed to kernels as the compile-time ``vmode``):
+
+- ``PACKED`` (CPU, CUDA, AMDGPU: archs with 64-bit atomics): one int64 per
+  pixel, ``atomic_min`` of ``(depth bits << 32) | (tag << 29) | index``.
+  Positive float32 depths order like their bit patterns, so one pass leaves the
+  nearest primitive, ties broken by index.
+- ``DEPTH`` then ``ID`` (every other arch, e.g. Vulkan, Metal): all opaque
+  primitives are rasterised twice, first a float ``atomic_min`` of the depth
+  into ``zbuf`` (f32), then a plain store of ``(tag << 29) | index`` into
+  ``vis`` (i32) where the primitive's depth equals the stored one within
+  ``ID_ULPS`` units in the last place (so different rounding in the two
+  kernels cannot punch holes).  Only primitives at equal depth race, and then
+  either may win.  Integer atomics are avoided on purpose: inside serial loops
+  they miscompiled on Vulkan (taichi 1.7.4, Mesa lavapipe 22.3: loops ran too
+  few iterations) while float atomics worked.
+
+Camera parameters travel as a (4, 4) f32 matrix (see ``Camera.kernel_params``):
+rows right, up, forward, eye; last column focal length [px], centre x, centre y
+[px], near [m].  A moving camera never recompiles anything.
+"""
+import taichi as ti
+
+PACKED, DEPTH, ID = 0, 1, 2
+EMPTY64 = (1 << 63) - 1  # key of a pixel without opaque geometry (PACKED)
+EMPTY32 = (1 << 31) - 1  # same for vis (DEPTH, ID); zbuf starts at +inf
+TAG_PARTICLE, TAG_TRIANGLE, TAG_LINE = 0, 1, 2
+INDEX_BITS = 29  # 2 tag bits + 29 index bits stay positive in an int32
+MAX_ITEMS = 1 << INDEX_BITS
+ID_ULPS = 8
+AMBIENT, DIFFUSE = 0.25, 0.75
+MIN_SPLAT_PX = 0.7072  # a disc this big always covers the pixel holding its centre
+
+vec3 = ti.math.vec3
+vec4 = ti.math.vec4
+cam_t = ti.types.matrix(4, 4, ti.f32)
+nd_vec3 = ti.types.ndarray(dtype=vec3, ndim=1)
+nd_vec4 = ti.types.ndarray(dtype=vec4, ndim=1)
+nd_f32 = ti.types.ndarray(dtype=ti.f32, ndim=1)
+nd_i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+nd_ivec3 = ti.types.ndarray(dtype=ti.math.ivec3, ndim=1)
+nd_any1 = ti.types.ndarray(ndim=1)
+nd_any2 = ti.types.ndarray(ndim=2)
+
+
+@ti.func
+def row(cam: ti.template(), r: ti.template()):
+    return ti.Vector([cam[r, 0], cam[r, 1], cam[r, 2]])
+
+
+@ti.func
+def to_view(cam, p):
+    """World point -> (x_view, y_view, depth), depth along the forward axis."""
+    v = p - row(cam, 3)
+    return ti.Vector([v.dot(row(cam, 0)), v.dot(row(cam, 1)), v.dot(row(cam, 2))])
+
+
+@ti.func
+def to_screen(cam, v):
+    """View coordinates -> (pixel x, pixel y (down), depth); needs depth > 0."""
+    f = cam[0, 3]
+    return ti.Vector([cam[1, 3] + v[0] / v[2] * f, cam[2, 3] - v[1] / v[2] * f, v[2]])
+
+
+@ti.func
+def pixel_ray(cam, x, y):
+    """Direction through pixel (x, y), scaled so its forward component is 1:
+    the point at view depth z on it is eye + z * ray."""
+    f = cam[0, 3]
+    return row(cam, 2) + (x + 0.5 - cam[1, 3]) / f * row(cam, 0) + (cam[2, 3] - (y + 0.5)) / f * row(cam, 1)
+
+
+@ti.func
+def pixel_span(lo, hi, n):
+    """Pixel indices [i0, i1] whose centres may lie in [lo, hi], clamped to [0, n - 1]."""
+    return ti.max(0, ti.cast(ti.floor(lo), ti.i32)), ti.min(n - 1, ti.cast(ti.floor(hi), ti.i32))
+
+
+@ti.func
+def bbox(sx, sy, r, w, h):
+    x0, x1 = pixel_span(sx - r, sx + r, w)
+    y0, y1 = pixel_span(sy - r, sy + r, h)
+    return x0, x1, y0, y1
+
+
+@ti.func
+def ground_depth(cam, ray, height):
+    """View depth where the pixel ray meets the plane y = height, or +inf."""
+    z = ti.math.inf
+    if ti.abs(ray[1]) > 1e-12:
+        t = (height - cam[3, 1]) / ray[1]
+        if t > cam[3, 3]:
+            z = t
+    return z
+
+
+@ti.func
+def depth_bits(z):
+    return ti.bit_cast(ti.cast(z, ti.f32), ti.i32)
+
+
+@ti.func
+def vis_write(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x, z, tag, index):
+    """Offer a primitive's pixel at view depth z to the visibility buffer."""
+    if ti.static(vmode == PACKED):
+        key = (ti.cast(depth_bits(z), ti.i64) << 32) | ti.cast((tag << INDEX_BITS) | index, ti.i64)
+        if key < vis[y, x]:  # plain read first: most covered pixels lose, skip the atomic
+            ti.atomic_min(vis[y, x], key)
+    elif ti.static(vmode == DEPTH):
+        zf = ti.cast(z, ti.f32)
+        if zf < zbuf[y, x]:
+            ti.atomic_min(zbuf[y, x], zf)
+    else:
+        if ti.abs(depth_bits(z) - depth_bits(zbuf[y, x])) <= ID_ULPS:
+            vis[y, x] = (tag << INDEX_BITS) | index
+
+
+@ti.func
+def vis_read(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x):
+    """-> (hit 0/1, depth, tag, index) of the nearest opaque primitive at pixel (y, x)."""
+    hit = 0
+    z = ti.math.inf
+    item = 0
+    if ti.static(vmode == PACKED):
+        key = vis[y, x]
+        if key != ti.i64(EMPTY64):
+            hit = 1
+            z = ti.bit_cast(ti.cast(key >> 32, ti.i32), ti.f32)
+            item = ti.cast(key & ti.i64(0xFFFFFFFF), ti.i32)
+    else:
+        item = vis[y, x]
+        if item != EMPTY32:
+            hit = 1
+            z = zbuf[y, x]
+    return hit, z, item >> INDEX_BITS, item & (MAX_ITEMS - 1)
+
+
+@ti.func
+def vis_reset(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x):
+    if ti.static(vmode == PACKED):
+        vis[y, x] = ti.i64(EMPTY64)
+    else:
+        vis[y, x] = EMPTY32
+        zbuf[y, x] = ti.math.inf
+
+
+@ti.kernel
+def clear_vis(vmode: ti.template(), vis: ti.template(), zbuf: ti.template()):
+    for y, x in vis:
+        vis_reset(vmode, vis, zbuf, y, x)

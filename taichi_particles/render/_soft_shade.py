@@ -1,0 +1,127 @@
+"""Shading kernels of the software renderer: transparent particles and the per-pixel
+compose pass that turns the visibility buffer into uint8 RGB."""
+import taichi as ti
+
+from ._soft_common import (AMBIENT, DIFFUSE, MIN_SPLAT_PX, TAG_PARTICLE, TAG_TRIANGLE, bbox, cam_t, ground_depth,
+                           nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_ray, row, to_screen, to_view, vec3,
+                           vec4, vis_read, vis_reset)
+
+
+@ti.kernel
+def clear_trans(acc: ti.template(), add: ti.template(), logt: ti.template()):
+    for y, x in acc:
+        acc[y, x] = vec4(0.0)
+        add[y, x] = vec3(0.0)
+        logt[y, x] = 0.0
+
+
+@ti.kernel
+def splat_transparent(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, n: ti.i32,
+                      ground_on: ti.i32, ground_h: ti.f32, tpos: nd_vec3, tcol: nd_vec4, trad: nd_f32,
+                      tmode: nd_i32, acc: ti.template(), add: ti.template(), logt: ti.template()):
+    """Soft discs (weight a (1 - d^2), d = distance from the centre / radius), depth-tested
+    against opaque geometry and the ground, without depth write.
+
+    mode 0 (additive): add += rgb a.  mode 1 (alpha): weighted-average
+    order-independent transparency (Bavoil & Myers 2008): acc += (rgb a, a) and
+    log T += log(1 - a); compose uses the mean layer colour with the exact total
+    transmittance T = prod(1 - a), so overlapping puffs do not occlude each
+    other in depth order.
+    """
+    w, h = vis.shape[1], vis.shape[0]
+    for i in range(n):
+        v = to_view(cam, tpos[i])
+        r = trad[i]
+        if v[2] > cam[3, 3] and r > 0.0:
+            s = to_screen(cam, v)
+            rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
+            c = tcol[i]
+            x0, x1, y0, y1 = bbox(s[0], s[1], rc, w, h)
+            inv = 1.0 / (rc * rc)
+            for y in range(y0, y1 + 1):
+                dy = y + 0.5 - s[1]
+                for x in range(x0, x1 + 1):
+                    dx = x + 0.5 - s[0]
+                    d2 = (dx * dx + dy * dy) * inv
+                    if d2 <= 1.0:
+                        _, zo, _, _ = vis_read(vmode, vis, zbuf, y, x)
+                        if ground_on:
+                            zo = ti.min(zo, ground_depth(cam, pixel_ray(cam, x, y), ground_h))
+                        if v[2] - r * ti.sqrt(1.0 - d2) < zo:
+                            a = c[3] * (1.0 - d2)
+                            if tmode[i] == 0:
+                                add[y, x] += c.xyz * a
+                            else:
+                                a = ti.min(a, 0.999)
+                                acc[y, x] += vec4(c.xyz * a, a)
+                                logt[y, x] += ti.log(1.0 - a)
+
+
+@ti.func
+def _lambert(c, n, l):
+    return c * (AMBIENT + DIFFUSE * ti.max(0.0, n.dot(l)))
+
+
+@ti.kernel
+def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, bg: vec3, light: vec3,
+            out: ti.types.ndarray(dtype=ti.u8, ndim=3), scr: nd_vec4, scol: nd_vec3, mv: nd_vec3, mn: nd_vec3,
+            mc: nd_vec3, mt: nd_ivec3, lcol: nd_vec3, ground_on: ti.template(), ground_h: ti.f32,
+            ground_c: vec3, ground_checker: ti.i32, ground_tile: ti.f32, trans_on: ti.template(),
+            acc: ti.template(), add: ti.template(), logt: ti.template()):
+    """Shade the visibility buffer, add the ground and the transparent layers and write
+    ``out`` (H, W, 3) uint8; leaves the visibility and transparency buffers cleared."""
+    right, up, fwd, eye = row(cam, 0), row(cam, 1), row(cam, 2), row(cam, 3)
+    lv = ti.Vector([light.dot(right), light.dot(up), -light.dot(fwd)])  # light in view coordinates
+    for y, x in vis:
+        hit, z, tag, idx = vis_read(vmode, vis, zbuf, y, x)
+        vis_reset(vmode, vis, zbuf, y, x)
+        ray = pixel_ray(cam, x, y)
+        c = bg
+        if hit:
+            if tag == TAG_PARTICLE:
+                s = scr[idx]
+                nx = (x + 0.5 - s[0]) / s[2]
+                ny = (s[1] - (y + 0.5)) / s[2]
+                nz = ti.sqrt(ti.max(0.0, 1.0 - nx * nx - ny * ny))
+                c = _lambert(scol[idx], ti.Vector([nx, ny, nz]), lv)
+            elif tag == TAG_TRIANGLE:
+                ia, ib, ic = mt[idx][0], mt[idx][1], mt[idx][2]
+                pa, pb, pc = mv[ia], mv[ib], mv[ic]
+                p = eye + z * ray
+                fn = (pb - pa).cross(pc - pa)
+                inv = 1.0 / ti.max(fn.dot(fn), 1e-30)
+                wa = (pc - pb).cross(p - pb).dot(fn) * inv
+                wb = (pa - pc).cross(p - pc).dot(fn) * inv
+                wc = 1.0 - wa - wb
+                nrm = (wa * mn[ia].normalized(1e-20) + wb * mn[ib].normalized(1e-20)
+                       + wc * mn[ic].normalized(1e-20)).normalized(1e-20)
+                if nrm.dot(ray) > 0.0:  # two-sided: light the side facing the camera
+                    nrm = -nrm
+                c = _lambert(wa * mc[ia] + wb * mc[ib] + wc * mc[ic], nrm, light)
+            else:
+                c = lcol[idx]
+        if ti.static(ground_on):
+            zg = ground_depth(cam, ray, ground_h)
+            if zg < z:
+                gc = ground_c
+                if ground_checker:
+                    g = eye + zg * ray
+                    odd = (ti.cast(ti.floor(g[0] / ground_tile), ti.i32)
+                           + ti.cast(ti.floor(g[2] / ground_tile), ti.i32)) & 1
+                    # fade the checker where one pixel covers about a tile (far away, grazing view)
+                    rn = ray.norm()
+                    footprint = zg * rn / cam[0, 3] / ti.max(ti.abs(ray[1]) / rn, 1e-6)
+                    contrast = ti.math.clamp(1.5 - footprint / ground_tile, 0.0, 1.0)
+                    gc = ground_c * (0.85 + (-0.15 if odd else 0.15) * contrast)
+                c = _lambert(gc, vec3(0.0, 1.0 if eye[1] >= ground_h else -1.0, 0.0), light)
+        if ti.static(trans_on):
+            t = ti.exp(logt[y, x])
+            a = acc[y, x]
+            if a[3] > 0.0:
+                c = c * t + a.xyz / a[3] * (1.0 - t)
+            c += add[y, x]
+            acc[y, x] = vec4(0.0)
+            add[y, x] = vec3(0.0)
+            logt[y, x] = 0.0
+        for k in ti.static(range(3)):
+            out[y, x, k] = ti.cast(ti.math.clamp(c[k], 0.0, 1.0) * 255.0 + 0.5, ti.u8)
