@@ -118,3 +118,19 @@ def test_auto_prefers_ggui_only_on_hardware_vulkan(gr):
     r.close()
     info = probe_info()
     assert name == ("software" if info["software_vulkan"] else "ggui")
+
+
+def test_probe_reports_failures_instead_of_crashing(monkeypatch):
+    from taichi_particles.render import probe
+
+    try:
+        monkeypatch.setenv("VK_ICD_FILENAMES", "/nonexistent/vulkan_icd.json")  # no Vulkan driver
+        info = probe_info(refresh=True)
+        assert not info["ok"] and "GGUI probe exited" in info["reason"]
+        assert make_renderer("auto", 32, 24)[1] == "software"
+        with pytest.raises(RuntimeError, match="GGUI renderer unavailable"):
+            make_renderer("ggui", 32, 24)
+        hung = probe_info(timeout=0.01, refresh=True)
+        assert not hung["ok"] and "hung" in hung["reason"]
+    finally:
+        probe._cache.clear()  # later callers probe the real set-up again

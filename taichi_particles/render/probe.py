@@ -66,7 +66,10 @@ def probe_info(arch: str | None = None, timeout: float = PROBE_TIMEOUT_S, refres
     if arch in _cache and not refresh:
         return _cache[arch]
     info = dict(ok=False, reason="", device=None, software_vulkan=False, arch=arch)
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # the child imports this package even when it is run from a source tree, not installed
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, PYTHONUNBUFFERED="1",
+               PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
     try:
         proc = subprocess.run([sys.executable, "-c", _PROBE_CODE, arch], capture_output=True, text=True,
                               timeout=timeout, env=env)
@@ -78,8 +81,8 @@ def probe_info(arch: str | None = None, timeout: float = PROBE_TIMEOUT_S, refres
         if res:
             info.update(json.loads(res.group(1)))
         else:
-            tail = [ln for ln in out.strip().splitlines() if not re.match(r"\[[TDI] \d", ln)][-3:]
-            info["reason"] = f"GGUI probe exited with code {proc.returncode}: " + " | ".join(tail)
+            tail = [ln for ln in out.strip().splitlines() if not re.match(r"\[[TDI] \d", ln)][-1:]
+            info["reason"] = f"GGUI probe exited with code {proc.returncode}: " + "".join(tail).strip()
     except subprocess.TimeoutExpired:
         info["reason"] = f"GGUI probe hung for more than {timeout:.0f} s"
     except OSError as e:
