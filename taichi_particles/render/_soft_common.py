@@ -79,10 +79,10 @@ def pixel_span(lo, hi, n):
 
 
 @ti.func
-def bbox(sx, sy, r, w, h):
-    x0, x1 = pixel_span(sx - r, sx + r, w)
-    y0, y1 = pixel_span(sy - r, sy + r, h)
-    return x0, x1, y0, y1
+def centre_span(c, half, n):
+    """Pixel indices [i0, i1] (clamped to [0, n - 1]) whose centres i + 0.5 lie in [c - half, c + half]."""
+    return (ti.max(0, ti.cast(ti.ceil(c - half - 0.5), ti.i32)),
+            ti.min(n - 1, ti.cast(ti.floor(c + half - 0.5), ti.i32)))
 
 
 @ti.func

@@ -5,7 +5,7 @@ dtype; a per-item attribute given once uses stride 0.
 """
 import taichi as ti
 
-from ._soft_common import (MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, bbox, cam_t, nd_any1, nd_any2,
+from ._soft_common import (MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
                            nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
                            vis_write)
 
@@ -52,16 +52,16 @@ def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
             s = to_screen(cam, v)
             rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
             scr[offset + i] = ti.Vector([s[0], s[1], rc, v[2]])
-            x0, x1, y0, y1 = bbox(s[0], s[1], rc, w, h)
             inv = 1.0 / (rc * rc)
-            for y in range(y0, y1 + 1):
+            y0, y1 = centre_span(s[1], rc, h)
+            for y in range(y0, y1 + 1):  # each row visits only the pixels inside the disc
                 dy = y + 0.5 - s[1]
+                x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
                 for x in range(x0, x1 + 1):
                     dx = x + 0.5 - s[0]
                     d2 = (dx * dx + dy * dy) * inv
-                    if d2 <= 1.0:
-                        z = ti.max(v[2] - r * ti.sqrt(1.0 - d2), near)
-                        vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, offset + i)
+                    z = ti.max(v[2] - r * ti.sqrt(ti.max(1.0 - d2, 0.0)), near)
+                    vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, offset + i)
 
 
 @ti.kernel

@@ -2,9 +2,9 @@
 compose pass that turns the visibility buffer into uint8 RGB."""
 import taichi as ti
 
-from ._soft_common import (AMBIENT, DIFFUSE, MIN_SPLAT_PX, TAG_PARTICLE, TAG_TRIANGLE, bbox, cam_t, ground_depth,
-                           nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_ray, row, to_screen, to_view, vec3,
-                           vec4, vis_read, vis_reset)
+from ._soft_common import (AMBIENT, DIFFUSE, MIN_SPLAT_PX, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span,
+                           ground_depth, nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_ray, row, to_screen,
+                           to_view, vec3, vec4, vis_read, vis_reset)
 
 
 @ti.kernel
@@ -36,25 +36,25 @@ def splat_transparent(vmode: ti.template(), vis: ti.template(), zbuf: ti.templat
             s = to_screen(cam, v)
             rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
             c = tcol[i]
-            x0, x1, y0, y1 = bbox(s[0], s[1], rc, w, h)
             inv = 1.0 / (rc * rc)
+            y0, y1 = centre_span(s[1], rc, h)
             for y in range(y0, y1 + 1):
                 dy = y + 0.5 - s[1]
+                x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
                 for x in range(x0, x1 + 1):
                     dx = x + 0.5 - s[0]
-                    d2 = (dx * dx + dy * dy) * inv
-                    if d2 <= 1.0:
-                        _, zo, _, _ = vis_read(vmode, vis, zbuf, y, x)
-                        if ground_on:
-                            zo = ti.min(zo, ground_depth(cam, pixel_ray(cam, x, y), ground_h))
-                        if v[2] - r * ti.sqrt(1.0 - d2) < zo:
-                            a = c[3] * (1.0 - d2)
-                            if tmode[i] == 0:
-                                add[y, x] += c.xyz * a
-                            else:
-                                a = ti.min(a, 0.999)
-                                acc[y, x] += vec4(c.xyz * a, a)
-                                logt[y, x] += ti.log(1.0 - a)
+                    d2 = ti.min((dx * dx + dy * dy) * inv, 1.0)
+                    _, zo, _, _ = vis_read(vmode, vis, zbuf, y, x)
+                    if ground_on:
+                        zo = ti.min(zo, ground_depth(cam, pixel_ray(cam, x, y), ground_h))
+                    if v[2] - r * ti.sqrt(1.0 - d2) < zo:
+                        a = c[3] * (1.0 - d2)
+                        if tmode[i] == 0:
+                            add[y, x] += c.xyz * a
+                        else:
+                            a = ti.min(a, 0.999)
+                            acc[y, x] += vec4(c.xyz * a, a)
+                            logt[y, x] += ti.log(1.0 - a)
 
 
 @ti.func
