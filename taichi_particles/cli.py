@@ -23,8 +23,10 @@ def bundled_scenes() -> list[str]:
 
 
 def cmd_run(args) -> int:
-    from .jobs import run_scene
+    from .jobs import run_scene, show_scene
 
+    if args.show:
+        return show_scene(args.scene, args.set, args.show_frames)
     return run_scene(args.scene, args.set, args.steps, args.dump, args.out, args.frames, args.renderer, args.quiet)
 
 
@@ -68,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--steps", type=int, help="number of steps (overrides the scene)")
     run.add_argument("--out", metavar="VIDEO", help="render to a .mp4 or .gif")
     run.add_argument("--frames", metavar="DIR", help="render PNG frames into DIR")
+    run.add_argument("--show", action="store_true", help="open an interactive window (needs a display)")
+    run.add_argument("--show-frames", type=int, help=argparse.SUPPRESS)  # close the window after N frames (tests)
     add_common(run)
     run.set_defaults(func=cmd_run)
 

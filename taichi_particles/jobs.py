@@ -31,6 +31,23 @@ def open_movie(look, outs, renderer_kind, quiet, where: str):
     return movie
 
 
+def show_scene(scene_path, overrides=(), max_frames=None) -> int:
+    """Open the scene in an interactive window (see window.py)."""
+    from .movie import look_for_simulation, steps_per_frame
+    from .scene import load_scene
+    from .simulation import Simulation
+    from .window import has_display, show
+
+    if not has_display():  # before any work
+        raise SceneError((), "--show needs a display (DISPLAY is not set); render headless with --out video.mp4",
+                         file=str(scene_path))
+    scene = load_scene(scene_path, overrides)
+    sim = Simulation(scene)
+    frames = show(sim, look_for_simulation(sim), steps_per_frame(scene.render, sim.dt), max_frames)
+    print(f"{scene_path}: showed {frames} frames, {sim.step_count} steps")
+    return 0
+
+
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
               quiet=False) -> int:
     """Simulate a scene file; write the trajectory, video and frames asked for."""

@@ -41,8 +41,9 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
     return auto_frame(points, aspect=spec.width / spec.height)
 
 
-def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray) -> np.ndarray:
-    """One picture, (H, W, 3) uint8, of particles at x (N, 3) where alive (N,)."""
+def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray, present: bool = False):
+    """One picture, (H, W, 3) uint8, of particles at x (N, 3) where alive (N,);
+    with `present`, shown in the renderer's window instead (returns None)."""
     renderer.begin_frame(look.camera, background=look.spec.background)
     if look.spec.ground:
         for height in look.ground:
@@ -54,7 +55,7 @@ def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray) -> np.nda
         renderer.particles(x, look.color, look.radius)
     elif alive.any():
         renderer.particles(x[alive], look.color[alive], look.radius[alive])
-    return renderer.end_frame()
+    return renderer.present() if present else renderer.end_frame()
 
 
 def ground_tile(camera: Camera) -> float:

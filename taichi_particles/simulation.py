@@ -116,19 +116,27 @@ class Simulation:
         return max(1, math.ceil(self.dt / (0.9 * limit))) if math.isfinite(limit) and limit > 0 else 1
 
     def set_param(self, path: str, value) -> None:
-        """Change a tunable parameter without recompiling, e.g. ("forces.1.kd", 0.3)."""
-        key, index, name = path.split(".")
-        objects = {"forces": self.forces, "colliders": self.colliders}[key]
-        objects[int(index)].set(name, value)
+        """Change a tunable parameter without recompiling: ("forces.1.kd", 0.3),
+        ("forces.0.g", [0, -1.6, 0]) or one component, ("forces.0.g.1", -1.6)."""
+        key, index, name, *component = path.split(".")
+        owner = {"forces": self.forces, "colliders": self.colliders}[key][int(index)]
+        if component:
+            vector = list(getattr(owner.params, name))
+            vector[int(component[0])] = value
+            value = vector
+        owner.set(name, value)
 
     def tunables(self) -> list[tuple[str, float]]:
-        """(path, value) for each scalar force/collider parameter, for sliders and sweeps."""
+        """(path, value) for every force/collider parameter (vector components as
+        "forces.0.g.1"), for sliders and sweeps."""
         rows = []
         for key, objects in (("forces", self.forces), ("colliders", self.colliders)):
             for k, obj in enumerate(objects):
                 for name, value in obj.params.model_dump().items():
-                    if isinstance(value, float):
-                        rows.append((f"{key}.{k}.{name}", value))
+                    if isinstance(value, (list, tuple)):
+                        rows += [(f"{key}.{k}.{name}.{c}", float(x)) for c, x in enumerate(value)]
+                    else:
+                        rows.append((f"{key}.{k}.{name}", float(value)))
         return rows
 
     # -- running ------------------------------------------------------------------

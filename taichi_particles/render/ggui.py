@@ -152,13 +152,14 @@ class GGUIRenderer(Renderer):
 
     name = "ggui"
 
-    def __init__(self, width: int, height: int):
+    def __init__(self, width: int, height: int, show_window: bool = False):
         super().__init__(width, height)
         from .. import runtime
 
         if not runtime.is_initialised():
             raise RuntimeError("call taichi_particles.init() (ti.init) before creating a renderer")
-        self._window = ti.ui.Window("taichi_particles", (self.width, self.height), show_window=False, vsync=False)
+        self._window = ti.ui.Window("taichi_particles", (self.width, self.height), show_window=show_window,
+                                    vsync=show_window)
         self._canvas = self._window.get_canvas()
         self._scene = self._window.get_scene()
         self._ti_camera = ti.ui.Camera()
@@ -230,11 +231,26 @@ class GGUIRenderer(Renderer):
         v, t, c = self._ground_data
         self._draw_mesh(v, t, c)
 
-    def _end(self) -> np.ndarray:
+    @property
+    def window(self):
+        """The ti.ui.Window (for a visible window: its GUI, events and cursor)."""
+        return self._window
+
+    def _flush(self) -> None:
         for pos, col, rad, alpha in self._deferred:
             self._points(pos, col, rad, alpha)
         self._deferred = []
         self._canvas.scene(self._scene)
+
+    def present(self) -> None:
+        """Finish the frame on screen (a window made with show_window=True) instead of reading it back."""
+        self._check_frame("present")
+        self._in_frame = False
+        self._flush()
+        self._window.show()
+
+    def _end(self) -> np.ndarray:
+        self._flush()
         return to_rgb8(self._window.get_image_buffer_as_numpy(), self.width, self.height)
 
     def close(self) -> None:
