@@ -93,10 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.set_defaults(func=cmd_render)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core"])
-    bench.add_argument("--particles", type=int, default=1_000_000)
-    bench.add_argument("--steps", type=int, default=50)
-    bench.add_argument("--repeats", type=int, default=7)
+    bench.add_argument("what", choices=["core", "render"])
+    bench.add_argument("--particles", type=int, default=1_000_000, help="core: particle count")
+    bench.add_argument("--steps", type=int, default=50, help="core: steps per timed run")
+    bench.add_argument("--repeats", type=int, default=7, help="timed runs (median reported)")
+    bench.add_argument("--sizes", default="10000,100000,1000000", help="render: particle counts")
+    bench.add_argument("--width", type=int, default=1280, help="render: image width")
+    bench.add_argument("--height", type=int, default=720, help="render: image height")
     bench.add_argument("--out", default="bench_results", help="folder for the result files")
     bench.set_defaults(func=cmd_bench)
     return parser

@@ -93,8 +93,10 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
         say(quiet and not status, f"wrote {movie.frames} {'good ' if status else ''}frames to {path}")
     if not status:
         st = sim.stats
-        render_s = movie.render_s if movie else 0.0
-        share = f", render {render_s:.2f} s ({100 * render_s / max(wall, 1e-9):.0f}% of the run)" if movie else ""
+        share = ""
+        if movie:
+            share = (f", render {movie.render_s:.2f} s ({100 * movie.render_s / max(wall, 1e-9):.0f}% of the run)"
+                     f", encode {movie.write_s:.2f} s")
         say(quiet, f"{scene_path}: {st.steps} steps of {sim.model.n} particles ({scene.simulation.integrator}, "
                    f"{scene.simulation.precision}): compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
     return status

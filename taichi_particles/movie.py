@@ -78,15 +78,20 @@ class Movie:
         self.writers = [FrameWriter(out, fps=look.spec.fps) for out in outs]
         self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height)
         self.render_s = 0.0
+        """seconds spent drawing frames"""
+        self.write_s = 0.0
+        """seconds spent encoding and writing them"""
         self.frames = 0
 
     def add(self, x: np.ndarray, alive: np.ndarray) -> None:
         t0 = time.perf_counter()
         image = draw_frame(self.renderer, self.look, x, alive)
+        t1 = time.perf_counter()
         for writer in self.writers:
             writer.write(image)
         self.frames += 1
-        self.render_s += time.perf_counter() - t0
+        self.render_s += t1 - t0
+        self.write_s += time.perf_counter() - t1
 
     def close(self) -> None:
         for writer in self.writers:

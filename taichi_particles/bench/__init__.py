@@ -30,7 +30,7 @@ def git_revision() -> str:
 
 
 def run_benchmark(what: str, args) -> int:
-    from . import core
+    from . import core, render
 
-    runners = {"core": core.main}
+    runners = {"core": core.main, "render": render.main}
     return runners[what](args)

@@ -1,0 +1,64 @@
+"""`taichi-particles bench render`: ms per frame per renderer and particle count,
+and the share of the demo's run time spent rendering."""
+import contextlib
+import io
+import tempfile
+import time
+from pathlib import Path
+
+from .. import runtime
+from . import git_revision, machine_line
+
+
+def demo_share() -> dict:
+    """Run the bundled demo to an MP4 with the software renderer; split its time."""
+    from ..cli import bundled_scene
+    from ..movie import look_for_simulation, steps_per_frame
+    from ..jobs import open_movie
+    from ..scene import load_scene
+    from ..simulation import Simulation
+
+    scene = load_scene(bundled_scene("bouncing_balls"))
+    sim = Simulation(scene)
+    spf = steps_per_frame(scene.render, sim.dt)
+    with tempfile.TemporaryDirectory() as tmp:
+        with contextlib.redirect_stdout(io.StringIO()):
+            movie = open_movie(look_for_simulation(sim), [str(Path(tmp) / "demo.mp4")], "software", True, "demo")
+        t0 = time.perf_counter()
+        with movie:
+            sim.run(every=spf, keep_every=0, on_frame=lambda step, frame: movie.add(frame["x"], frame["alive"]))
+        wall = time.perf_counter() - t0
+    return {"frames": movie.frames, "wall_s": wall, "render_s": movie.render_s, "write_s": movie.write_s,
+            "compile_s": sim.stats.compile_s,
+            "step_s": sim.stats.step_s, "particles": sim.model.n, "steps": sim.step_count}
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| renderer | particles | size | ms/frame (median) | first frame (JIT) ms |", "|---|---:|---|---:|---:|"]
+    for r in rows:
+        size = f"{r['width']}×{r['height']}"
+        if r["status"] != "ok":
+            lines.append(f"| {r['renderer']} | {r['n']:,} | {size} | skipped: {r['note']} | |")
+        else:
+            lines.append(f"| {r['renderer']} | {r['n']:,} | {size} | {r['median_ms']:.1f} | {r['first_ms']:.0f} |")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    from ..render.bench import bench_render
+
+    runtime.init("cpu")
+    sizes = tuple(int(s) for s in args.sizes.split(","))
+    rows = bench_render(sizes=sizes, width=args.width, height=args.height, repeats=args.repeats)
+    share = demo_share()
+    text = (f"Rendering, median of up to {args.repeats} warm frames (git {git_revision()}; {machine_line()}):\n\n"
+            f"{table(rows)}\n\nDemo `bouncing_balls` ({share['particles']} particles, {share['steps']} steps, "
+            f"{share['frames']} frames of 1280×720 to MP4, software renderer): {share['wall_s']:.2f} s in all; "
+            f"drawing {share['render_s']:.2f} s ({100 * share['render_s'] / share['wall_s']:.0f}%, first frame's JIT "
+            f"included), H.264 encoding {share['write_s']:.2f} s ({100 * share['write_s'] / share['wall_s']:.0f}%), "
+            f"stepping {share['step_s']:.2f} s, compiling the step kernel {share['compile_s']:.2f} s.\n")
+    print(text)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "render.md").write_text(text)
+    return 0
