@@ -72,10 +72,10 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
     ``out`` (H, W, 3) uint8; leaves the visibility and transparency buffers cleared."""
     right, up, fwd, eye = row(cam, 0), row(cam, 1), row(cam, 2), row(cam, 3)
     lv = ti.Vector([light.dot(right), light.dot(up), -light.dot(fwd)])  # light in view coordinates
+    inv_tile = 1.0 / ground_tile
     for y, x in vis:
         hit, z, tag, idx = vis_read(vmode, vis, zbuf, y, x)
         vis_reset(vmode, vis, zbuf, y, x)
-        ray = pixel_ray(cam, x, y)
         c = bg
         if hit:
             if tag == TAG_PARTICLE:
@@ -87,6 +87,7 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
             elif tag == TAG_TRIANGLE:
                 ia, ib, ic = mt[idx][0], mt[idx][1], mt[idx][2]
                 pa, pb, pc = mv[ia], mv[ib], mv[ic]
+                ray = pixel_ray(cam, x, y)
                 p = eye + z * ray
                 fn = (pb - pa).cross(pc - pa)
                 inv = 1.0 / ti.max(fn.dot(fn), 1e-30)
@@ -101,17 +102,18 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
             else:
                 c = lcol[idx]
         if ti.static(ground_on):
+            ray = pixel_ray(cam, x, y)
             zg = ground_depth(cam, ray, ground_h)
             if zg < z:
                 gc = ground_c
                 if ground_checker:
-                    g = eye + zg * ray
-                    odd = (ti.cast(ti.floor(g[0] / ground_tile), ti.i32)
-                           + ti.cast(ti.floor(g[2] / ground_tile), ti.i32)) & 1
-                    # fade the checker where one pixel covers about a tile (far away, grazing view)
-                    rn = ray.norm()
-                    footprint = zg * rn / cam[0, 3] / ti.max(ti.abs(ray[1]) / rn, 1e-6)
-                    contrast = ti.math.clamp(1.5 - footprint / ground_tile, 0.0, 1.0)
+                    gx = (eye[0] + zg * ray[0]) * inv_tile
+                    gz = (eye[2] + zg * ray[2]) * inv_tile
+                    odd = (ti.cast(ti.floor(gx), ti.i32) + ti.cast(ti.floor(gz), ti.i32)) & 1
+                    # fade the checker where one pixel covers about a tile (far away, grazing view):
+                    # footprint = distance / focal / sin(grazing angle), in tiles
+                    footprint = zg * ray.dot(ray) / (cam[0, 3] * ti.max(ti.abs(ray[1]), 1e-12)) * inv_tile
+                    contrast = ti.math.clamp(1.5 - footprint, 0.0, 1.0)
                     gc = ground_c * (0.85 + (-0.15 if odd else 0.15) * contrast)
                 c = _lambert(gc, vec3(0.0, 1.0 if eye[1] >= ground_h else -1.0, 0.0), light)
         if ti.static(trans_on):
