@@ -34,7 +34,6 @@ from .base import Ground, Renderer, light_world
 from .camera import Camera
 
 _BLEND_MODE = {"additive": 0, "alpha": 1}
-_ONE = np.ones(1, np.float32)
 
 
 class _Buffers:
