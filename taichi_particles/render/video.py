@@ -27,7 +27,9 @@ class FrameWriter:
     - ``*.mp4``: H.264, yuv420p, ``quality`` 0–10 (imageio-ffmpeg); odd widths
       or heights are padded by repeating the last column / row, because yuv420p
       needs even sizes;
-    - ``*.gif``: animated GIF, looping forever.
+    - ``*.gif``: animated GIF, looping forever (Pillow merges identical
+      consecutive frames into one longer frame, so a reader may count fewer
+      frames than ``frame_count``; the playing time is unchanged).
 
     All frames must have the size of the first.  Use as a context manager or call
     :meth:`close`.
