@@ -26,8 +26,8 @@ def open_movie(look, outs, renderer_kind, quiet, where: str):
         movie = Movie(look, outs, renderer_kind)
     except (ValueError, RuntimeError) as err:
         raise SceneError((), str(err), file=where) from None
-    note = " (auto)" if renderer_kind == "auto" else ""
-    say(quiet, f"renderer: {movie.renderer_name}{note}, {look.spec.width}x{look.spec.height} at {look.spec.fps:g} fps")
+    say(quiet, f"renderer: {movie.renderer_name}{auto_reason(renderer_kind)}, "
+               f"{look.spec.width}x{look.spec.height} at {look.spec.fps:g} fps")
     return movie
 
 
@@ -46,6 +46,20 @@ def show_scene(scene_path, overrides=(), max_frames=None) -> int:
     frames = show(sim, look_for_simulation(sim), steps_per_frame(scene.render, sim.dt), max_frames)
     print(f"{scene_path}: showed {frames} frames, {sim.step_count} steps")
     return 0
+
+
+def auto_reason(kind: str) -> str:
+    """Why `auto` chose what it chose, for the user."""
+    if kind != "auto":
+        return ""
+    from .render import probe_info
+
+    info = probe_info()
+    if not info["ok"]:
+        return f" (auto: GGUI unavailable: {info['reason']})"
+    if info["software_vulkan"]:
+        return f" (auto: Vulkan here is {info['device']}, a CPU emulation on which GGUI is ~20x slower)"
+    return f" (auto: Vulkan device {info['device']})"
 
 
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
