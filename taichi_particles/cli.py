@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
     bench.add_argument("what", choices=["core", "render"])
     bench.add_argument("--particles", type=int, default=1_000_000, help="core: particle count")
-    bench.add_argument("--steps", type=int, default=50, help="core: steps per timed run")
+    bench.add_argument("--steps", type=int, default=100, help="core: steps per timed run")
     bench.add_argument("--repeats", type=int, default=7, help="timed runs (median reported)")
     bench.add_argument("--sizes", default="10000,100000,1000000", help="render: particle counts")
     bench.add_argument("--width", type=int, default=1280, help="render: image width")

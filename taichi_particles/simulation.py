@@ -17,7 +17,6 @@ from .state import State
 from .system import WATCH_EVERY, ParticleSystem
 from .trajectory import Trajectory
 
-WATCH_READ_EVERY = 100  # steps between watchdog reads when nothing is being recorded
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
 
 
@@ -203,8 +202,9 @@ class Simulation:
 
         start = self.step_count
         take(start, self.snapshot())
-        # steps between watchdog reads: every frame, or every WATCH_READ_EVERY steps
-        chunk = every * self.system.history_frames if self.system.serial else every * max(1, WATCH_READ_EVERY // every)
+        # steps between watchdog reads: a history buffer's worth (serial), else
+        # every frame or every WATCH_EVERY steps, whichever is longer
+        chunk = every * self.system.history_frames if self.system.serial else every * max(1, WATCH_EVERY // every)
         try:
             while self.step_count < end:
                 for k, frame in self.step(min(chunk, end - self.step_count), every):

@@ -19,10 +19,11 @@ NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
 # Below this many particles a step costs less than a kernel launch (~70 µs on
 # the CPU), so many steps run serially inside one launch instead.
 SERIAL_BELOW = {"cpu": 4096}
-# The watchdog costs ~40% of a gravity-only step (the loop no longer
-# vectorises), so parallel runs check every WATCH_EVERY-th step, every step
-# before a recorded frame, and the last step of each advance() call.
-WATCH_EVERY = 25
+# A checked step costs about twice a gravity-only step (the check's bit
+# tests stop the loop from vectorising), so parallel runs check every
+# WATCH_EVERY-th step, every step before a recorded frame, and the last step
+# of each advance() call: about 1% on top of unchecked steps.
+WATCH_EVERY = 100
 HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
 
 

@@ -107,9 +107,10 @@ def measure(case: str, n: int, steps: int, repeats: int) -> dict:
                 kernel(DT)
         return run
 
-    runners = {"ours": lambda k: sim.system.advance(sim.step_count, k),
+    runners = {"ours": sim.step,
                "fields": hand(kernels["fields"]), "const": hand(kernels["const"])}
     first = {name: timed(run, 1) for name, run in runners.items()}  # includes JIT
+    sim.reset()  # back to step 0, so watchdog checks fall as in a real run: one per 100 steps
     samples = {name: [] for name in runners}
     for _ in range(repeats):
         for name, run in runners.items():
