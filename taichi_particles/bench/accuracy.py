@@ -25,6 +25,16 @@ from .problems import PROBLEMS, convergence_order, phase_errors, scale, solve
 
 PREFERRED = ["explicit_euler", "symplectic_euler", "midpoint", "verlet", "rk4", "implicit_euler"]
 FULL = dict(problems=list(PROBLEMS), ks=list(range(4, 13)), precisions=["f64", "f32"], repeats=5, energy_k=8)
+NOTES = {
+    "kepler": "Over 10 periods symplectic Euler's bounded O(h) error is outweighed by its secular O(h²) phase "
+              "error at these steps (slope ≈ 2; over one period it measures 0.98, see tests/test_accuracy.py); "
+              "midpoint and RK4 are not yet asymptotic at T/2^12 (over one period: 1.98 and 4.16); explicit "
+              "Euler never gets below 0.3·scale.",
+    "ball": "Event-limited: an impact is resolved to within one step, so every method's error is O(dt) with a "
+            "constant that depends on where each impact falls inside a step; the fitted slopes are not orders. "
+            "The second-order methods are exact in free flight (constant gravity) and agree to rounding.",
+}
+"""what the tables of a problem need said beside them"""
 QUICK = dict(problems=["oscillator", "kepler"], ks=list(range(5, 11)), precisions=["f64", "f32"], repeats=3, energy_k=6)
 
 
@@ -129,7 +139,7 @@ def plot(rows: list[dict], problem, path: Path, machine: str) -> None:
         ax.set_xlabel(f"error: {norm}")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
+    axes[1].legend(fontsize=7, ncol=2, title="float64 solid, float32 dashed", title_fontsize=7)
     fig.suptitle(f"Work–precision: {problem.title}; reference: closed form; dt = T·2^-k, T = {problem.period:.4g} s\n"
                  f"{machine}", fontsize=9)
     fig.savefig(path, dpi=110)
@@ -141,7 +151,9 @@ def markdown(summary: list[dict], energy: list[dict], rows: list[dict], config: 
              f"Machine: {machine}; git {git_revision()}; run took {seconds:.0f} s.\n",
              "Error norm: e = max over every step of the trajectory of ‖(x − x_exact, (v − v_exact)/ω)‖₂ [m], "
              "ω = 2π/T, against the closed form (bouncing ball: ‖x − x_exact‖₂, because v jumps at each impact). "
-             f"Steps dt = T·2^-k, k = {config['ks'][0]}…{config['ks'][-1]}; wall time: median of {config['repeats']} warm runs.\n",
+             f"Steps dt = T·2^-k, k = {config['ks'][0]}…{config['ks'][-1]}; wall time: median of {config['repeats']} warm runs "
+             "of Simulation.step (JIT excluded; the whole run is one serial kernel launch, so short runs are dominated by "
+             "the ~0.1 ms launch and watchdog read). Figures: work_precision_<problem>.png (float64 solid, float32 dashed).\n",
              "Order: least-squares slope of log e against log dt (float64) over the asymptotic range: candidate points "
              "have 1e4·ε·scale < e < 0.3·scale; the fit starts at the 3 finest and adds coarser points (≤ 5) while each new "
              "local slope is within 0.25 of the fit. float32 column: the smallest float32 error and the step where it is "
@@ -158,6 +170,8 @@ def markdown(summary: list[dict], energy: list[dict], rows: list[dict], config: 
                          f"| {_k_range(s.get('fit_dts', []), problem.period)} | {_fmt(s.get('order_final', math.nan), '.2f')} "
                          f"| {_fmt(at8[0] if at8 else math.nan)} | {_fmt(s.get('f32_best', math.nan))} | {where} "
                          f"| {_fmt(s.get('f64_there', math.nan))} |")
+        if name in NOTES:
+            lines.append(f"\n{NOTES[name]}")
     if energy:
         lines += ["\n## Energy error (float64, relative, max over the run)\n",
                   "| problem | integrator | dt | over 10 periods | over 100 periods | ratio |", "|---|---|---|---:|---:|---:|"]
