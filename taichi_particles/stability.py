@@ -5,11 +5,12 @@ one step of an integrator is y' = M(h) y with y = (x, v). `ONE_STEP` holds,
 per integrator name, a numpy transcription of the engine's update (including
 how it evaluates velocity-dependent forces); M(h) is built by applying it to
 the unit vectors. A step h is stable when both eigenvalues of M(h) lie in the
-closed unit disc (Jury's test |det M| ≤ 1, |tr M| ≤ 1 + det M, tolerance
-1e-12). `theory_limit(name, ζ)` is the largest h·ω below which every step
-is stable, scanned from h·ω = 0.01 upwards: 0.0 when the method is unstable
-already at 0.01 (explicit Euler and midpoint on an undamped spring: no usable
-step), math.inf when stable up to h·ω = 100 (implicit Euler).
+closed unit disc (Jury's test |det M| ≤ 1, |tr M| ≤ 1 + det M, to a
+tolerance of 1e-13·max(1, max|M_ij|²)). `theory_limit(name, ζ)` is the largest
+h·ω below which every step is stable, scanned from h·ω = 1e-3 upwards: 0.0
+when the method is unstable already at 1e-3 (explicit Euler and midpoint on an
+undamped spring: no usable step; limits below 1e-3/ω are not resolved),
+math.inf when stable up to h·ω = 100 (implicit Euler).
 
 Scenes. Linearising the springs about the initial configuration gives the
 stiffness K (3n × 3n): each spring of stiffness k, length L, rest length r
@@ -25,8 +26,8 @@ from functools import lru_cache
 
 import numpy as np
 
-TOL = 1e-12  # on the Jury conditions
-SCAN = np.arange(1, 10001) * 0.01  # h·ω (or h·c) grid: 0.01 … 100
+TOL = 1e-13  # on the Jury conditions, times max(1, max|M_ij|²) (the rounding of det M)
+SCAN = np.geomspace(1e-3, 100.0, 20001)  # h·ω (or h·c) grid
 POWER_ITERATIONS = 1000  # at most; fewer for very large scenes (POWER_WORK spring updates in all)
 POWER_WORK = 3e7
 POWER_TOL = 1e-5  # stop when the Rayleigh quotient changes less than this (relative) over 50 iterations
@@ -112,7 +113,8 @@ def spectral_radius(name: str, h, omega: float = 1.0, c: float = 0.0) -> np.ndar
 def _stable(M: np.ndarray) -> np.ndarray:
     det = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
     tr = M[:, 0, 0] + M[:, 1, 1]
-    return (np.abs(det) <= 1 + TOL) & (np.abs(tr) <= 1 + det + TOL)
+    tol = TOL * np.maximum(1.0, np.abs(M).max(axis=(1, 2)) ** 2)
+    return (np.abs(det) <= 1 + tol) & (np.abs(tr) <= 1 + det + tol)
 
 
 def _first_limit(name: str, omega: float, c: float) -> float:
