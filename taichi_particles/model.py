@@ -11,7 +11,7 @@ class Model:
     no per-particle mass. Pinned particles have inverse mass 0."""
 
     def __init__(self, masses: np.ndarray, pinned: np.ndarray, real, forces, springs, colliders, dt: float,
-                 has_lifespan: bool, position_limit: float):
+                 has_lifespan: bool, position_limit: float, arena):
         n = len(masses)
         self.n, self.real = n, real
         self.uniform_mass = bool(n == 0 or (np.all(masses == masses[0]) and not pinned.any()))
@@ -19,12 +19,10 @@ class Model:
         # A uniform mass is compiled in as a constant (mass is not a tunable).
         self.uniform_mass_value = float(masses[0]) if n else 1.0
         self.uniform_inv_mass_value = float(inv[0]) if n else 1.0
+        self.inverse_masses = inv
         if not self.uniform_mass:
-            dtype = np.float64 if real == ti.f64 else np.float32
-            self.mass_field = ti.field(real, n)
-            self.inv_mass_field = ti.field(real, n)
-            self.mass_field.from_numpy(masses.astype(dtype))
-            self.inv_mass_field.from_numpy(inv.astype(dtype))
+            self.mass_field = arena.scalar(real, n)
+            self.inv_mass_field = arena.scalar(real, n)
         self.masses, self.pinned = masses, pinned
         self.forces = forces
         """unary force objects, inlined in the per-particle loop"""
@@ -38,6 +36,13 @@ class Model:
         """integrator steps of length dt/substeps per step (runtime setting, no recompile)"""
         self.position_limit = position_limit
         """watchdog bound on |x| [m], compiled in"""
+
+    def upload(self) -> None:
+        """Write the per-particle masses (after the arena is finalised)."""
+        if not self.uniform_mass:
+            dtype = np.float64 if self.real == ti.f64 else np.float32
+            self.mass_field.from_numpy(self.masses.astype(dtype))
+            self.inv_mass_field.from_numpy(self.inverse_masses.astype(dtype))
 
     @ti.func
     def mass(self, i):

@@ -20,13 +20,17 @@ class Parametric:
 
     Params: type[ParamsModel]
 
-    def __init__(self, params: ParamsModel, real):
+    def __init__(self, params: ParamsModel, real, arena):
         self.params = params
         for name, value in params.model_dump().items():
             if isinstance(value, (list, tuple)):
-                setattr(self, name, ti.Vector.field(len(value), real, ()))
+                setattr(self, name, arena.vector(len(value), real))
             else:
-                setattr(self, name, ti.field(real, ()))
+                setattr(self, name, arena.scalar(real))
+
+    def upload(self) -> None:
+        """Write every parameter into its field (after the arena is finalised)."""
+        for name, value in self.params.model_dump().items():
             self.set(name, value)
 
     def set(self, name: str, value) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 
 from . import runtime
 from .errors import SimulationBlowUp
+from .fields import FieldArena, adopt, reap
 from .forces import build_springs
 from .integrators import INTEGRATORS
 from .model import Model
@@ -68,18 +69,28 @@ class Simulation:
         real = runtime.real_type(sim.precision)
         arrays = initial_arrays(scene)
         n = len(arrays["mass"])
-        self.state = State(n, real)
-        self.forces = [cls(params, real) for cls, params in scene.typed_params("forces")]
-        self.colliders = [cls(params, real) for cls, params in scene.typed_params("colliders")]
-        self.springs = build_springs(scene, arrays["x"], real)
+        reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
+        self.arena = FieldArena()
+        self.state = State(n, real, self.arena)
+        self.forces = [cls(params, real, self.arena) for cls, params in scene.typed_params("forces")]
+        self.colliders = [cls(params, real, self.arena) for cls, params in scene.typed_params("colliders")]
+        self.springs = build_springs(scene, arrays["x"], real, self.arena)
         self.model = Model(arrays["mass"], arrays["pinned"], real, self.forces, self.springs, self.colliders,
-                           sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit)
-        self.integrator = INTEGRATORS[sim.integrator](self.state)
-        self.system = ParticleSystem(self.model, self.state, self.integrator, sim.arch)
+                           sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit, self.arena)
+        self.integrator = INTEGRATORS[sim.integrator](self.state, self.arena)
+        self.system = ParticleSystem(self.model, self.state, self.integrator, self.arena, sim.arch)
+        self.arena.finalize()  # every field exists: allocate them as one SNode tree
+        adopt(self, self.arena)
+        for part in [*self.forces, *self.colliders, self.model] + ([self.springs] if self.springs else []):
+            part.upload()
         self.model.substeps = self.resolve_substeps(sim.substeps)
         self.arrays = arrays
         self.stats = RunStats()
         self.reset()
+
+    def close(self) -> None:
+        """Free this simulation's fields (its SNode tree); it is unusable afterwards."""
+        self.arena.destroy()
 
     # -- parameters ---------------------------------------------------------------
     @property

@@ -9,23 +9,23 @@ import taichi as ti
 class State:
     """Everything that changes during a run. n particles, float type `real`."""
 
-    def __init__(self, n: int, real):
+    def __init__(self, n: int, real, arena):
         self.n, self.real = n, real
-        self.x = ti.Vector.field(3, real, n)
+        self.x = arena.vector(3, real, n)
         """positions [m], (n, 3)"""
-        self.v = ti.Vector.field(3, real, n)
+        self.v = arena.vector(3, real, n)
         """velocities [m/s], (n, 3)"""
-        self.f = ti.Vector.field(3, real, n)
+        self.f = arena.vector(3, real, n)
         """force accumulator for n-ary forces [N], (n, 3)"""
-        self.age = ti.field(real, n)
+        self.age = arena.scalar(real, n)
         """age [s], (n,)"""
-        self.lifespan = ti.field(real, n)
+        self.lifespan = arena.scalar(real, n)
         """lifespan [s], (n,); infinite when the particle never dies"""
-        self.alive = ti.field(ti.i8, n)
+        self.alive = arena.scalar(ti.i8, n)
         """1 while alive, (n,)"""
-        self.color = ti.Vector.field(3, ti.f32, n)
+        self.color = arena.vector(3, ti.f32, n)
         """RGB in [0, 1], (n, 3)"""
-        self.radius = ti.field(ti.f32, n)
+        self.radius = arena.scalar(ti.f32, n)
         """[m], (n,)"""
 
     @property

@@ -29,22 +29,21 @@ HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial r
 
 @ti.data_oriented
 class ParticleSystem:
-    def __init__(self, model, state, integrator, arch: str = "cpu"):
+    def __init__(self, model, state, integrator, arena, arch: str = "cpu"):
         self.model, self.state, self.integrator = model, state, integrator
         self.has_springs = model.springs is not None
-        self.nonfinite_key = ti.field(ti.i64, ())
+        self.nonfinite_key = arena.scalar(ti.i64)
         """min over bad (step·n + particle) with a NaN/inf in x or v"""
-        self.bound_key = ti.field(ti.i64, ())
+        self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
-        self.reset_watchdog()
         self.serial = model.n < SERIAL_BELOW.get(arch, 64)
         if self.serial:
             n = max(model.n, 1)
             self.history_frames = max(1, min(1024, HISTORY_VALUES // n))
-            self.history_x = ti.Vector.field(3, state.real, (self.history_frames, n))
-            self.history_v = ti.Vector.field(3, state.real, (self.history_frames, n))
-            self.history_alive = ti.field(ti.i8, (self.history_frames, n))
-            self.history_count = ti.field(ti.i32, ())
+            self.history_x = arena.vector(3, state.real, (self.history_frames, n))
+            self.history_v = arena.vector(3, state.real, (self.history_frames, n))
+            self.history_alive = arena.scalar(ti.i8, (self.history_frames, n))
+            self.history_count = arena.scalar(ti.i32)
 
     def reset_watchdog(self):
         self.nonfinite_key[None] = NO_KEY

@@ -17,23 +17,27 @@ import taichi as ti
 class Springs:
     kind = "nary"
 
-    def __init__(self, pairs: np.ndarray, ks: np.ndarray, kd: np.ndarray, rest: np.ndarray, n: int, real):
+    def __init__(self, pairs: np.ndarray, ks: np.ndarray, kd: np.ndarray, rest: np.ndarray, n: int, real, arena):
         """pairs (S, 2) int; ks [N/m], kd [N·s/m], rest [m] each (S,); n particles."""
-        self.count = len(pairs)
+        self.count, self.n, self.real = len(pairs), n, real
         self.pairs = pairs
-        self.ks = ti.field(real, self.count)
-        self.kd = ti.field(real, self.count)
-        self.rest = ti.field(real, self.count)
-        dtype = np.float64 if real == ti.f64 else np.float32
-        self.ks.from_numpy(ks.astype(dtype))
-        self.kd.from_numpy(kd.astype(dtype))
-        self.rest.from_numpy(rest.astype(dtype))
+        self.initial = {"ks": ks, "kd": kd, "rest": rest}
+        self.ks = arena.scalar(real, self.count)
+        self.kd = arena.scalar(real, self.count)
+        self.rest = arena.scalar(real, self.count)
+        self.offsets = arena.scalar(ti.i32, n + 1)
+        self.other = arena.scalar(ti.i32, 2 * self.count)
+        self.spring = arena.scalar(ti.i32, 2 * self.count)
+
+    def upload(self) -> None:
+        """Write parameters and the adjacency list (after the arena is finalised)."""
+        dtype = np.float64 if self.real == ti.f64 else np.float32
+        for name, values in self.initial.items():
+            getattr(self, name).from_numpy(values.astype(dtype))
+        pairs = self.pairs
         ends = np.concatenate([pairs[:, 0], pairs[:, 1]])
         order = np.argsort(ends, kind="stable")
-        self.offsets = ti.field(ti.i32, n + 1)
-        self.other = ti.field(ti.i32, 2 * self.count)
-        self.spring = ti.field(ti.i32, 2 * self.count)
-        self.offsets.from_numpy(np.searchsorted(ends[order], np.arange(n + 1)).astype(np.int32))
+        self.offsets.from_numpy(np.searchsorted(ends[order], np.arange(self.n + 1)).astype(np.int32))
         self.other.from_numpy(np.concatenate([pairs[:, 1], pairs[:, 0]])[order].astype(np.int32))
         self.spring.from_numpy(np.tile(np.arange(self.count), 2)[order].astype(np.int32))
 
@@ -52,7 +56,7 @@ class Springs:
         return f
 
 
-def build_springs(scene, positions: np.ndarray, real) -> Springs | None:
+def build_springs(scene, positions: np.ndarray, real, arena) -> Springs | None:
     """Concatenate the scene's spring sets; rest length defaults to the initial distance."""
     if not scene.springs:
         return None
@@ -65,4 +69,4 @@ def build_springs(scene, positions: np.ndarray, real) -> Springs | None:
         kd.append(np.broadcast_to(np.asarray(spec.kd, dtype=np.float64), (m,)))
         initial = np.linalg.norm(positions[p[:, 0]] - positions[p[:, 1]], axis=1)
         rest.append(initial if spec.rest_length is None else np.broadcast_to(np.asarray(spec.rest_length, dtype=np.float64), (m,)))
-    return Springs(np.concatenate(pairs), np.concatenate(ks), np.concatenate(kd), np.concatenate(rest), len(positions), real)
+    return Springs(np.concatenate(pairs), np.concatenate(ks), np.concatenate(kd), np.concatenate(rest), len(positions), real, arena)

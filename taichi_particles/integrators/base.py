@@ -37,10 +37,10 @@ class Integrator:
     scratch: tuple[str, ...] = ()
     """names of extra per-particle 3-vector fields the method needs"""
 
-    def __init__(self, state):
+    def __init__(self, state, arena):
         self.x, self.v = state.x, state.v
         for name in self.scratch:
-            setattr(self, name, ti.Vector.field(3, state.real, state.n))
+            setattr(self, name, arena.vector(3, state.real, state.n))
 
     @ti.func
     def stage(self, k: ti.template(), i, dx, dv, dt):

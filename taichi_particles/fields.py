@@ -1,0 +1,73 @@
+"""One SNode tree per simulation, freed once the simulation is gone.
+
+Taichi's CPU/CUDA backends allow at most 512 SNode trees per process (past
+that the process crashes), and every batch of `ti.field` calls that a kernel
+launch follows becomes one. So each Simulation creates all of its fields
+through one `FieldArena` (a `ti.FieldsBuilder`) and finalises it once.
+
+Destroying a tree makes Taichi drop *every* compiled kernel, so trees of
+simulations that were garbage-collected are freed only at a safe moment: when
+a new simulation is built (`reap`), and only once many have piled up.
+"""
+import gc
+import weakref
+
+import taichi as ti
+
+REAP_ABOVE = 64  # live arenas before dead owners' trees are freed
+_owned: list = []  # (weakref to owner, arena)
+
+
+class FieldArena:
+    def __init__(self):
+        self.builder = ti.FieldsBuilder()
+        self.tree = None
+
+    def scalar(self, dtype, shape=()):
+        """A scalar field; shape () (read as f[None]), n or (rows, cols)."""
+        return self._place(ti.field(dtype), shape)
+
+    def vector(self, n: int, dtype, shape=()):
+        """A field of n-vectors; shape as for `scalar`."""
+        return self._place(ti.Vector.field(n, dtype), shape)
+
+    def _place(self, field, shape):
+        if self.tree is not None:
+            raise RuntimeError("FieldArena is finalised: create every field before the first use")
+        shape = (shape,) if isinstance(shape, int) else tuple(shape)
+        if not shape:
+            self.builder.place(field)
+        else:
+            axes = ti.i if len(shape) == 1 else ti.ij
+            self.builder.dense(axes, tuple(max(1, s) for s in shape)).place(field)
+        return field
+
+    def finalize(self) -> None:
+        """Allocate the fields; after this they can be read, written and used in kernels."""
+        if self.tree is None:
+            self.tree = self.builder.finalize()
+
+    def destroy(self) -> None:
+        if self.tree is not None:
+            self.tree.destroy()
+            self.tree = None
+
+
+def adopt(owner, arena: FieldArena) -> None:
+    """Free `arena` with `owner`: at a later `reap` once the owner is garbage."""
+    _owned.append((weakref.ref(owner), arena))
+
+
+def reap() -> None:
+    """Destroy the trees of collected owners, when more than REAP_ABOVE are held."""
+    global _owned
+    if len(_owned) <= REAP_ABOVE:
+        return
+    gc.collect()
+    alive = []
+    for ref, arena in _owned:
+        if ref() is None:
+            arena.destroy()
+        elif arena.tree is not None:
+            alive.append((ref, arena))
+    _owned = alive
