@@ -46,6 +46,12 @@ def cmd_render(args) -> int:
                              fps=args.fps, width=args.width, height=args.height)
 
 
+def cmd_check(args) -> int:
+    from .jobs import check_scene
+
+    return check_scene(args.scene, args.set)
+
+
 def cmd_bench(args) -> int:
     from .bench import run_benchmark
 
@@ -92,8 +98,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(render)
     render.set_defaults(func=cmd_render)
 
+    check = sub.add_parser("check", help="estimate ω_max and the largest stable dt for a scene's integrator")
+    check.add_argument("scene")
+    check.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    check.set_defaults(func=cmd_check)
+
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render"])
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability"])
+    bench.add_argument("--quick", action="store_true", help="accuracy, stability: a reduced sweep")
     bench.add_argument("--particles", type=int, default=1_000_000, help="core: particle count")
     bench.add_argument("--steps", type=int, default=100, help="core: steps per timed run")
     bench.add_argument("--repeats", type=int, default=7, help="timed runs (median reported)")

@@ -62,6 +62,33 @@ def auto_reason(kind: str) -> str:
     return f" (auto: Vulkan device {info['device']})"
 
 
+def check_scene(scene_path, overrides=()) -> int:
+    """Print the stable-step report for a scene (`taichi-particles check`)."""
+    from .scene import load_scene
+    from .simulation import Simulation
+    from .stability import check_report
+
+    sim = Simulation(load_scene(scene_path, overrides))
+    print(f"{scene_path}: {check_report(sim)}")
+    return 0
+
+
+def stability_warning(sim, where: str) -> str | None:
+    """A one-line warning when dt exceeds the stable step estimated for the scene, else None."""
+    from .stability import check
+
+    c = check(sim)
+    if c["verdict"] == "never_stable":
+        return (f"warning: {where}: {c['integrator']} amplifies the fastest spring mode at any dt "
+                f"(ω_max ≈ {c['mode']['omega']:.4g} rad/s); use symplectic_euler, verlet or rk4")
+    if c["verdict"] == "unstable":
+        need = math.ceil(c["dt"] / (0.9 * c["limit"]))
+        return (f"warning: {where}: step {c['h']:.4g} s exceeds the largest stable step ≈ {c['limit']:.4g} s for "
+                f"{c['integrator']} (ω_max ≈ {c['mode']['omega']:.4g} rad/s); try substeps = {need} or "
+                f"substeps = \"auto\" (taichi-particles check tells more)")
+    return None
+
+
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
               quiet=False) -> int:
     """Simulate a scene file; write the trajectory, video and frames asked for."""
@@ -72,6 +99,9 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
 
     scene = load_scene(scene_path, overrides)
     sim = Simulation(scene)
+    warning = stability_warning(sim, str(scene_path))
+    if warning:
+        print(warning, file=sys.stderr)
     steps = scene.simulation.step_count() if steps is None else steps
     dump = dump or scene.output.trajectory
     outs = [p for p in (out or scene.output.video, frames or scene.output.frames) if p]

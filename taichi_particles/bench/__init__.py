@@ -30,7 +30,7 @@ def git_revision() -> str:
 
 
 def run_benchmark(what: str, args) -> int:
-    from . import core, render
+    from . import accuracy, core, render, stability
 
-    runners = {"core": core.main, "render": render.main}
+    runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main}
     return runners[what](args)
