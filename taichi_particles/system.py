@@ -51,10 +51,9 @@ class ParticleSystem:
 
     # -- physics, per particle ------------------------------------------------
     @ti.func
-    def derivative(self, i):
-        """(dx, dv) = (v, f/m) at the current state of particle i."""
+    def derivative(self, i, x, v):
+        """(dx, dv) = (v, f/m) for particle i at position x, velocity v."""
         s, m = self.state, self.model
-        x, v = s.x[i], s.v[i]
         mass = m.mass(i)
         f = ti.Vector.zero(s.real, 3)
         if ti.static(self.has_springs):
@@ -66,28 +65,23 @@ class ParticleSystem:
         return v, f * m.inv_mass(i)
 
     @ti.func
-    def finish_step(self, i, step, dt, check: ti.template()):
-        """Collision response, aging and (when `check`) the watchdog after the last stage."""
+    def finish_step(self, i, x, v, dt):
+        """Collision response and aging after the last stage; returns the new (x, v)."""
         s, m = self.state, self.model
-        if ti.static(len(m.colliders) > 0):
-            x, v = s.x[i], s.v[i]
-            for collider in ti.static(m.colliders):
-                x, v = collider.respond(x, v)
-            s.x[i], s.v[i] = x, v
+        for collider in ti.static(m.colliders):
+            x, v = collider.respond(x, v)
         if ti.static(m.has_lifespan):
             s.age[i] += dt
             if s.age[i] >= s.lifespan[i]:
                 s.alive[i] = 0
-        if ti.static(check):
-            self.watch(i, step)
+        return x, v
 
     @ti.func
-    def watch(self, i, step):
+    def watch(self, i, x, step):
         # One integer compare per coordinate: for a float's bits with the sign
         # cleared, NaN and inf compare above every finite bound. (A bad
         # velocity shows up in x one step later.) Bit tests, not `x != x`,
         # because fast-math lets the compiler assume there are no NaNs.
-        x = self.state.x[i]
         itype = ti.i64 if ti.static(self.state.real == ti.f64) else ti.i32
         abs_mask = ti.static(0x7FFFFFFFFFFFFFFF if self.state.real == ti.f64 else 0x7FFFFFFF)
         exponent = ti.static(0x7FF0000000000000 if self.state.real == ti.f64 else 0x7F800000)
@@ -119,10 +113,17 @@ class ParticleSystem:
 
     @ti.func
     def particle_stage(self, k: ti.template(), i, step, dt, check: ti.template()):
-        dx, dv = self.derivative(i)
-        self.integrator.stage(k, i, dx, dv, dt)
+        # The particle's state stays in registers from load to store: one read
+        # and one write of x and v per stage.
+        s = self.state
+        x, v = s.x[i], s.v[i]
+        dx, dv = self.derivative(i, x, v)
+        x, v = self.integrator.stage(k, i, x, v, dx, dv, dt)
         if ti.static(k == self.integrator.stages - 1):
-            self.finish_step(i, step, dt, check)
+            x, v = self.finish_step(i, x, v, dt)
+            if ti.static(check):
+                self.watch(i, x, step)
+        s.x[i], s.v[i] = x, v
 
     @ti.kernel
     def step_parallel(self, step: ti.i64, dt: ti.f64, check: ti.template()):

@@ -1,7 +1,8 @@
 """Core-engine throughput: particle-steps per second beside hand-written kernels.
 
-Both sides run in the same process on the same arrays' sizes; the ratio
-(ours / hand-written step time) is the figure of merit: features a scene
+Both sides run in the same process, alternating run by run, each run from
+the same initial state; the ratio (ours / hand-written step time, median of
+the ratios of neighbouring runs) is the figure of merit: features a scene
 does not use must cost nothing. Compile time is reported apart.
 """
 import statistics
@@ -86,7 +87,14 @@ def hand_written(case: str, n: int, tunable: bool):
                     xi -= d * nrm
             x[i], v[i] = xi, vi
 
-    return gravity if case == "gravity" else gravity_drag_plane
+    kernel = gravity if case == "gravity" else gravity_drag_plane
+    start = x.to_numpy(), v.to_numpy()
+
+    def reset():
+        x.from_numpy(start[0])
+        v.from_numpy(start[1])
+
+    return kernel, reset
 
 
 def timed(step, steps: int) -> float:
@@ -100,6 +108,7 @@ def measure(case: str, n: int, steps: int, repeats: int) -> dict:
     """Ours and both hand-written kernels, alternating run by run so machine noise hits all."""
     sim = Simulation(scene_for(case, n))
     kernels = {"fields": hand_written(case, n, True), "const": hand_written(case, n, False)}
+    resets = {"ours": sim.reset, "fields": kernels["fields"][1], "const": kernels["const"][1]}
 
     def hand(kernel):
         def run(k):
@@ -108,16 +117,23 @@ def measure(case: str, n: int, steps: int, repeats: int) -> dict:
         return run
 
     runners = {"ours": sim.step,
-               "fields": hand(kernels["fields"]), "const": hand(kernels["const"])}
+               "fields": hand(kernels["fields"][0]), "const": hand(kernels["const"][0])}
     first = {name: timed(run, 1) for name, run in runners.items()}  # includes JIT
-    sim.reset()  # back to step 0, so watchdog checks fall as in a real run: one per 100 steps
     samples = {name: [] for name in runners}
     for _ in range(repeats):
         for name, run in runners.items():
+            # Every timed run starts from the same initial state: the plane's
+            # branches cost more once particles have landed, so all sides must
+            # time the same stretch of the trajectory. (Resetting ours also puts
+            # it at step 0, so watchdog checks fall as in a real run.)
+            resets[name]()
             samples[name].append(timed(run, steps) / steps)
     ms = {name: statistics.median(s) * 1e3 for name, s in samples.items()}
+    # The machine's speed drifts between repeats (shared memory bandwidth), so
+    # the ratio is the median of ratios of runs made next to each other.
+    ratio = {name: statistics.median(o / h for o, h in zip(samples["ours"], samples[name])) for name in ("fields", "const")}
     return {"case": case, "particles": n, "ours_ms": ms["ours"], "fields_ms": ms["fields"], "const_ms": ms["const"],
-            "ratio_fields": ms["ours"] / ms["fields"], "ratio_const": ms["ours"] / ms["const"],
+            "ratio_fields": ratio["fields"], "ratio_const": ratio["const"],
             "ours_Mps": n / ms["ours"] / 1e3, "ours_compile_s": first["ours"], "hand_compile_s": first["fields"]}
 
 

@@ -1,4 +1,3 @@
-
 import taichi as ti
 
 from .base import Integrator, register_integrator
@@ -11,6 +10,5 @@ class ExplicitEuler(Integrator):
     order, stages = 1, 1
 
     @ti.func
-    def stage(self, k: ti.template(), i, dx, dv, dt):
-        self.x[i] += dt * dx
-        self.v[i] += dt * dv
+    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
+        return x + dt * dx, v + dt * dv

@@ -1,4 +1,3 @@
-
 import taichi as ti
 
 from .base import Integrator, register_integrator
@@ -12,11 +11,10 @@ class Midpoint(Integrator):
     scratch = ("x0", "v0")
 
     @ti.func
-    def stage(self, k: ti.template(), i, dx, dv, dt):
+    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
         if ti.static(k == 0):
-            self.x0[i], self.v0[i] = self.x[i], self.v[i]
-            self.x[i] += 0.5 * dt * dx
-            self.v[i] += 0.5 * dt * dv
+            self.x0[i], self.v0[i] = x, v
+            x, v = x + 0.5 * dt * dx, v + 0.5 * dt * dv
         else:
-            self.x[i] = self.x0[i] + dt * dx
-            self.v[i] = self.v0[i] + dt * dv
+            x, v = self.x0[i] + dt * dx, self.v0[i] + dt * dv
+        return x, v

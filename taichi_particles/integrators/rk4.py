@@ -1,4 +1,3 @@
-
 import taichi as ti
 
 from .base import Integrator, register_integrator
@@ -13,19 +12,17 @@ class RK4(Integrator):
     scratch = ("x0", "v0", "kx", "kv")  # start of step; running sum of weighted k's
 
     @ti.func
-    def stage(self, k: ti.template(), i, dx, dv, dt):
+    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
         if ti.static(k == 0):
-            self.x0[i], self.v0[i] = self.x[i], self.v[i]
+            self.x0[i], self.v0[i] = x, v
             self.kx[i], self.kv[i] = dx, dv
         elif ti.static(k < 3):
             self.kx[i] += 2 * dx
             self.kv[i] += 2 * dv
         if ti.static(k < 2):  # next evaluation at y + h/2 k
-            self.x[i] = self.x0[i] + 0.5 * dt * dx
-            self.v[i] = self.v0[i] + 0.5 * dt * dv
+            x, v = self.x0[i] + 0.5 * dt * dx, self.v0[i] + 0.5 * dt * dv
         elif ti.static(k == 2):  # next evaluation at y + h k3
-            self.x[i] = self.x0[i] + dt * dx
-            self.v[i] = self.v0[i] + dt * dv
+            x, v = self.x0[i] + dt * dx, self.v0[i] + dt * dv
         else:
-            self.x[i] = self.x0[i] + dt / 6 * (self.kx[i] + dx)
-            self.v[i] = self.v0[i] + dt / 6 * (self.kv[i] + dv)
+            x, v = self.x0[i] + dt / 6 * (self.kx[i] + dx), self.v0[i] + dt / 6 * (self.kv[i] + dv)
+        return x, v

@@ -1,4 +1,3 @@
-
 import taichi as ti
 
 from .base import Integrator, register_integrator
@@ -12,6 +11,6 @@ class SymplecticEuler(Integrator):
     order, stages = 1, 1
 
     @ti.func
-    def stage(self, k: ti.template(), i, dx, dv, dt):
-        self.v[i] += dt * dv
-        self.x[i] += dt * self.v[i]
+    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
+        v_new = v + dt * dv
+        return x + dt * v_new, v_new

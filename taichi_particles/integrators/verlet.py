@@ -1,4 +1,3 @@
-
 import taichi as ti
 
 from .base import Integrator, register_integrator
@@ -14,10 +13,10 @@ class VelocityVerlet(Integrator):
     scratch = ("v0", "a0")
 
     @ti.func
-    def stage(self, k: ti.template(), i, dx, dv, dt):
+    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
         if ti.static(k == 0):
-            self.v0[i], self.a0[i] = self.v[i], dv
-            self.x[i] += dt * dx + 0.5 * dt * dt * dv
-            self.v[i] += dt * dv
+            self.v0[i], self.a0[i] = v, dv
+            x, v = x + dt * dx + 0.5 * dt * dt * dv, v + dt * dv
         else:
-            self.v[i] = self.v0[i] + 0.5 * dt * (self.a0[i] + dv)
+            v = self.v0[i] + 0.5 * dt * (self.a0[i] + dv)
+        return x, v
