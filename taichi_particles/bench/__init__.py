@@ -29,6 +29,15 @@ def git_revision() -> str:
         return "unknown"
 
 
+def write_result(out_dir, name: str, text: str) -> Path:
+    """Print a benchmark's Markdown and write it to out_dir/name."""
+    print(text)
+    path = Path(out_dir) / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
 def run_benchmark(what: str, args) -> int:
     from . import accuracy, core, render, stability
 

@@ -7,7 +7,6 @@ does not use must cost nothing. Compile time is reported apart.
 """
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 import taichi as ti
@@ -15,7 +14,7 @@ import taichi as ti
 from .. import runtime
 from ..scene import Scene
 from ..simulation import Simulation
-from . import git_revision, machine_line
+from . import git_revision, machine_line, write_result
 
 G, KD, DT = -9.81, 0.1, 1e-3
 EPS, KR, KF = 1e-3, 0.5, 0.2
@@ -153,8 +152,5 @@ def main(args) -> int:
     rows = [measure(case, args.particles, args.steps, args.repeats) for case in ("gravity", "gravity+drag+plane")]
     text = (f"Core throughput, float32, symplectic Euler, median of {args.repeats} runs of {args.steps} steps "
             f"(git {git_revision()}; {machine_line()}):\n\n{table(rows)}\n")
-    print(text)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "core.md").write_text(text)
+    write_result(args.out, "core.md", text)
     return 0

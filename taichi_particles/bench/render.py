@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from .. import runtime
-from . import git_revision, machine_line
+from . import git_revision, machine_line, write_result
 
 
 def demo_share() -> dict:
@@ -57,8 +57,5 @@ def main(args) -> int:
             f"drawing {share['render_s']:.2f} s ({100 * share['render_s'] / share['wall_s']:.0f}%, first frame's JIT "
             f"included), H.264 encoding {share['write_s']:.2f} s ({100 * share['write_s'] / share['wall_s']:.0f}%), "
             f"stepping {share['step_s']:.2f} s, compiling the step kernel {share['compile_s']:.2f} s.\n")
-    print(text)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "render.md").write_text(text)
+    write_result(args.out, "render.md", text)
     return 0

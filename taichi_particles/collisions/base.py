@@ -2,15 +2,7 @@
 `contact_force(x, v, f, m) -> f` (resting contact, called in every force
 evaluation) and `respond(x, v) -> (x, v)` (after each step)."""
 
-COLLIDERS: dict[str, type] = {}
+from ..registry import registry
 
-
-def register_collider(name: str):
-    """Class decorator: make a collider usable as `type = "<name>"`."""
-
-    def register(cls):
-        cls.type_name = name
-        COLLIDERS[name] = cls
-        return cls
-
-    return register
+COLLIDERS, register_collider = registry("type_name")
+"""Collider types usable in `[[colliders]]` entries; `@register_collider("name")` adds one."""

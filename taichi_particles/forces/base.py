@@ -12,20 +12,10 @@ Kinds, which decide where the system evaluates them:
 import taichi as ti
 
 from ..params import Parametric, ParamsModel
+from ..registry import registry
 
-FORCES: dict[str, type] = {}
-"""Force types usable in `[[forces]]` entries, by name."""
-
-
-def register_force(name: str):
-    """Class decorator: make a force usable as `type = "<name>"`."""
-
-    def register(cls):
-        cls.type_name = name
-        FORCES[name] = cls
-        return cls
-
-    return register
+FORCES, register_force = registry("type_name")
+"""Force types usable in `[[forces]]` entries, by name; `@register_force("name")` adds one."""
 
 
 class UnaryForce(Parametric):

@@ -14,18 +14,10 @@ float64 scenes stay exact whatever Taichi's default float is.
 
 import taichi as ti
 
-INTEGRATORS: dict[str, type] = {}
+from ..registry import registry
 
-
-def register_integrator(name: str):
-    """Class decorator: make an integrator usable as `integrator = "<name>"`."""
-
-    def register(cls):
-        cls.name = name
-        INTEGRATORS[name] = cls
-        return cls
-
-    return register
+INTEGRATORS, register_integrator = registry("name")
+"""Integrators usable as `integrator = "<name>"`; `@register_integrator("name")` adds one."""
 
 
 @ti.data_oriented
