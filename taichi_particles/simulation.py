@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -49,10 +49,11 @@ def initial_arrays(scene: Scene) -> dict[str, np.ndarray]:
 
 @dataclass
 class RunStats:
+    """Steps taken, and seconds spent compiling (the first step) and stepping."""
+
     steps: int = 0
     compile_s: float = 0.0
     step_s: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 class Simulation:
