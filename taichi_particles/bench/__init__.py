@@ -19,7 +19,8 @@ def machine_line() -> str:
 
     import taichi as ti
 
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, taichi {ti.__version__}, {date.today()}"
+    version = ".".join(map(str, ti.__version__))
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, taichi {version}, {date.today()}"
 
 
 def git_revision() -> str:
