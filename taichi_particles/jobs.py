@@ -58,7 +58,7 @@ def auto_reason(kind: str) -> str:
     if not info["ok"]:
         return f" (auto: GGUI unavailable: {info['reason']})"
     if info["software_vulkan"]:
-        return f" (auto: Vulkan here is {info['device']}, a CPU emulation on which GGUI is ~20x slower)"
+        return f" (auto: Vulkan here is {info['device']}, a CPU emulation on which GGUI is ~10x slower)"
     return f" (auto: Vulkan device {info['device']})"
 
 

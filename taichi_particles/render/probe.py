@@ -103,7 +103,7 @@ def make_renderer(kind: str = "auto", width: int = 1280, height: int = 720) -> t
 
     kind: "software", "ggui" (RuntimeError when the probe fails) or "auto":
     GGUI when the probe passes on a hardware Vulkan device, else the software
-    renderer — on a CPU Vulkan (llvmpipe) GGUI is ~20x slower than the
+    renderer — on a CPU Vulkan (llvmpipe) GGUI is 8-17x slower than the
     software renderer and lacks additive blending.
     """
     if kind not in ("auto", "ggui", "software"):
