@@ -75,14 +75,14 @@ def check_scene(scene_path, overrides=()) -> int:
 
 def stability_warning(sim, where: str) -> str | None:
     """A one-line warning when dt exceeds the stable step estimated for the scene, else None."""
-    from .stability import check
+    from .stability import check, substeps_for
 
     c = check(sim)
     if c["verdict"] == "never_stable":
         return (f"warning: {where}: {c['integrator']} amplifies the fastest spring mode at any dt "
                 f"(ω_max ≈ {c['mode']['omega']:.4g} rad/s); use symplectic_euler, verlet or rk4")
     if c["verdict"] == "unstable":
-        need = math.ceil(c["dt"] / (0.9 * c["limit"]))
+        need = substeps_for(c["dt"], c["limit"])
         return (f"warning: {where}: step {c['h']:.4g} s exceeds the largest stable step ≈ {c['limit']:.4g} s for "
                 f"{c['integrator']} (ω_max ≈ {c['mode']['omega']:.4g} rad/s); try substeps = {need} or "
                 f"substeps = \"auto\" (taichi-particles check tells more)")
@@ -118,17 +118,17 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
         progress.update(step - start, movie.frames if movie else 0)
 
     t0 = time.perf_counter()
-    status = 0
+    status, blow_up = 0, None
     try:
         traj = sim.run(steps=steps, every=every, on_frame=on_frame, keep_every=keep)
     except SimulationBlowUp as err:
-        traj, status = err.trajectory, BLOW_UP
-        progress.close()
-        print(f"{scene_path}: {err}", file=sys.stderr)
+        traj, status, blow_up = err.trajectory, BLOW_UP, err
     finally:
         progress.close()
         if movie is not None:
             movie.close()
+    if blow_up is not None:
+        print(f"{scene_path}: {blow_up}", file=sys.stderr)
     wall = time.perf_counter() - t0
     if dump:
         traj.save(dump)

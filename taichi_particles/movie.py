@@ -106,13 +106,13 @@ class Movie:
 
 
 def look_for_simulation(sim) -> Look:
-    from .trajectory import floor_heights
+    """From a Simulation: what a trajectory of it would store for rendering (Trajectory.start)."""
+    from .trajectory import Trajectory
 
-    ground = floor_heights(sim.scene)
+    meta = Trajectory.start(sim)
+    ground = [float(h) for h in meta.ground]
     spec = sim.scene.render
-    return Look(spec, camera_for(spec, sim.arrays["x"], ground), sim.arrays["color"].astype(np.float32),
-                sim.arrays["radius"].astype(np.float32),
-                sim.springs.pairs if sim.springs is not None else np.zeros((0, 2), np.int64), ground)
+    return Look(spec, camera_for(spec, sim.arrays["x"], ground), meta.color, meta.radius, meta.springs, ground)
 
 
 def look_for_trajectory(data: dict, overrides: dict) -> Look:

@@ -121,10 +121,9 @@ class Simulation:
         """An integer substep count; "auto" asks the stable-step estimate."""
         if substeps != "auto":
             return int(substeps)
-        from .stability import stable_dt_for
+        from .stability import stable_dt_for, substeps_for
 
-        limit = stable_dt_for(self)
-        return max(1, math.ceil(self.dt / (0.9 * limit))) if math.isfinite(limit) and limit > 0 else 1
+        return substeps_for(self.dt, stable_dt_for(self))
 
     def set_param(self, path: str, value) -> None:
         """Change a tunable parameter without recompiling: ("forces.1.kd", 0.3),

@@ -314,6 +314,17 @@ def _limits(name: str, mode: dict) -> dict:
     return out
 
 
+AUTO_MARGIN = 0.9  # substeps = "auto" aims at this fraction of the largest stable step
+
+
+def substeps_for(dt: float, limit: float) -> int:
+    """Substeps that bring dt/substeps under AUTO_MARGIN × limit [s]; 1 when there is no
+    finite positive limit (unbounded, or unstable at every step so substeps cannot help)."""
+    if not (math.isfinite(limit) and limit > 0):
+        return 1
+    return max(1, math.ceil(dt / (AUTO_MARGIN * limit)))
+
+
 def stable_dt_for(sim) -> float:
     """Largest stable integrator step h = dt/substeps [s] for the Simulation's integrator: the
     linear-theory limit h·ω (at the fastest mode's damping ratio) over the power estimate of
@@ -385,6 +396,6 @@ def check_report(sim) -> str:
     if verdict == "ok":
         note = "" if c["h"] <= c["limit_safe"] else " (above the Gershgorin-safe step: little margin)"
         return text + f"Verdict: OK{note}."
-    need = math.ceil(c["dt"] / (0.9 * c["limit"]))
+    need = substeps_for(c["dt"], c["limit"])
     return text + (f"Verdict: UNSTABLE: expect a blow-up; use dt ≤ {c['limit'] * c['substeps']:.3g} s, "
                    f"substeps ≥ {need}, or substeps = \"auto\".")

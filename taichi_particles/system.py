@@ -4,7 +4,7 @@ One step, for each integrator stage k (Witkin & Baraff's loop):
 
     compute_forces   n-ary forces (springs) gathered into state.f     [only if any]
     derivative       dx = v, dv = (f + Σ unary forces + contact) / m
-    integrate        integrator.stage(k, i, dx, dv, dt)
+    integrate        x, v = integrator.stage(k, i, x, v, dx, dv, dt)
     collide, age, watchdog                                          [last stage]
 
 Everything a scene does not use is removed at compile time with
@@ -33,7 +33,7 @@ class ParticleSystem:
         self.model, self.state, self.integrator = model, state, integrator
         self.has_springs = model.springs is not None
         self.nonfinite_key = arena.scalar(ti.i64)
-        """min over bad (step·n + particle) with a NaN/inf in x or v"""
+        """min over (step·n + particle) with a NaN/inf in x (a bad v reaches x a step later)"""
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
         self.serial = model.n < SERIAL_BELOW.get(arch, 64)
@@ -166,7 +166,8 @@ class ParticleSystem:
                 self.steps_serial(first_step, chunk, every, h, substeps)
                 recorded = self.history_count[None]
                 if recorded:
-                    xs, vs, alive = (h.to_numpy()[:recorded] for h in (self.history_x, self.history_v, self.history_alive))
+                    buffers = (self.history_x, self.history_v, self.history_alive)
+                    xs, vs, alive = (b.to_numpy()[:recorded] for b in buffers)
                     last = (first_step + chunk) // every * every
                     for j in range(recorded):
                         frames.append((last - (recorded - 1 - j) * every,

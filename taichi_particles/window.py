@@ -111,8 +111,9 @@ def show(sim, look, steps_per_frame: int, max_frames: int | None = None) -> int:
             gui.text(f"t = {sim.time:.3f} s, step {sim.step_count}" + ("  [paused]" if paused else ""))
             if status:
                 gui.text(status[:120])
+            current = dict(sim.tunables())
             for path, (lo, hi) in ranges.items():
-                value = dict(sim.tunables())[path]
+                value = current[path]
                 new = gui.slider_float(labels[path], value, lo, hi)
                 if new != value:
                     sim.set_param(path, new)
