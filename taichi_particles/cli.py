@@ -4,11 +4,15 @@ Exit status: 0 success, 2 bad input (one line naming file, key and problem),
 3 the numerical watchdog stopped the run (the good frames are still written).
 """
 import argparse
+import math
 import sys
+import warnings
 from importlib import resources
 from pathlib import Path
 
-from .errors import SceneError
+from .errors import SceneError, SceneWarning
+from .scene.schema import MAX_STEPS
+from .types import I32_MAX
 
 BAD_INPUT = 2
 
@@ -58,6 +62,51 @@ def cmd_bench(args) -> int:
     return run_benchmark(args.what, args)
 
 
+def whole_number(lo: int, hi: int):
+    """An argparse type: an integer in [lo, hi]; anything else is a one-line error (exit status 2)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"must be at least {lo}, got {value}")
+        if value > hi:
+            raise argparse.ArgumentTypeError(f"must be at most {hi}, got {value}")
+        return value
+    return parse
+
+
+def positive_number(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def particle_counts(text: str) -> str:
+    """An argparse type: comma-separated particle counts, e.g. "10000,100000" (kept as text)."""
+    count = whole_number(1, I32_MAX)
+    for part in text.split(","):
+        count(part)
+    return text
+
+
+def one_line_warnings(scene, fallback):
+    """A warnings.showwarning that prints a SceneWarning as `warning: FILE: KEY: message`."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, SceneWarning):
+            return fallback(message, category, filename, lineno, file, line)
+        if message.file is None and scene is not None:
+            message.file = str(scene)
+        print(f"warning: {message}", file=sys.stderr)
+    return show
+
+
 def add_common(parser) -> None:
     parser.add_argument("--renderer", choices=["auto", "ggui", "software"],
                         help="auto (default): GGUI on a hardware Vulkan, else the software renderer")
@@ -73,11 +122,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                      help="override a scene key, e.g. simulation.dt=5e-4 or forces.1.kd=0.3")
     run.add_argument("--dump", metavar="TRAJ.npz", help="write the trajectory here")
-    run.add_argument("--steps", type=int, help="number of steps (overrides the scene)")
+    run.add_argument("--steps", type=whole_number(0, MAX_STEPS), help="number of steps (overrides the scene)")
     run.add_argument("--out", metavar="VIDEO", help="render to a .mp4 or .gif")
     run.add_argument("--frames", metavar="DIR", help="render PNG frames into DIR")
     run.add_argument("--show", action="store_true", help="open an interactive window (needs a display)")
-    run.add_argument("--show-frames", type=int, help=argparse.SUPPRESS)  # close the window after N frames (tests)
+    # close the window after N frames (tests)
+    run.add_argument("--show-frames", type=whole_number(0, I32_MAX), help=argparse.SUPPRESS)
     add_common(run)
     run.set_defaults(func=cmd_run)
 
@@ -92,9 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("trajectory", metavar="TRAJ.npz")
     render.add_argument("--out", metavar="VIDEO", help="a .mp4 or .gif")
     render.add_argument("--frames", metavar="DIR", help="PNG frames into DIR")
-    render.add_argument("--fps", type=float)
-    render.add_argument("--width", type=int)
-    render.add_argument("--height", type=int)
+    render.add_argument("--fps", type=positive_number)
+    render.add_argument("--width", type=whole_number(16, 8192))
+    render.add_argument("--height", type=whole_number(16, 8192))
     add_common(render)
     render.set_defaults(func=cmd_render)
 
@@ -106,24 +156,26 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
     bench.add_argument("what", choices=["core", "render", "accuracy", "stability"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability: a reduced sweep")
-    bench.add_argument("--particles", type=int, default=1_000_000, help="core: particle count")
-    bench.add_argument("--steps", type=int, default=100, help="core: steps per timed run")
-    bench.add_argument("--repeats", type=int, default=7, help="timed runs (median reported)")
-    bench.add_argument("--sizes", default="10000,100000,1000000", help="render: particle counts")
-    bench.add_argument("--width", type=int, default=1280, help="render: image width")
-    bench.add_argument("--height", type=int, default=720, help="render: image height")
+    bench.add_argument("--particles", type=whole_number(1, I32_MAX), default=1_000_000, help="core: particle count")
+    bench.add_argument("--steps", type=whole_number(1, MAX_STEPS), default=100, help="core: steps per timed run")
+    bench.add_argument("--repeats", type=whole_number(1, I32_MAX), default=7, help="timed runs (median reported)")
+    bench.add_argument("--sizes", type=particle_counts, default="10000,100000,1000000", help="render: particle counts")
+    bench.add_argument("--width", type=whole_number(16, 8192), default=1280, help="render: image width")
+    bench.add_argument("--height", type=whole_number(16, 8192), default=720, help="render: image height")
     bench.add_argument("--out", default="bench_results", help="folder for the result files")
     bench.set_defaults(func=cmd_bench)
     return parser
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except SceneError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return BAD_INPUT
+    args = build_parser().parse_args(argv)  # bad arguments: argparse prints usage and exits with status 2
+    with warnings.catch_warnings():
+        warnings.showwarning = one_line_warnings(getattr(args, "scene", None), warnings.showwarning)
+        try:
+            return args.func(args)
+        except SceneError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ import typing
 from pydantic import BaseModel, ValidationError
 
 
-class SceneError(Exception):
-    """Bad scene input. `path` is the key path, e.g. ("forces", 1, "kd")."""
+class _AtKeyPath:
+    """A message about the scene key at `path`, e.g. ("forces", 1, "kd"), in `file` if known."""
 
     def __init__(self, path: tuple | list = (), message: str = "", file: str | None = None):
         super().__init__(message)
@@ -25,6 +25,18 @@ class SceneError(Exception):
         return ": ".join(parts + [self.message])
 
 
+class SceneError(_AtKeyPath, Exception):
+    """Bad scene input. `path` is the key path, e.g. ("forces", 1, "kd")."""
+
+
+class SceneWarning(_AtKeyPath, UserWarning):
+    """Valid but suspicious scene input (e.g. the same spring twice); the run goes on."""
+
+
+class ParameterError(SceneError, ValueError):
+    """A bad `Simulation.set_param` / `set_dt` call: `path` is the parameter path."""
+
+
 class SimulationBlowUp(Exception):
     """The watchdog found a non-finite or out-of-bounds particle."""
 
@@ -36,6 +48,8 @@ class SimulationBlowUp(Exception):
 def _inner(annotation):
     """The model class a field annotation leads to for a key path, if any."""
     origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _inner(typing.get_args(annotation)[0])
     if origin in (typing.Union, types.UnionType):
         for arg in typing.get_args(annotation):
             found = _inner(arg)

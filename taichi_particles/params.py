@@ -1,13 +1,28 @@
 """Tunable parameters live in 0-d Taichi fields, so changing them never recompiles."""
 
 import taichi as ti
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from .types import check_number
 
 
 class ParamsModel(BaseModel):
-    """Base of a force's or collider's parameter model (unknown keys are errors)."""
+    """Base of a force's or collider's parameter model (unknown keys are errors).
+
+    Declare numbers as `types.Real`, `types.Vec3`, ...; a plain `float` or `int`
+    field refuses strings and booleans too, so a hand-written model is as strict.
+    """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_text_or_bool_numbers(cls, data):
+        if isinstance(data, dict):
+            for name, field in cls.model_fields.items():
+                if field.annotation in (float, int) and name in data:
+                    check_number(data[name], name)
+        return data
 
 
 @ti.data_oriented

@@ -16,7 +16,7 @@ import taichi as ti
 from pydantic import Field, field_validator
 
 from ..params import Parametric, ParamsModel
-from ..scene.schema import Vec3
+from ..types import Real, Vec3
 from .base import register_collider
 
 
@@ -27,11 +27,11 @@ class Plane(Parametric):
         """a point on the plane [m]"""
         normal: Vec3 = (0.0, 1.0, 0.0)
         """normal pointing to the free side (normalised on load)"""
-        restitution: float = Field(default=0.5, ge=0.0, le=1.0)
+        restitution: Real = Field(default=0.5, ge=0.0, le=1.0)
         """k_r: share of normal speed kept after a bounce"""
-        friction: float = Field(default=0.0, ge=0.0)
+        friction: Real = Field(default=0.0, ge=0.0)
         """k_f [s/m]: v_T decays as exp(−k_f g t) on a flat floor"""
-        epsilon: float = Field(default=1e-3, gt=0.0)
+        epsilon: Real = Field(default=1e-3, gt=0.0)
         """ε: contact threshold for distance [m] and normal speed [m/s]"""
 
         @field_validator("normal")

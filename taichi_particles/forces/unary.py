@@ -1,8 +1,9 @@
 """Unary forces: each particle feels them from its own state alone."""
 
 import taichi as ti
+from pydantic import Field
 
-from ..scene.schema import Vec3
+from ..types import Real, Vec3
 from .base import ParamsModel, UnaryForce, register_force
 
 
@@ -24,8 +25,8 @@ class Drag(UnaryForce):
     """Viscous drag f = −k_d v."""
 
     class Params(ParamsModel):
-        kd: float = 0.1
-        """drag coefficient [N·s/m]"""
+        kd: Real = Field(default=0.1, ge=0)
+        """drag coefficient [N·s/m], ≥ 0 (a negative one would pump energy in)"""
 
     @ti.func
     def force(self, i, x, v, m):
@@ -37,8 +38,8 @@ class Wind(UnaryForce):
     """Constant wind f = k v_wind (course notes' form; pair with drag for a terminal velocity)."""
 
     class Params(ParamsModel):
-        k: float = 0.1
-        """coupling [N·s/m]"""
+        k: Real = Field(default=0.1, ge=0)
+        """coupling [N·s/m], ≥ 0 (reverse the wind with velocity, not k)"""
         velocity: Vec3 = (1.0, 0.0, 0.0)
         """wind velocity [m/s]"""
 

@@ -18,21 +18,29 @@ def read_raw(path: str | Path) -> dict:
     """The file's contents as a dict; malformed files raise SceneError with the line."""
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise SceneError((), "no such file", file=str(path)) from None
     except OSError as err:
         raise SceneError((), f"cannot read file ({err.strerror})", file=str(path)) from None
-    if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise SceneError((), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}", file=str(path)) from None
-    else:
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise SceneError((), f"malformed TOML: {err}", file=str(path)) from None
+    try:
+        text = raw.decode("utf-8-sig")  # a leading byte-order mark is fine
+    except UnicodeDecodeError as err:
+        line = raw.count(b"\n", 0, err.start) + 1
+        raise SceneError((), f"not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}, line {line}); "
+                             "save the file as UTF-8", file=str(path)) from None
+    json_file = path.suffix.lower() == ".json"
+    try:
+        data = json.loads(text) if json_file else tomllib.loads(text)
+    except json.JSONDecodeError as err:
+        raise SceneError((), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}", file=str(path)) from None
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError((), f"malformed TOML: {err}", file=str(path)) from None
+    except RecursionError:
+        raise SceneError((), "nested too deeply (arrays or tables within each other hundreds of levels deep)",
+                         file=str(path)) from None
+    except ValueError as err:  # e.g. an integer of more than 4300 digits
+        raise SceneError((), f"unreadable value: {str(err).split(':')[0]}", file=str(path)) from None
     if not isinstance(data, dict):
         raise SceneError((), "the top level must be a table of sections", file=str(path))
     return data
@@ -44,6 +52,9 @@ def parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except (RecursionError, ValueError) as err:
+        why = "nested too deeply" if isinstance(err, RecursionError) else str(err).split(":")[0]
+        raise SceneError((), f"--set value {text[:20]!r}...: {why}") from None
 
 
 def apply_override(data: dict, assignment: str) -> None:
@@ -51,7 +62,13 @@ def apply_override(data: dict, assignment: str) -> None:
     if "=" not in assignment:
         raise SceneError((), f"--set {assignment!r}: expected PATH=VALUE, e.g. simulation.dt=5e-4")
     key_path, text = assignment.split("=", 1)
-    keys = [int(k) if k.lstrip("-").isdigit() else k for k in key_path.strip().split(".")]
+    key_path = key_path.strip()
+    if not key_path:
+        raise SceneError((), f"--set {assignment!r}: empty key path (expected PATH=VALUE, e.g. simulation.dt=5e-4)")
+    names = key_path.split(".")
+    if "" in names:
+        raise SceneError((), f"--set {assignment!r}: empty key in the path {key_path!r} (a stray '.')")
+    keys = [int(k) if k.lstrip("-").isdigit() and len(k) < 19 else k for k in names]  # "forces.1.kd"
     node = data
     for depth, key in enumerate(keys):
         last = depth == len(keys) - 1

@@ -8,19 +8,23 @@ parameter model that the registered type declares.
 """
 from __future__ import annotations
 
-from ..errors import SceneError, from_validation_error
-from typing import Annotated, Literal
+import warnings
+from typing import Literal
 
-from pydantic import BaseModel, ValidationError, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..errors import SceneError, SceneWarning, from_validation_error
+from ..types import (FLOAT_MAX, FLOAT_TINY, I32_MAX, Color, Int, OneOrListNonNegative, OneOrListReal,
+                     OneOrListVec3, Real, Vec3, norm)
 
-def _three_components(value):
-    if isinstance(value, (list, tuple)) and len(value) != 3:
-        raise ValueError(f"must be a 3-vector [x, y, z], got {len(value)} components")
-    return value
+__all__ = ["Scene", "Vec3", "validated"]  # Vec3 lives in ..types; re-exported for old imports
 
-
-Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_three_components)]
+MAX_SUBSTEPS = 1_000_000
+"""substeps per step; more is a typo (and 2**31 overflows the kernels' 32-bit counter)"""
+MAX_STEPS = 2**40
+"""steps per run (≈ 1.1e12; the step counter is a 64-bit integer)"""
+MAX_SEED = 2**63 - 1
 
 
 class Strict(BaseModel):
@@ -30,15 +34,15 @@ class Strict(BaseModel):
 
 
 class SimulationSpec(Strict):
-    dt: float = Field(gt=0, description="time step [s]")
-    steps: int | None = Field(default=None, ge=0, description="number of steps")
-    duration: float | None = Field(default=None, ge=0, description="simulated time [s]; steps = round(duration/dt)")
+    dt: Real = Field(gt=0, description="time step [s]")
+    steps: Int | None = Field(default=None, ge=0, description="number of steps, at most 2**40")
+    duration: Real | None = Field(default=None, ge=0, description="simulated time [s]; steps = round(duration/dt)")
     integrator: str = "symplectic_euler"
-    substeps: int | Literal["auto"] = Field(default=1, description='integrator steps per dt; "auto" picks enough for stability')
+    substeps: Int | Literal["auto"] = Field(default=1, description='integrator steps per dt; "auto" picks enough for stability')
     precision: Literal["f32", "f64"] = "f32"
-    seed: int = 0
+    seed: Int = Field(default=0, ge=0, le=MAX_SEED, description="random seed for box-drawn positions")
     arch: Literal["cpu", "gpu", "cuda", "vulkan"] = "cpu"
-    position_limit: float = Field(default=1e5, gt=0, description="watchdog bound on |x| [m]")
+    position_limit: Real = Field(default=1e5, gt=0, description="watchdog bound on each |x_c| [m]")
 
     @field_validator("integrator")
     @classmethod
@@ -49,17 +53,46 @@ class SimulationSpec(Strict):
             raise ValueError(f"unknown integrator {name!r} (choose from: {', '.join(sorted(INTEGRATORS))})")
         return name
 
+    @field_validator("steps")
+    @classmethod
+    def _not_too_many(cls, n):
+        if n is not None and n > MAX_STEPS:
+            raise ValueError(f"must be at most 2**40 = {MAX_STEPS}, got {n}")
+        return n
+
+    @field_validator("substeps", mode="before")
+    @classmethod
+    def _whole_or_auto(cls, n):
+        if isinstance(n, str) and n != "auto":
+            raise ValueError(f'must be a whole number ≥ 1 or "auto", got {n!r}')
+        return n
+
     @field_validator("substeps")
     @classmethod
     def _positive(cls, n):
         if isinstance(n, int) and n < 1:
             raise ValueError("must be at least 1 (or \"auto\")")
+        if isinstance(n, int) and n > MAX_SUBSTEPS:
+            raise ValueError(f"must be at most {MAX_SUBSTEPS}, got {n}: more is surely a typo, and from 2**31 on "
+                             "the kernels' 32-bit counter wraps and nothing moves; use a smaller dt")
         return n
 
     @model_validator(mode="after")
-    def _steps_xor_duration(self):
+    def _consistent(self):
         if self.steps is not None and self.duration is not None:
             raise ValueError("give either steps or duration, not both")
+        tiny, big, name = FLOAT_TINY[self.precision], FLOAT_MAX[self.precision], _float_name(self.precision)
+        if self.dt < tiny:
+            raise ValueError(f"dt: {self.dt:.3g} s is below the smallest normal {name} ({tiny:.3g}); it would round to 0")
+        if self.dt >= big:
+            raise ValueError(f"dt: {self.dt:.3g} s does not fit in {name} (max {big:.3g})")
+        if self.position_limit >= big:
+            raise ValueError(f"position_limit: {self.position_limit:g} m does not fit in {name} (max {big:.3g}); "
+                             "use a smaller limit or precision = \"f64\"")
+        implied = (1.0 if self.duration is None else self.duration) / self.dt  # may be inf: no int() before the check
+        if self.steps is None and implied > MAX_STEPS:
+            key, what = ("duration", "duration / dt") if self.duration is not None else ("dt", "1 s (default duration) / dt")
+            raise ValueError(f"{key}: {what} is {implied:.3g} steps, more than 2**40; use a larger dt")
         return self
 
     def step_count(self) -> int:
@@ -69,21 +102,28 @@ class SimulationSpec(Strict):
         return int(round((self.duration if self.duration is not None else 1.0) / self.dt))
 
 
+def _float_name(precision: str) -> str:
+    return {"f32": "float32", "f64": "float64"}[precision]
+
+
 class ParticleGroup(Strict):
     position: list[Vec3] | None = Field(default=None, description="positions [m], (n, 3)")
-    count: int | None = Field(default=None, ge=1, description="number of particles drawn in box")
+    count: Int | None = Field(default=None, ge=1, description="particles drawn in box, at most 2**31 - 1 in all")
     box: tuple[Vec3, Vec3] | None = Field(default=None, description="[[lo], [hi]] corners [m] for random positions")
-    velocity: Vec3 | list[Vec3] = Field(default=(0.0, 0.0, 0.0), description="[m/s], one 3-vector or (n, 3)")
-    mass: float | list[float] = Field(default=1.0, description="[kg], scalar or (n,)")
-    pinned: list[int] = Field(default_factory=list, description="indices within the group that never move")
-    color: Vec3 = (0.9, 0.9, 0.9)
-    radius: float = Field(default=0.02, gt=0, description="[m], for rendering and collisions")
-    lifespan: float | None = Field(default=None, gt=0, description="[s]; particles die at this age")
+    velocity: OneOrListVec3 = Field(default=(0.0, 0.0, 0.0), description="[m/s], one 3-vector or (n, 3)")
+    mass: OneOrListReal = Field(default=1.0, description="[kg], scalar or (n,)")
+    pinned: list[Int] = Field(default_factory=list, description="indices within the group that never move")
+    color: Color = (0.9, 0.9, 0.9)
+    radius: Real = Field(default=0.02, gt=0, description="[m], for rendering and collisions")
+    lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
+    alive: bool = Field(default=True, description="false: the group's slots start dead (room for particles born later)")
 
     @model_validator(mode="after")
     def _consistent(self):
         if (self.position is None) == (self.count is None):
             raise ValueError("give either position (a list of 3-vectors) or count with box")
+        if self.position is not None and not self.position:
+            raise ValueError("position: a group needs at least one particle (drop the group for none)")
         if self.count is not None and self.box is None:
             raise ValueError("count needs box = [[lo], [hi]]")
         if self.box is not None and any(lo > hi for lo, hi in zip(*self.box)):
@@ -97,10 +137,13 @@ class ParticleGroup(Strict):
             if not 0 <= k < n:
                 raise ValueError(f"pinned: index {k} out of range for {n} particles")
         pinned = set(self.pinned)
-        masses = self.mass if isinstance(self.mass, list) else [self.mass] * n
-        for k, m in enumerate(masses):
-            if m <= 0 and k not in pinned:
-                raise ValueError(f"mass: particle {k} has mass {m}; unpinned particles need mass > 0")
+        if isinstance(self.mass, list):
+            bad = next(((k, m) for k, m in enumerate(self.mass) if m <= 0 and k not in pinned), None)
+        else:  # one mass for all: the first unpinned particle tells (no per-particle list of n masses)
+            first_free = next((k for k in range(n) if k not in pinned), None)
+            bad = (first_free, self.mass) if self.mass <= 0 and first_free is not None else None
+        if bad is not None:
+            raise ValueError(f"mass: particle {bad[0]} has mass {bad[1]}; unpinned particles need mass > 0")
         return self
 
     @property
@@ -116,10 +159,10 @@ class TypedSpec(Strict):
 
 
 class SpringSet(Strict):
-    pairs: list[tuple[int, int]] = Field(description="global particle indices (a, b)")
-    ks: float | list[float] = Field(description="stiffness [N/m]")
-    kd: float | list[float] = Field(default=0.0, description="damping [N·s/m]")
-    rest_length: float | list[float] | None = Field(default=None, description="[m]; default the initial distance")
+    pairs: list[tuple[Int, Int]] = Field(description="global particle indices (a, b)")
+    ks: OneOrListNonNegative = Field(description="stiffness [N/m], ≥ 0")
+    kd: OneOrListNonNegative = Field(default=0.0, description="damping [N·s/m], ≥ 0")
+    rest_length: OneOrListNonNegative | None = Field(default=None, description="[m], ≥ 0; default the initial distance")
 
     @model_validator(mode="after")
     def _lengths(self):
@@ -132,7 +175,7 @@ class SpringSet(Strict):
 
 class OutputSpec(Strict):
     trajectory: str | None = Field(default=None, description="path of the .npz trajectory to write")
-    every: int = Field(default=1, ge=1, description="record every k steps")
+    every: Int = Field(default=1, ge=1, le=I32_MAX, description="record every k steps")
     video: str | None = Field(default=None, description="path of a .mp4 or .gif to render")
     frames: str | None = Field(default=None, description="folder for PNG frames")
 
@@ -141,16 +184,26 @@ class CameraSpec(Strict):
     position: Vec3 = Field(description="eye [m]")
     lookat: Vec3 = (0.0, 0.0, 0.0)
     up: Vec3 = (0.0, 1.0, 0.0)
-    fov: float = Field(default=45.0, gt=0, lt=180, description="vertical field of view [degrees]")
+    fov: Real = Field(default=45.0, gt=0, lt=180, description="vertical field of view [degrees]")
+
+    @model_validator(mode="after")
+    def _a_view_direction(self):
+        forward = np.subtract(self.lookat, self.position)
+        if norm(forward) < 1e-12:
+            raise ValueError("lookat: must differ from position (the camera looks from position to lookat)")
+        side = norm(np.cross(forward / norm(forward), self.up))
+        if side < max(1e-12, 1e-6 * norm(self.up)):
+            raise ValueError(f"up: {list(self.up)} is zero or parallel to the view direction (lookat - position)")
+        return self
 
 
 class RenderSpec(Strict):
-    width: int = Field(default=1280, ge=16, le=8192)
-    height: int = Field(default=720, ge=16, le=8192)
-    fps: float = Field(default=30.0, gt=0)
-    steps_per_frame: int | None = Field(default=None, ge=1, description="default round(1 / (fps dt))")
+    width: Int = Field(default=1280, ge=16, le=8192, description="[pixels]")
+    height: Int = Field(default=720, ge=16, le=8192, description="[pixels]")
+    fps: Real = Field(default=30.0, gt=0, description="frames per second of the video [1/s]")
+    steps_per_frame: Int | None = Field(default=None, ge=1, le=I32_MAX, description="default round(1 / (fps dt))")
     camera: CameraSpec | None = Field(default=None, description="default: frames the initial particles")
-    background: Vec3 = (0.08, 0.09, 0.11)
+    background: Color = (0.08, 0.09, 0.11)
     renderer: Literal["auto", "ggui", "software"] = "auto"
     ground: bool = Field(default=True, description="draw horizontal plane colliders as a checkered floor")
     springs: bool = Field(default=True, description="draw springs as lines")
@@ -214,7 +267,10 @@ class Scene(Strict):
     def _cross_checks(self):
         self.typed_params("forces")
         self.typed_params("colliders")
+        self._check_sizes()
+        self._check_positions()
         n = self.particle_count
+        first_seen, repeats = {}, []
         for s, springs in enumerate(self.springs):
             for p, pair in enumerate(springs.pairs):
                 for index in pair:
@@ -222,7 +278,45 @@ class Scene(Strict):
                         raise SceneError(("springs", s, "pairs", p), f"particle index {index} out of range (scene has {n} particles)")
                 if pair[0] == pair[1]:
                     raise SceneError(("springs", s, "pairs", p), f"a spring needs two different particles, got {list(pair)}")
+                key = (min(pair), max(pair))
+                if key in first_seen:
+                    repeats.append((s, p, key))
+                else:
+                    first_seen[key] = (s, p)
+        if repeats:
+            s, p, key = repeats[0]
+            s0, p0 = first_seen[key]
+            more = f" ({len(repeats) - 1} more repeated pairs)" if len(repeats) > 1 else ""
+            message = f"spring {list(key)} repeats springs.{s0}.pairs.{p0}; both act, adding their forces{more}"
+            warnings.warn(SceneWarning(("springs", s, "pairs", p), message), stacklevel=2)
         return self
+
+    def _check_sizes(self) -> None:
+        """Global particle indices are 32-bit: at most 2**31 − 1 particles in all."""
+        total = 0
+        for g, group in enumerate(self.particles):
+            total += group.size
+            if total > I32_MAX:
+                key = "count" if group.count is not None else "position"
+                raise SceneError(("particles", g, key), f"{total} particles in all, more than 2**31 - 1 = {I32_MAX} "
+                                                       "(particle indices are 32-bit integers)")
+
+    def _check_positions(self) -> None:
+        """Initial positions and box corners must lie within position_limit (which fits the precision)."""
+        sim = self.simulation
+        for g, group in enumerate(self.particles):
+            for key in ("position", "box"):
+                points = getattr(group, key)
+                if points is None:
+                    continue
+                outside = np.argwhere(np.abs(np.asarray(points, dtype=np.float64)) > sim.position_limit)
+                if len(outside):
+                    k, c = (int(i) for i in outside[0])
+                    value = points[k][c]
+                    big = FLOAT_MAX[sim.precision]
+                    why = (f"beyond the {_float_name(sim.precision)} range (±{big:.3g})" if abs(value) > big else
+                           f"beyond simulation.position_limit = {sim.position_limit:g} m")
+                    raise SceneError(("particles", g, key, k), f"{'xyz'[c]} = {value:g} m is {why}")
 
 
 def _registry(key: str) -> dict:
