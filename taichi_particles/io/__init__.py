@@ -1,0 +1,16 @@
+"""Outputs that survive failure: checked paths, atomic writes, streamed trajectories, signals.
+
+- paths.py: ``check_output`` (before simulating), ``atomic_output``, ``OutputError``;
+- trajectory_file.py: ``open_writer`` (.npz in memory, .h5 streamed: hdf5.py), ``read_trajectory``
+  (trajectory_read.py); writer.py: what both writers share;
+- layout.py: the trajectory's arrays and the check writers and reader share;
+- interrupt.py: ``interruptible`` turns SIGINT / SIGTERM into ``Interrupted``; ``shielded``.
+
+Nothing here imports h5py until an HDF5 file is opened.
+"""
+from .interrupt import Interrupted, interruptible, shielded
+from .paths import OutputError, atomic_output, check_output
+from .trajectory_file import H5Writer, NpzWriter, TrajectoryData, TrajectoryWriter, open_writer, read_trajectory
+
+__all__ = ["H5Writer", "Interrupted", "NpzWriter", "OutputError", "TrajectoryData", "TrajectoryWriter",
+           "atomic_output", "check_output", "interruptible", "open_writer", "read_trajectory", "shielded"]

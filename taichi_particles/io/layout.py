@@ -1,0 +1,83 @@
+"""What a trajectory holds, and the one check both its writers and its reader use.
+
+F frames of N particles.  Per frame (leading axis F in the file):
+  t (F,) [s]; x (F, N, 3) [m]; v (F, N, 3) [m/s]; alive (F, N) bool; and any
+  extra per-frame array with leading axes (F, N), e.g. color (F, N, 3),
+  radius (F, N) [m], age (F, N) [s].
+Stored once ("static"):
+  color (N, 3) float32 in [0, 1] and radius (N,) [m] (unless per-frame),
+  springs (S, 2) particle indices, triangles (T, 3) indices (optional),
+  ground (K,) heights [m] of horizontal floors, render (the scene's [render]
+  table as a JSON string).
+"""
+from __future__ import annotations
+
+import json
+
+FRAME_REQUIRED = ("x", "v", "alive")
+"""per-frame arrays every trajectory has"""
+REQUIRED = ("t", *FRAME_REQUIRED, "color", "radius", "springs")
+"""what a file needs (color and radius either static or per-frame)"""
+INDEX_ARRAYS = {"springs": 2, "triangles": 3}
+"""static arrays of particle indices, and their row length"""
+META = ("t", "frame_keys")
+"""entries that are neither a frame array nor static data"""
+
+
+def _shape(a) -> tuple:
+    return tuple(int(d) for d in a.shape)
+
+
+def layout_problem(t, frames: dict, static: dict) -> str | None:
+    """The first way the arrays disagree with the layout, as one line, or None.
+
+    Args:
+        t: the times, (F,) (anything with .shape), or None if the file has none.
+        frames: name → array-like (F, N, ...) of the per-frame arrays (only
+            .shape and .dtype are read, so h5py datasets are not loaded).
+        static: name → numpy array of the static entries (index arrays are read).
+    """
+    present = set(frames) | set(static) | ({"t"} if t is not None else set())
+    missing = [k for k in REQUIRED if k not in present]
+    if missing:
+        return f"missing {', '.join(missing)}"
+    for k in FRAME_REQUIRED:
+        if k not in frames:
+            return f"{k} is stored once, expected one per frame"
+    x = frames["x"]
+    if len(x.shape) != 3 or x.shape[2] != 3 or x.dtype.kind != "f":
+        return f"x has shape {_shape(x)} ({x.dtype}), expected (frames, particles, 3) floats"
+    f, n = _shape(x)[:2]
+    if _shape(t) != (f,):
+        return f"t has shape {_shape(t)} for {f} frames, expected ({f},)"
+    if _shape(frames["v"]) != (f, n, 3):
+        return f"v has shape {_shape(frames['v'])}, expected x's {(f, n, 3)}"
+    alive = frames["alive"]
+    if _shape(alive) != (f, n) or alive.dtype != bool:
+        return f"alive has shape {_shape(alive)} ({alive.dtype}), expected ({f}, {n}) bool"
+    for k, a in frames.items():
+        if _shape(a)[:2] != (f, n):
+            return f"{k} has shape {_shape(a)}, expected {f} frames of {n} particles ({f}, {n}, ...)"
+    expect = {"color": (n, 3), "radius": (n,)}
+    for k, shape in expect.items():
+        if k in frames and _shape(frames[k]) != (f, *shape):
+            return f"{k} has shape {_shape(frames[k])} for {n} particles, expected {(f, *shape)}"
+        if k in static and _shape(static[k]) != shape:
+            return f"{k} has shape {_shape(static[k])} for {n} particles, expected {shape}"
+    for k, width in INDEX_ARRAYS.items():
+        if k not in static:
+            continue
+        a = static[k]
+        if a.ndim != 2 or a.shape[1] != width or (a.size and a.dtype.kind not in "iu"):
+            return f"{k} has shape {_shape(a)} ({a.dtype}), expected (count, {width}) integers"
+        if a.size and (a.min() < 0 or a.max() >= n):
+            bad = int(a.min()) if a.min() < 0 else int(a.max())
+            return f"{k} refer to particle {bad}, but there are {n} particles (0 to {n - 1})"
+    if "ground" in static and static["ground"].ndim != 1:
+        return f"ground has shape {_shape(static['ground'])}, expected (count,) heights"
+    if "render" in static:
+        try:
+            json.loads(str(static["render"]))
+        except ValueError:
+            return "render is not a JSON table"
+    return None
