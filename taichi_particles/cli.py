@@ -1,29 +1,20 @@
 """Command line: taichi-particles run | render | demo | bench.
 
 Exit status: 0 success, 2 bad input (one line naming file, key and problem),
-3 the numerical watchdog stopped the run (the good frames are still written).
+3 the numerical watchdog stopped the run (the good frames are still written),
+4 an output could not be written (disk full, I/O error; an earlier file is left as it was),
+130 / 143 interrupted by Ctrl-C / SIGTERM (every output is closed with the frames so far).
 """
 import argparse
 import math
 import sys
 import warnings
-from importlib import resources
-from pathlib import Path
 
 from .errors import SceneError, SceneWarning
 from .scene.schema import MAX_STEPS
 from .types import I32_MAX
 
 BAD_INPUT = 2
-
-
-def bundled_scene(name: str) -> Path:
-    return Path(str(resources.files("taichi_particles") / "scenes" / f"{name}.toml"))
-
-
-def bundled_scenes() -> list[str]:
-    return sorted(p.name[:-5] for p in resources.files("taichi_particles").joinpath("scenes").iterdir()
-                  if p.name.endswith(".toml"))
 
 
 def cmd_run(args) -> int:
@@ -121,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scene")
     run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                      help="override a scene key, e.g. simulation.dt=5e-4 or forces.1.kd=0.3")
-    run.add_argument("--dump", metavar="TRAJ.npz", help="write the trajectory here")
+    run.add_argument("--dump", metavar="TRAJ.h5|.npz",
+                     help="write the trajectory here: .h5 streams frame by frame (flat memory), .npz at the end")
     run.add_argument("--steps", type=whole_number(0, MAX_STEPS), help="number of steps (overrides the scene)")
     run.add_argument("--out", metavar="VIDEO", help="render to a .mp4 or .gif")
     run.add_argument("--frames", metavar="DIR", help="render PNG frames into DIR")
@@ -139,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     render = sub.add_parser("render", help="render a dumped trajectory without simulating again")
-    render.add_argument("trajectory", metavar="TRAJ.npz")
+    render.add_argument("trajectory", metavar="TRAJ.h5|.npz")
     render.add_argument("--out", metavar="VIDEO", help="a .mp4 or .gif")
     render.add_argument("--frames", metavar="DIR", help="PNG frames into DIR")
     render.add_argument("--fps", type=positive_number)
@@ -154,10 +146,12 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=cmd_check)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render", "accuracy", "stability"])
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability: a reduced sweep")
-    bench.add_argument("--particles", type=whole_number(1, I32_MAX), default=1_000_000, help="core: particle count")
-    bench.add_argument("--steps", type=whole_number(1, MAX_STEPS), default=100, help="core: steps per timed run")
+    bench.add_argument("--particles", type=whole_number(1, I32_MAX),
+                       help="core: particle count (default 1,000,000); memory: (default 100,000)")
+    bench.add_argument("--steps", type=whole_number(1, MAX_STEPS),
+                       help="core: steps per timed run (default 100); memory: steps, one frame each (default 1000)")
     bench.add_argument("--repeats", type=whole_number(1, I32_MAX), default=7, help="timed runs (median reported)")
     bench.add_argument("--sizes", type=particle_counts, default="10000,100000,1000000", help="render: particle counts")
     bench.add_argument("--width", type=whole_number(16, 8192), default=1280, help="render: image width")

@@ -1,13 +1,14 @@
 """What the `run`, `demo` and `render` commands do, apart from argument parsing."""
-import math
 import sys
 import time
 
 import numpy as np
 
 from .errors import SceneError, SimulationBlowUp
+from .run import RunPlan, execute
 
 BLOW_UP = 3
+OUTPUT_FAULT = 4
 
 
 def say(quiet: bool, message: str) -> None:
@@ -73,107 +74,151 @@ def check_scene(scene_path, overrides=()) -> int:
     return 0
 
 
-def stability_warning(sim, where: str) -> str | None:
-    """A one-line warning when dt exceeds the stable step estimated for the scene, else None."""
-    from .stability import check, substeps_for
+def check_outputs(where: str, dump, videos: list, frames) -> None:
+    """Every output path is checked before anything is simulated (SceneError, exit 2)."""
+    from .io import check_output
 
-    c = check(sim)
-    if c["verdict"] == "never_stable":
-        return (f"warning: {where}: {c['integrator']} amplifies the fastest spring mode at any dt "
-                f"(ω_max ≈ {c['mode']['omega']:.4g} rad/s); use symplectic_euler, verlet or rk4")
-    if c["verdict"] == "unstable":
-        need = substeps_for(c["dt"], c["limit"])
-        return (f"warning: {where}: step {c['h']:.4g} s exceeds the largest stable step ≈ {c['limit']:.4g} s for "
-                f"{c['integrator']} (ω_max ≈ {c['mode']['omega']:.4g} rad/s); try substeps = {need} or "
-                f"substeps = \"auto\" (taichi-particles check tells more)")
-    return None
+    if dump:
+        check_output(dump, "trajectory", where, ("output", "trajectory"))
+    for path in videos:
+        check_output(path, "video", where, ("output", "video"))
+    if frames:
+        check_output(frames, "frames", where, ("output", "frames"))
 
 
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
               quiet=False) -> int:
-    """Simulate a scene file; write the trajectory, video and frames asked for."""
+    """Simulate a scene file; write the trajectory, video and frames asked for.
+
+    Outputs are checked first, written while the run goes, and closed with every
+    frame so far on a watchdog stop or an interruption (Ctrl-C, SIGTERM)."""
     from .movie import look_for_simulation, steps_per_frame
-    from .progress import RunProgress
     from .scene import load_scene
     from .simulation import Simulation
+    from .stability import warning_line
 
+    where = str(scene_path)
     scene = load_scene(scene_path, overrides)
-    sim = Simulation(scene)
-    warning = stability_warning(sim, str(scene_path))
+    dump = dump or scene.output.trajectory
+    video, frames = out or scene.output.video, frames or scene.output.frames
+    check_outputs(where, dump, [video] if video else [], frames)
+    sim = Simulation(scene, tunable=False)  # nothing tunes a command-line run: parameters compiled in
+    warning = warning_line(sim, where)
     if warning:
         print(warning, file=sys.stderr)
     steps = scene.simulation.step_count() if steps is None else steps
-    dump = dump or scene.output.trajectory
-    outs = [p for p in (out or scene.output.video, frames or scene.output.frames) if p]
-    movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, str(scene_path))
-    spf = steps_per_frame(scene.render, sim.dt)
-    keep = scene.output.every if dump else 0
-    every = math.gcd(spf, keep) if movie and keep else (spf if movie else scene.output.every)
-    progress = RunProgress(steps, quiet)
-    start = sim.step_count
+    outs = [p for p in (video, frames) if p]
+    movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where)
+    plan = RunPlan(steps, record_every=scene.output.every if dump else 0,
+                   movie_every=steps_per_frame(scene.render, sim.dt) if movie else 0)
+    return simulate(sim, plan, where, dump, movie, outs, quiet)
 
-    def on_frame(step, frame):
-        if movie is not None and ((step - start) % spf == 0 or step == start + steps):
-            movie.add(frame["x"], frame["alive"])
-        progress.update(step - start, movie.frames if movie else 0)
 
+def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool) -> int:
+    """Run the plan into the outputs; report what was written and how the run ended."""
+    from .io import Interrupted, OutputError, interruptible, open_writer
+    from .progress import RunProgress
+    from .trajectory import start_static
+
+    progress = RunProgress(plan.steps, quiet)
+    writer, status, ending = None, 0, None
     t0 = time.perf_counter()
-    status, blow_up = 0, None
     try:
-        traj = sim.run(steps=steps, every=every, on_frame=on_frame, keep_every=keep)
+        with interruptible():
+            writer = open_writer(dump, start_static(sim)) if dump else None
+
+            def on_frame(step, frame, record, film):
+                if record and writer is not None:
+                    writer.add(step * sim.dt, frame)
+                if film and movie is not None:
+                    movie.add(frame)
+
+            execute(sim, plan, on_frame=on_frame,
+                    on_progress=lambda done: progress.update(done, movie.frames if movie else 0))
     except SimulationBlowUp as err:
-        traj, status, blow_up = err.trajectory, BLOW_UP, err
+        status, ending = BLOW_UP, f"{where}: {err}"
+    except Interrupted as err:
+        status, ending = err.status, f"{where}: interrupted by {err.signal_name} at step {sim.step_count}"
+    except OutputError as err:
+        status, ending = OUTPUT_FAULT, f"error: {err}"
     finally:
         progress.close()
-        if movie is not None:
-            movie.close()
-    if blow_up is not None:
-        print(f"{scene_path}: {blow_up}", file=sys.stderr)
-    wall = time.perf_counter() - t0
-    if dump:
-        traj.save(dump)
-        say(quiet and not status, f"wrote {len(traj)} {'good ' if status else ''}frames to {dump}")
-    for path in outs:
-        say(quiet and not status, f"wrote {movie.frames} {'good ' if status else ''}frames to {path}")
+    written = close_outputs(writer, movie, dump, outs)
+    if ending:
+        print(ending, file=sys.stderr)
+    for line in written:
+        say(quiet and not status, line)
+    if any(line.startswith("error") for line in written):
+        status = status or OUTPUT_FAULT
     if not status:
-        st = sim.stats
-        share = ""
-        if movie:
-            share = (f", render {movie.render_s:.2f} s ({100 * movie.render_s / max(wall, 1e-9):.0f}% of the run)"
-                     f", encode {movie.write_s:.2f} s")
-        say(quiet, f"{scene_path}: {st.steps} steps of {sim.model.n} particles ({scene.simulation.integrator}, "
-                   f"{scene.simulation.precision}): compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
+        say(quiet, summary(sim, movie, time.perf_counter() - t0, where))
     return status
 
 
-def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, **overrides) -> int:
-    """Render a dumped trajectory without simulating again."""
-    from . import runtime
-    from .movie import look_for_trajectory
-    from .trajectory import load_trajectory
+def close_outputs(writer, movie, dump, outs: list) -> list[str]:
+    """Close the trajectory and the movie, each on its own (one failing keeps the other);
+    one line per output saying what is on disk."""
+    from .io import OutputError
 
-    try:
-        data = load_trajectory(path)
-    except FileNotFoundError:
-        raise SceneError((), "no such file", file=str(path)) from None
-    except (OSError, ValueError) as err:
-        raise SceneError((), f"not a trajectory file ({err})", file=str(path)) from None
-    missing = [k for k in ("x", "alive", "color", "radius", "springs") if k not in data]
-    if missing:
-        raise SceneError((), f"not a trajectory file: missing {', '.join(missing)}", file=str(path))
+    lines = []
+    if writer is not None:
+        try:
+            if writer.frames:
+                writer.close()
+                lines.append(f"wrote {writer.frames} frames to {dump}")
+            else:
+                writer.abort()
+                lines.append(f"no frames recorded: {dump} was not written")
+        except OutputError as err:
+            lines.append(f"error: {err}")
+    if movie is not None:
+        try:
+            movie.close()
+            lines += [f"wrote {movie.frames} frames to {path}" for path in outs]
+        except OutputError as err:
+            lines.append(f"error: {err}")
+    return lines
+
+
+def summary(sim, movie, wall: float, where: str) -> str:
+    st, spec = sim.stats, sim.scene.simulation
+    share = ""
+    if movie:
+        share = (f", render {movie.render_s:.2f} s ({100 * movie.render_s / max(wall, 1e-9):.0f}% of the run)"
+                 f", encode {movie.write_s:.2f} s")
+    return (f"{where}: {st.steps} steps of {sim.state.n} particles ({spec.integrator}, {spec.precision}): "
+            f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
+
+
+def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, **overrides) -> int:
+    """Render a trajectory file (.npz or .h5) without simulating again; frames are read one
+    at a time, so a long .h5 renders in flat memory."""
+    from . import runtime
+    from .io import Interrupted, OutputError, interruptible, read_trajectory
+    from .movie import look_for_trajectory
+
+    where = str(path)
     outs = [p for p in (out, frames) if p]
     if not outs:
-        raise SceneError((), "nothing to write: give --out VIDEO and/or --frames DIR", file=str(path))
-    try:
-        look = look_for_trajectory(data, overrides)
-    except ValueError as err:
-        raise SceneError((), str(err).splitlines()[0], file=str(path)) from None
-    runtime.init("cpu")
-    movie = open_movie(look, outs, renderer or look.spec.renderer, quiet, str(path))
-    t0 = time.perf_counter()
-    with movie:
-        for x, alive in zip(data["x"], data["alive"]):
-            movie.add(np.asarray(x), np.asarray(alive, bool))
-    for p in outs:
-        say(quiet, f"wrote {movie.frames} frames to {p} in {time.perf_counter() - t0:.2f} s")
-    return 0
+        raise SceneError((), "nothing to write: give --out VIDEO and/or --frames DIR", file=where)
+    check_outputs(where, None, [out] if out else [], frames)
+    with read_trajectory(path) as data:
+        look = look_for_trajectory(data, overrides, where)
+        runtime.init("cpu")
+        movie = open_movie(look, outs, renderer or look.spec.renderer, quiet, where)
+        t0, status = time.perf_counter(), 0
+        try:
+            with interruptible():
+                for frame in data.frames():
+                    movie.add(frame)
+        except Interrupted as err:
+            status = err.status
+            print(f"{where}: interrupted by {err.signal_name} after {movie.frames} frames", file=sys.stderr)
+        except OutputError as err:
+            print(f"error: {err}", file=sys.stderr)
+            movie.abort()
+            return OUTPUT_FAULT
+    lines = close_outputs(None, movie, None, outs)
+    for line in lines:
+        say(quiet and not status, line + (f" in {time.perf_counter() - t0:.2f} s" if not status else ""))
+    return status or (OUTPUT_FAULT if any(line.startswith("error") for line in lines) else 0)

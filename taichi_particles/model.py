@@ -1,59 +1,46 @@
-"""Model: what does not change during a run (masses, forces, colliders, dt)."""
+"""Model: the parts of a scene that define its physics and stay put during a run
+(the force, collider and pass objects, the watchdog bound). Per-particle
+values, masses included, are in State (record.py declares them)."""
+from dataclasses import dataclass, field
 
-import numpy as np
 import taichi as ti
 
 
 @ti.data_oriented
+@dataclass
 class Model:
-    """Static parameters. Masses are stored per particle only when they differ
-    (or some particle is pinned); otherwise one scalar, so a uniform scene reads
-    no per-particle mass. Pinned particles have inverse mass 0."""
+    unary: list
+    """unary force objects, inlined into the per-particle derivative"""
+    nary: list
+    """n-ary force objects (springs, ...): each adds into state.f with its own loop"""
+    colliders: list
+    """collider objects: contact force in the derivative, response after the step"""
+    after_step: list = field(default_factory=list)
+    """per-particle passes fused after the last stage (aging, ...): after_step(state, i, x, v, h) -> (x, v)"""
+    pre_step: list = field(default_factory=list)
+    """global passes before a step (emitters give birth): pre_step(system, step, h)"""
+    post_step: list = field(default_factory=list)
+    """global passes after a step: post_step(system, step, h)"""
+    position_limit: float = 1e5
+    """watchdog bound on |x| [m], compiled in"""
+    dt: float = 1e-3
+    """time step [s]; a kernel argument, so `Simulation.set_dt` does not recompile"""
+    substeps: int = 1
+    """integrator steps of length dt/substeps per step (a runtime setting, no recompile)"""
+    frozen_h: object = None
+    """in a run that nothing tunes: the integrator step h [s] as a constants.Frozen, compiled in"""
 
-    def __init__(self, masses: np.ndarray, pinned: np.ndarray, real, forces, springs, colliders, dt: float,
-                 has_lifespan: bool, position_limit: float, arena):
-        n = len(masses)
-        self.n, self.real = n, real
-        self.uniform_mass = bool(n == 0 or (np.all(masses == masses[0]) and not pinned.any()))
-        inv = np.where(pinned, 0.0, 1.0 / np.where(masses > 0, masses, 1.0))
-        # A uniform mass is compiled in as a constant (mass is not a tunable).
-        self.uniform_mass_value = float(masses[0]) if n else 1.0
-        self.uniform_inv_mass_value = float(inv[0]) if n else 1.0
-        self.inverse_masses = inv
-        if not self.uniform_mass:
-            self.mass_field = arena.scalar(real, n)
-            self.inv_mass_field = arena.scalar(real, n)
-        self.masses, self.pinned = masses, pinned
-        self.forces = forces
-        """unary force objects, inlined in the per-particle loop"""
-        self.springs = springs
-        """Springs or None"""
-        self.colliders = colliders
-        self.has_lifespan = has_lifespan
-        self.dt = dt
-        """time step [s]; passed to the step kernels as an argument, so changing it does not recompile"""
-        self.substeps = 1
-        """integrator steps of length dt/substeps per step (runtime setting, no recompile)"""
-        self.position_limit = position_limit
-        """watchdog bound on |x| [m], compiled in"""
+    @property
+    def frozen(self) -> bool:
+        return self.frozen_h is not None
 
-    def upload(self) -> None:
-        """Write the per-particle masses (after the arena is finalised)."""
-        if not self.uniform_mass:
-            dtype = np.float64 if self.real == ti.f64 else np.float32
-            self.mass_field.from_numpy(self.masses.astype(dtype))
-            self.inv_mass_field.from_numpy(self.inverse_masses.astype(dtype))
+    def parts(self) -> list:
+        """Every object with parameters or data to upload."""
+        return [*self.unary, *self.nary, *self.colliders, *self.after_step, *self.pre_step, *self.post_step]
 
-    @ti.func
-    def mass(self, i):
-        if ti.static(self.uniform_mass):
-            return ti.cast(self.uniform_mass_value, self.real)
-        else:
-            return self.mass_field[i]
-
-    @ti.func
-    def inv_mass(self, i):
-        if ti.static(self.uniform_mass):
-            return ti.cast(self.uniform_inv_mass_value, self.real)
-        else:
-            return self.inv_mass_field[i]
+    def writes(self) -> set[str]:
+        """Record attributes the passes change during a run (x and v by the integrator)."""
+        names = {"x", "v"}
+        for part in self.parts():
+            names |= set(getattr(part, "writes", ()))
+        return names

@@ -10,8 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
-from .scene.schema import RenderSpec
+from .errors import SceneError
+from .scene.schema import RenderSpec, validated
 
 SPRING_COLOR = (0.75, 0.78, 0.85)
 
@@ -41,9 +43,12 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
     return auto_frame(points, aspect=spec.width / spec.height)
 
 
-def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray, present: bool = False):
-    """One picture, (H, W, 3) uint8, of particles at x (N, 3) where alive (N,);
-    with `present`, shown in the renderer's window instead (returns None)."""
+def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
+    """One picture, (H, W, 3) uint8, of a recorded frame ({"x": (N, 3), "alive": (N,), and
+    "color", "radius" when they change during the run, else the look's); with `present`,
+    shown in the renderer's window instead (returns None)."""
+    x, alive = frame["x"], np.asarray(frame["alive"], bool)
+    color, radius = frame.get("color", look.color), frame.get("radius", look.radius)
     renderer.begin_frame(look.camera, background=look.spec.background)
     if look.spec.ground:
         for height in look.ground:
@@ -52,9 +57,9 @@ def draw_frame(renderer, look: Look, x: np.ndarray, alive: np.ndarray, present: 
         pairs = look.springs[alive[look.springs[:, 0]] & alive[look.springs[:, 1]]]
         renderer.lines(x[pairs[:, 0]], x[pairs[:, 1]], color=SPRING_COLOR)
     if alive.all():
-        renderer.particles(x, look.color, look.radius)
+        renderer.particles(x, color, radius)
     elif alive.any():
-        renderer.particles(x[alive], look.color[alive], look.radius[alive])
+        renderer.particles(x[alive], color[alive], radius[alive])
     return renderer.present() if present else renderer.end_frame()
 
 
@@ -69,7 +74,7 @@ def steps_per_frame(spec: RenderSpec, dt: float) -> int:
 
 
 class Movie:
-    """One renderer and frame writers (video file, PNG folder); `add(x, alive)`
+    """One renderer and frame writers (video file, PNG folder); `add(frame)`
     draws a frame once and writes it to each. Output paths are checked here,
     before any simulating, so a bad path loses no work."""
 
@@ -83,9 +88,10 @@ class Movie:
         """seconds spent encoding and writing them"""
         self.frames = 0
 
-    def add(self, x: np.ndarray, alive: np.ndarray) -> None:
+    def add(self, frame: dict) -> None:
+        """Draw a recorded frame (see draw_frame) and write it to every output."""
         t0 = time.perf_counter()
-        image = draw_frame(self.renderer, self.look, x, alive)
+        image = draw_frame(self.renderer, self.look, frame)
         t1 = time.perf_counter()
         for writer in self.writers:
             writer.write(image)
@@ -94,8 +100,21 @@ class Movie:
         self.write_s += time.perf_counter() - t1
 
     def close(self) -> None:
+        """Finish every output; an OutputError from one is raised after the others are closed."""
+        failure = None
         for writer in self.writers:
-            writer.close()
+            try:
+                writer.close()
+            except OutputError as err:
+                failure = failure or err
+        self.renderer.close()
+        if failure is not None:
+            raise failure
+
+    def abort(self) -> None:
+        """Discard the outputs (nothing half-written is left behind)."""
+        for writer in self.writers:
+            writer.abort()
         self.renderer.close()
 
     def __enter__(self):
@@ -106,19 +125,35 @@ class Movie:
 
 
 def look_for_simulation(sim) -> Look:
-    """From a Simulation: what a trajectory of it would store for rendering (Trajectory.start)."""
-    from .trajectory import Trajectory
+    """From a Simulation: what a trajectory of it stores for rendering (trajectory.start_static)."""
+    from .trajectory import start_static
 
-    meta = Trajectory.start(sim)
-    ground = [float(h) for h in meta.ground]
+    static = start_static(sim)
+    ground = [float(h) for h in static["ground"]]
     spec = sim.scene.render
-    return Look(spec, camera_for(spec, sim.arrays["x"], ground), meta.color, meta.radius, meta.springs, ground)
+    return Look(spec, camera_for(spec, sim.arrays["x"], ground), static["color"], static["radius"],
+                static["springs"], ground)
 
 
-def look_for_trajectory(data: dict, overrides: dict) -> Look:
-    """From a loaded .npz: the stored [render] table with `overrides` (width, fps, ...) applied."""
-    stored = json.loads(str(data["render"])) if "render" in data else {}
-    spec = RenderSpec.model_validate({**stored, **{k: v for k, v in overrides.items() if v is not None}})
-    x = data["x"].reshape(-1, 3)
-    ground = [float(h) for h in data.get("ground", [])]
-    return Look(spec, camera_for(spec, x, ground), data["color"], data["radius"], data["springs"], ground)
+def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
+    """From a TrajectoryData (io.read_trajectory): the stored [render] table with `overrides`
+    (width, fps, ...) applied; the camera frames every frame's particles."""
+    try:
+        stored = json.loads(str(data.static["render"])) if "render" in data.static else {}
+        spec = validated(RenderSpec, {**stored, **{k: v for k, v in overrides.items() if v is not None}})
+    except SceneError as err:
+        err.file, err.path = where, ("render",) + err.path
+        raise
+    corners = []  # each frame's bounding box: the camera sees all of them, memory stays flat
+    for frame in data.frames():
+        x = frame["x"][np.asarray(frame["alive"], bool)]
+        x = x[np.isfinite(x).all(axis=1)]
+        if len(x):
+            corners += [x.min(axis=0), x.max(axis=0)]
+    ground = [float(h) for h in data.static.get("ground", [])]
+    first = data.frame(0) if len(data) else {}
+    color = first.get("color", data.static.get("color"))
+    radius = first.get("radius", data.static.get("radius"))
+    points = np.array(corners) if corners else np.zeros((0, 3))
+    return Look(spec, camera_for(spec, points, ground), color, radius, data.static.get("springs", np.zeros((0, 2), int)),
+                ground)

@@ -6,6 +6,10 @@ the test session fixture, or by `Simulation` on first use).
 """
 from __future__ import annotations
 
+import subprocess
+import sys
+from functools import lru_cache
+
 import taichi as ti
 
 ARCHS = ("cpu", "gpu", "cuda", "vulkan")
@@ -25,6 +29,11 @@ def init(arch: str = "cpu", **kwargs) -> str:
         return _arch
     if arch not in ARCHS:
         raise ValueError(f"unknown arch {arch!r} (choose from: {', '.join(ARCHS)})")
+    if arch != "cpu":
+        ok, reason = probe(arch)
+        if not ok:
+            print(f"arch {arch!r} is not available here ({reason}): running on the CPU", file=sys.stderr)
+            arch = "cpu"
     options = dict(arch=getattr(ti, arch), offline_cache=True, log_level=ti.WARN)
     options.update(kwargs)
     ti.init(**options)
@@ -39,3 +48,22 @@ def is_initialised() -> bool:
 def real_type(precision: str):
     """Taichi float type for a scene precision name ("f32" or "f64")."""
     return PRECISIONS[precision]
+
+
+@lru_cache(maxsize=None)
+def probe(arch: str) -> tuple[bool, str]:
+    """(usable, why not): start Taichi on `arch` in a subprocess, because a missing GPU
+    driver can crash the process (a segfault here, with no Python error to catch)."""
+    code = (f"import taichi as ti; ti.init(arch=ti.{arch}, log_level=ti.ERROR); "
+            "from taichi.lang import impl; print('ARCH', impl.current_cfg().arch.name)")
+    try:
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as err:
+        return False, f"probe failed: {type(err).__name__}"
+    if done.returncode != 0:
+        how = f"signal {-done.returncode}" if done.returncode < 0 else f"exit status {done.returncode}"
+        return False, f"starting it ended with {how}"
+    got = next((line.split()[1] for line in done.stdout.splitlines() if line.startswith("ARCH ")), "?")
+    if got in ("x64", "arm64"):
+        return False, "Taichi found no GPU and would fall back to the CPU"
+    return True, got

@@ -2,49 +2,54 @@
 from __future__ import annotations
 
 import math
+import os
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import runtime
-from .errors import SimulationBlowUp
+from .aging import Aging
+from .collisions import COLLIDERS  # noqa: F401  (registers the colliders the schema names)
+from .constants import Frozen, freeze
+from .errors import ParameterError, SceneError, SimulationBlowUp
 from .fields import FieldArena, adopt, reap
-from .forces import build_springs
+from .forces import SCENE_FORCES
 from .integrators import INTEGRATORS
 from .model import Model
+from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype, storage_dtype
+from .run import RunPlan, execute
 from .scene.schema import Scene, validated
+from .stability import stable_dt_for, substeps_for
 from .state import State
 from .system import WATCH_EVERY, ParticleSystem
 from .trajectory import Trajectory
 
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
+HOST_BYTES_PER_SLOT = 8 * 16  # the float64 initial values kept on the host for reset()
 
 
-def initial_arrays(scene: Scene) -> dict[str, np.ndarray]:
-    """Concatenate the particle groups (in file order) into float64 numpy arrays."""
-    rng = np.random.default_rng(scene.simulation.seed)
-    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "color", "radius")}
-    for g in scene.particles:
-        n = g.size
-        if g.position is not None:
-            x = np.asarray(g.position, dtype=np.float64)
-        else:
-            lo, hi = np.asarray(g.box, dtype=np.float64)
-            x = lo + (hi - lo) * rng.random((n, 3))
-        pinned = np.zeros(n, dtype=bool)
-        pinned[list(g.pinned)] = True
-        v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
-        v[pinned] = 0.0
-        parts["x"].append(x)
-        parts["v"].append(v)
-        parts["mass"].append(np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)))
-        parts["pinned"].append(pinned)
-        parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
-        parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
-        parts["radius"].append(np.full(n, g.radius))
-    empty = {"x": (0, 3), "v": (0, 3), "color": (0, 3)}
-    return {k: np.concatenate(v) if v else np.zeros(empty.get(k, (0,))) for k, v in parts.items()}
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (MemAvailable), or a large number if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 2**62
+
+
+def check_fits(scene: Scene, real) -> None:
+    """Refuse, before allocating, a scene whose fields and initial arrays would not fit in memory."""
+    n = scene.particle_count
+    need = n * (bytes_per_slot(real, RECORD) + HOST_BYTES_PER_SLOT)
+    have = available_memory()
+    if need > have:
+        raise SceneError(("particles",), f"{n:,} particles need about {need / 2**30:.1f} GiB "
+                                         f"(fields and initial values); {have / 2**30:.1f} GiB are available")
 
 
 @dataclass
@@ -61,37 +66,60 @@ class Simulation:
 
     Building validates the scene again through `Scene.model_validate`, so a
     scene built in code passes exactly the checks a scene file does.
+    `tunable=False` compiles every parameter and the step in as constants (for
+    runs nothing will tune: `set_param` and `set_dt` then refuse). `passes` are
+    extra pass objects with a `pre_step(system, step, h)` and/or
+    `post_step(system, step, h)` @ti.func and the record attributes they `writes`
+    (the shape emitters plug in with).
     """
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, tunable: bool = True, passes=()):
         self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
         sim = scene.simulation
-        runtime.init(sim.arch)
+        arch = runtime.init(sim.arch)
         real = runtime.real_type(sim.precision)
-        arrays = initial_arrays(scene)
-        n = len(arrays["mass"])
+        check_fits(scene, real)
+        self.arrays = initial = initial_values(scene)
         reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
-        self.arena = FieldArena()
-        self.state = State(n, real, self.arena)
-        self.forces = [cls(params, real, self.arena) for cls, params in scene.typed_params("forces")]
-        self.colliders = [cls(params, real, self.arena) for cls, params in scene.typed_params("colliders")]
-        self.springs = build_springs(scene, arrays["x"], real, self.arena)
-        self.model = Model(arrays["mass"], arrays["pinned"], real, self.forces, self.springs, self.colliders,
-                           sim.dt, bool(np.isfinite(arrays["lifespan"]).any()), sim.position_limit, self.arena)
-        self.integrator = INTEGRATORS[sim.integrator](self.state, self.arena)
-        self.system = ParticleSystem(self.model, self.state, self.integrator, self.arena, sim.arch)
-        self.arena.finalize()  # every field exists: allocate them as one SNode tree
-        adopt(self, self.arena)
-        for part in [*self.forces, *self.colliders, self.model] + ([self.springs] if self.springs else []):
-            part.upload()
+        self.arena = arena = FieldArena()
+        self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
+        self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
+        scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
+        self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
+                           nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
+                           colliders=self.colliders,
+                           after_step=[Aging()] if np.isfinite(initial["lifespan"]).any() else [],
+                           pre_step=[p for p in passes if hasattr(p, "pre_step")],
+                           post_step=[p for p in passes if hasattr(p, "post_step")],
+                           position_limit=sim.position_limit, dt=sim.dt)
+        self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
+        """the scene's Springs (an n-ary force), or None"""
+        self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
+        self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
+        self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch)
+        arena.finalize()  # every field exists: allocate them as one SNode tree
+        adopt(self, arena)
+        for part in self.model.parts():
+            if hasattr(part, "upload"):
+                part.upload()  # parameters and data into the fields just allocated
         self.model.substeps = self.resolve_substeps(sim.substeps)
-        self.arrays = arrays
+        self.tunable = tunable
+        if not tunable:
+            for part in [*self.forces, *self.colliders]:
+                freeze(part, real)
+            self.model.frozen_h = Frozen(sim.dt / self.model.substeps, real)
+        self.closed = False
         self.stats = RunStats()
         self.reset()
 
     def close(self) -> None:
         """Free this simulation's fields (its SNode tree); it is unusable afterwards."""
         self.arena.destroy()
+        self.closed = True
+
+    def _usable(self) -> None:
+        if self.closed:
+            raise RuntimeError("this Simulation is closed; build a new one")
 
     # -- parameters ---------------------------------------------------------------
     @property
@@ -105,15 +133,24 @@ class Simulation:
 
     def set_dt(self, dt: float) -> None:
         """Change the time step [s] (a kernel argument: no recompile)."""
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+        self._usable()
+        if not self.tunable:
+            raise ParameterError(("simulation", "dt"), "this Simulation was built with tunable=False")
+        if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0 and math.isfinite(dt)):
+            raise ParameterError(("simulation", "dt"), f"must be a finite number > 0, got {dt!r}")
+        eps = float(np.finfo(numpy_dtype(self.state.real)).eps)
+        duration = self.scene.simulation.step_count() * self.dt
+        if dt < eps * max(duration, self.dt):
+            warnings.warn(f"dt = {dt:g} s is below the {self.scene.simulation.precision} resolution of this "
+                          f"scene's time scale ({duration:g} s × ε = {eps * duration:.3g} s): particles may not move",
+                          stacklevel=2)
         self.model.dt = float(dt)
         self.scene.simulation.dt = float(dt)
 
     def reset(self) -> None:
         """Back to the initial state (same compiled kernels)."""
-        a = self.arrays
-        self.state.load(a["x"], a["v"], a["lifespan"], a["color"], a["radius"])
+        self._usable()
+        self.state.load()
         self.system.reset_watchdog()
         self.step_count = 0
 
@@ -121,20 +158,40 @@ class Simulation:
         """An integer substep count; "auto" asks the stable-step estimate."""
         if substeps != "auto":
             return int(substeps)
-        from .stability import stable_dt_for, substeps_for
-
         return substeps_for(self.dt, stable_dt_for(self))
+
+    def owner(self, path: str):
+        """The force or collider object a parameter path ("forces.1.kd") names."""
+        key, index, *_ = path.split(".") + [""]
+        parts = {"forces": self.forces, "colliders": self.colliders}.get(key)
+        if parts is None or not index.lstrip("-").isdigit() or not -len(parts) <= int(index) < len(parts):
+            raise ParameterError(tuple(path.split(".")), "no such force or collider (paths look like forces.0.g "
+                                                         "or colliders.0.restitution)")
+        return parts[int(index)]
 
     def set_param(self, path: str, value) -> None:
         """Change a tunable parameter without recompiling: ("forces.1.kd", 0.3),
-        ("forces.0.g", [0, -1.6, 0]) or one component, ("forces.0.g.1", -1.6)."""
-        key, index, name, *component = path.split(".")
-        owner = {"forces": self.forces, "colliders": self.colliders}[key][int(index)]
-        if component:
-            vector = list(getattr(owner.params, name))
-            vector[int(component[0])] = value
-            value = vector
-        owner.set(name, value)
+        ("forces.0.g", [0, -1.6, 0]) or one component, ("forces.0.g.1", -1.6).
+        Every problem raises ParameterError (a SceneError and ValueError) naming the path."""
+        self._usable()
+        keys = tuple(path.split("."))
+        if not self.tunable:
+            raise ParameterError(keys, "this Simulation was built with tunable=False")
+        owner = self.owner(path)
+        if len(keys) not in (3, 4) or keys[2] not in type(owner.params).model_fields:
+            names = ", ".join(type(owner.params).model_fields) or "none"
+            raise ParameterError(keys, f"{owner.type_name} has no parameter {'.'.join(keys[2:])!r} (parameters: {names})")
+        name = keys[2]
+        try:
+            if len(keys) == 4:
+                vector = list(getattr(owner.params, name))
+                vector[int(keys[3])] = value
+                value = vector
+            owner.set(name, value)
+        except SceneError as err:
+            raise ParameterError(keys, err.message) from None
+        except (ValueError, TypeError, IndexError) as err:
+            raise ParameterError(keys, str(err).splitlines()[0]) from None
 
     def tunables(self) -> list[tuple[str, float]]:
         """(path, value) for every force/collider parameter (vector components as
@@ -151,15 +208,19 @@ class Simulation:
 
     # -- running ------------------------------------------------------------------
     def positions(self) -> np.ndarray:
-        return self.state.x.to_numpy()
+        return self.state.values("x")
 
     def velocities(self) -> np.ndarray:
-        return self.state.v.to_numpy()
+        return self.state.values("v")
 
     def step(self, count: int = 1, every: int = 0) -> list[tuple[int, dict]]:
         """Advance `count` steps; return the frames recorded at multiples of
         `every`. Raises SimulationBlowUp (with `.frames`, the good ones) if the
         watchdog fired."""
+        self._usable()
+        for name, value in (("count", count), ("every", every)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
         frames = []
         if count > 0 and self.stats.compile_s == 0.0:
             # The first step includes JIT compilation: time it on its own.
@@ -179,7 +240,7 @@ class Simulation:
         bad = self.system.blow_up()
         if bad is not None:
             step, particle, kind = bad
-            what = ("is not finite (NaN or inf)" if kind == "nonfinite" else
+            what = ("is not finite (NaN or inf in position or velocity)" if kind == "nonfinite" else
                     f"left the position limit |x| <= {self.model.position_limit:g} m (simulation.position_limit)")
             if not self.system.serial:
                 what += f" (seen at a watchdog check; they run every {WATCH_EVERY} steps)"
@@ -189,42 +250,70 @@ class Simulation:
         return frames
 
     def snapshot(self) -> dict[str, np.ndarray]:
+        """The recorded frame now, copied off the device: x, v, alive and what record.py adds."""
+        self._usable()
         return self.system.snapshot()
+
+    def frame_bytes(self) -> int:
+        """Bytes of one recorded frame."""
+        per_slot = sum(RECORD[k].width * np.dtype(storage_dtype(RECORD[k], self.state.real)).itemsize
+                       for k in self.state.frame_keys)
+        return per_slot * self.state.n
+
+    def record(self, path, steps: int | None = None, every: int | None = None) -> int:
+        """Run `steps` (default: the scene's) and stream a frame every `every` steps (default
+        output.every; and the first and last) to a trajectory file, .h5 (written frame by
+        frame: memory stays flat) or .npz (kept until the end). Returns the frames written.
+        On a watchdog stop or Ctrl-C the file is closed with the frames so far."""
+        from .io import check_output, open_writer
+        from .trajectory import start_static
+
+        self._usable()
+        steps = self.scene.simulation.step_count() if steps is None else steps
+        every = self.scene.output.every if every is None else every
+        plan = RunPlan(steps, record_every=every)
+        check_output(path, "trajectory")
+        with open_writer(path, start_static(self)) as writer:
+            execute(self, plan, on_frame=lambda k, frame, record, film: writer.add(k * self.dt, frame))
+        return writer.frames
 
     def run(self, steps: int | None = None, every: int | None = None, on_frame=None,
             keep_every: int | None = None) -> Trajectory:
-        """Run `steps` (default: the scene's). A frame is taken every `every`
-        steps (default output.every) and after the last step; each goes to
-        `on_frame(step, frame)` and, when its step is a multiple of `keep_every`
-        (default `every`; 0 keeps only frame 0) or is the last, into the
-        returned Trajectory. On a watchdog stop the SimulationBlowUp carries
-        `.trajectory` with every good frame kept so far."""
-        steps = self.scene.simulation.step_count() if steps is None else steps
-        every = every or self.scene.output.every
-        keep_every = every if keep_every is None else keep_every
-        traj = Trajectory.start(self)
-        end = self.step_count + steps
+        """Run `steps` (default: the scene's) and return the frames in memory.
 
-        def take(k: int, frame: dict) -> None:
-            if (keep_every and (k % keep_every == 0 or k == end)) or k == start:
+        A frame is taken every `every` steps (default output.every) and after the last
+        step; each goes to `on_frame(step, frame)` and, when its step is a multiple of
+        `keep_every` (default `every`; 0 keeps only frame 0) or is the last, into the
+        returned Trajectory. A run whose kept frames would not fit in half the available
+        memory is refused: record fewer frames, or stream them to a file
+        (`taichi-particles run --dump traj.h5`). On a watchdog stop the SimulationBlowUp
+        carries `.trajectory` with every good frame kept so far."""
+        self._usable()
+        steps = self.scene.simulation.step_count() if steps is None else steps
+        every = self.scene.output.every if every is None else every
+        keep_every = every if keep_every is None else keep_every
+        for name, value in (("steps", steps), ("every", every), ("keep_every", keep_every)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < (1 if name == "every" else 0):
+                raise ValueError(f"{name} must be an integer >= {1 if name == 'every' else 0}, got {value!r}")
+        kept = (steps // keep_every + 2) if keep_every else 1
+        need, budget = kept * self.frame_bytes(), available_memory() // 2
+        if need > budget:
+            raise MemoryError(f"keeping {kept:,} frames of {self.state.n:,} particles in memory needs "
+                              f"{need / 2**30:.1f} GiB (half the available memory is {budget / 2**30:.1f} GiB): "
+                              f"keep fewer frames (keep_every) or stream them to a .h5 file")
+        traj = Trajectory.start(self)
+        start = self.step_count
+        end = start + steps
+
+        def take(k: int, frame: dict, record: bool, film: bool) -> None:
+            if k == start or (keep_every and (k % keep_every == 0 or k == end)):
                 traj.add(k * self.dt, frame)
             if on_frame is not None:
                 on_frame(k, frame)
 
-        start = self.step_count
-        take(start, self.snapshot())
-        # steps between watchdog reads: a history buffer's worth (serial), else
-        # every frame or every WATCH_EVERY steps, whichever is longer
-        chunk = every * self.system.history_frames if self.system.serial else every * max(1, WATCH_EVERY // every)
         try:
-            while self.step_count < end:
-                for k, frame in self.step(min(chunk, end - self.step_count), every):
-                    take(k, frame)
-            if steps and self.step_count % every:
-                take(self.step_count, self.snapshot())
+            execute(self, RunPlan(steps, record_every=every), on_frame=take)
         except SimulationBlowUp as err:
-            for k, frame in err.frames:
-                take(k, frame)
             err.trajectory = traj
             raise
         return traj

@@ -26,6 +26,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from .forces import spring_arrays
+from .record import initial_values
+from .scene.schema import Scene
+
 TOL = 1e-13  # on the Jury conditions, times max(1, max|M_ij|²) (the rounding of det M)
 SCAN = np.geomspace(1e-3, 100.0, 20001)  # h·ω (or h·c) grid
 POWER_ITERATIONS = 1000  # at most; fewer for very large scenes (POWER_WORK spring updates in all)
@@ -161,32 +165,16 @@ def spring_data(obj) -> dict:
     Returns x (n, 3) [m], mass (n,) [kg], pinned (n,) bool, pairs (S, 2), ks [N/m],
     kd [N·s/m], rest [m] (S,), drag (total drag coefficient [N·s/m], float).
     A Simulation's spring and drag parameters are read from its live fields."""
-    from .scene.schema import Scene
-    from .simulation import initial_arrays
-
-    scene = obj if isinstance(obj, Scene) else obj.scene
-    arrays = getattr(obj, "arrays", None) or initial_arrays(scene)
-    data = {"x": arrays["x"], "mass": arrays["mass"], "pinned": arrays["pinned"]}
     if isinstance(obj, Scene):
-        rows = [(np.asarray(s.pairs, np.int64).reshape(-1, 2), s) for s in scene.springs]
-        pairs = np.concatenate([p for p, _ in rows]) if rows else np.zeros((0, 2), np.int64)
-        per = lambda name, p, s: np.broadcast_to(np.asarray(getattr(s, name), np.float64), (len(p),))  # noqa: E731
-        ks = np.concatenate([per("ks", p, s) for p, s in rows]) if rows else np.zeros(0)
-        kd = np.concatenate([per("kd", p, s) for p, s in rows]) if rows else np.zeros(0)
-        initial = lambda p: np.linalg.norm(data["x"][p[:, 0]] - data["x"][p[:, 1]], axis=1)  # noqa: E731
-        rest = (np.concatenate([initial(p) if s.rest_length is None else per("rest_length", p, s) for p, s in rows])
-                if rows else np.zeros(0))
-        drag = sum(params.kd for cls, params in scene.typed_params("forces") if cls.type_name == "drag")
+        arrays = initial_values(obj)
+        springs = spring_arrays(obj, arrays["x"])
+        drag = sum(cls.damping_rate(params) for cls, params in obj.typed_params("forces"))
     else:
-        data["mass"], data["pinned"] = obj.model.masses, obj.model.pinned
-        springs = obj.springs
-        if springs is None:
-            pairs, ks, kd, rest = np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
-        else:
-            pairs = springs.pairs
-            ks, kd, rest = (f.to_numpy().astype(np.float64) for f in (springs.ks, springs.kd, springs.rest))
-        drag = sum(f.params.kd for f in obj.forces if getattr(f, "type_name", "") == "drag")
-    data.update(pairs=pairs, ks=ks, kd=kd, rest=rest, drag=float(drag))
+        arrays = obj.arrays
+        springs = obj.springs.arrays() if obj.springs is not None else spring_arrays(obj.scene, arrays["x"])
+        drag = sum(f.damping_rate(f.params) for f in obj.forces if f.kind == "unary")
+    data = {"x": arrays["x"], "mass": arrays["mass"], "pinned": arrays["pinned"]}
+    data.update(pairs=springs["pairs"], ks=springs["ks"], kd=springs["kd"], rest=springs["rest"], drag=float(drag))
     return data
 
 
@@ -388,7 +376,7 @@ def check_report(sim) -> str:
                        "collisions, are not assessed).")
     if verdict == "never_stable":
         return text + (f"{name} amplifies the fastest mode at every step (no stable h·ω at ζ ≈ {c['zeta']:.3g}): "
-                       "no dt or substep count is stable. Verdict: UNSTABLE AT ANY dt; use symplectic_euler, verlet or rk4.")
+                       f"no dt or substep count is stable. Verdict: UNSTABLE AT ANY dt; {never_stable_advice(c)}.")
     why = (f"h·ω_max < {c['limit'] * m['omega']:.4g} at this ζ" if c["bound_by"] == "springs"
            else f"damping: h·c < {c['limit'] * m['c_max']:.4g}")
     text += (f"Largest stable step ≈ {c['limit']:.4g} s (linear theory: {why}; {c['limit_safe']:.4g} s with the "
@@ -396,6 +384,31 @@ def check_report(sim) -> str:
     if verdict == "ok":
         note = "" if c["h"] <= c["limit_safe"] else " (above the Gershgorin-safe step: little margin)"
         return text + f"Verdict: OK{note}."
+    return text + f"Verdict: UNSTABLE: expect a blow-up; {unstable_advice(c)}."
+
+
+def never_stable_advice(c: dict) -> str:
+    """What to do when no step is stable (the facts of `check`)."""
+    if c["zeta"] < 0:
+        return "the damping is negative (kd < 0 feeds energy in): no integrator is stable; make kd >= 0"
+    others = [m for m in ("symplectic_euler", "verlet", "rk4") if m != c["integrator"]]
+    return f"use {', '.join(others[:-1])} or {others[-1]}"
+
+
+def unstable_advice(c: dict) -> str:
+    """What to do when the step exceeds the stable one (the facts of `check`)."""
     need = substeps_for(c["dt"], c["limit"])
-    return text + (f"Verdict: UNSTABLE: expect a blow-up; use dt ≤ {c['limit'] * c['substeps']:.3g} s, "
-                   f"substeps ≥ {need}, or substeps = \"auto\".")
+    return f"use dt ≤ {c['limit'] * c['substeps']:.3g} s, substeps ≥ {need} (substeps = {need}), or substeps = \"auto\""
+
+
+def warning_line(sim, where: str) -> str | None:
+    """The one-line warning `run` prints when the step is unstable for the scene, else None."""
+    c = check(sim)
+    if c["verdict"] == "never_stable":
+        return (f"warning: {where}: {c['integrator']} amplifies the fastest spring mode at any dt "
+                f"(ω_max ≈ {c['mode']['omega']:.4g} rad/s); {never_stable_advice(c)}")
+    if c["verdict"] == "unstable":
+        return (f"warning: {where}: step {c['h']:.4g} s exceeds the largest stable step ≈ {c['limit']:.4g} s for "
+                f"{c['integrator']} (ω_max ≈ {c['mode']['omega']:.4g} rad/s); {unstable_advice(c)} "
+                f"(taichi-particles check tells more)")
+    return None

@@ -1,19 +1,26 @@
-"""The particle system: derivative evaluation and the step kernels.
+"""The particle system: the passes of a step, the solver interface, and the step kernels.
 
-One step, for each integrator stage k (Witkin & Baraff's loop):
+One step (Witkin & Baraff's loop), each pass compiled in only when the scene uses it:
 
-    compute_forces   n-ary forces (springs) gathered into state.f     [only if any]
-    derivative       dx = v, dv = (f + Σ unary forces + contact) / m
-    integrate        x, v = integrator.stage(k, i, x, v, dx, dv, dt)
-    collide, age, watchdog                                          [last stage]
+    pre_step       global passes (emitters give birth)                     [model.pre_step]
+    integrator     the solver owns the step (integrators/base.py); the explicit
+                   methods' default, per stage:
+                     accumulate_forces   n-ary forces (springs, ...) into state.f
+                     derivative          dx = v, dv = (f + Σ unary + contact) / m
+                     stage               x, v = integrator.stage(...)
+                   and after the last stage, per particle, `after_step`:
+                     collide, after-step passes (aging), watchdog
+    post_step      global passes                                          [model.post_step]
 
-Everything a scene does not use is removed at compile time with
-`ti.static`, so a gravity-only scene compiles to one loop doing
-`v += g dt; x += v dt` plus the watchdog's compare.
+Everything a scene does not use is removed at compile time with `ti.static`,
+so a gravity-only scene compiles to one loop doing `v += g h; x += v h` plus
+the watchdog's compare on checked steps. Dead slots are skipped by every pass.
 """
 
 import numpy as np
 import taichi as ti
+
+from .record import RECORD
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
 # Below this many particles a step costs less than a kernel launch (~70 µs on
@@ -24,6 +31,7 @@ SERIAL_BELOW = {"cpu": 4096}
 # WATCH_EVERY-th step, every step before a recorded frame, and the last step
 # of each advance() call: about 1% on top of unchecked steps.
 WATCH_EVERY = 100
+MAX_LAUNCH_STEPS = 2**30  # steps per serial launch (an i32 kernel argument)
 HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
 
 
@@ -31,158 +39,198 @@ HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial r
 class ParticleSystem:
     def __init__(self, model, state, integrator, arena, arch: str = "cpu"):
         self.model, self.state, self.integrator = model, state, integrator
-        self.has_springs = model.springs is not None
         self.nonfinite_key = arena.scalar(ti.i64)
-        """min over (step·n + particle) with a NaN/inf in x (a bad v reaches x a step later)"""
+        """min over (step·n + particle) with a NaN/inf in x or v"""
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
-        self.serial = model.n < SERIAL_BELOW.get(arch, 64)
+        self.serial = integrator.fused and state.n < SERIAL_BELOW.get(arch, 64)
+        self.history_frames = 0
         if self.serial:
-            n = max(model.n, 1)
+            n = max(state.n, 1)
             self.history_frames = max(1, min(1024, HISTORY_VALUES // n))
-            self.history_x = arena.vector(3, state.real, (self.history_frames, n))
-            self.history_v = arena.vector(3, state.real, (self.history_frames, n))
-            self.history_alive = arena.scalar(ti.i8, (self.history_frames, n))
+            recorded = [name for name in state.frame_keys if state.is_field(name)]
+            self.history_names = recorded
+            self.history_src = [state.fields[name] for name in recorded]
+            self.history = [arena.vector(3, f.dtype, (self.history_frames, n)) if RECORD[name].width == 3
+                            else arena.scalar(f.dtype, (self.history_frames, n))
+                            for name, f in zip(recorded, self.history_src)]
             self.history_count = arena.scalar(ti.i32)
 
     def reset_watchdog(self):
         self.nonfinite_key[None] = NO_KEY
         self.bound_key[None] = NO_KEY
 
-    # -- physics, per particle ------------------------------------------------
+    # -- the solver interface ---------------------------------------------------
+    @ti.func
+    def accumulate_forces(self):
+        """Every n-ary force adds into state.f (each with its own loop)."""
+        for force in ti.static(self.model.nary):
+            force.accumulate(self.state)
+
     @ti.func
     def derivative(self, i, x, v):
-        """(dx, dv) = (v, f/m) for particle i at position x, velocity v."""
+        """(dx, dv) = (v, f/m) for particle i at position x, velocity v, with the
+        n-ary forces accumulated in state.f[i]."""
         s, m = self.state, self.model
-        mass = m.mass(i)
-        f = ti.Vector.zero(s.real, 3)
-        if ti.static(self.has_springs):
-            f = s.f[i]
-        for force in ti.static(m.forces):
+        mass = s.get("mass", i)
+        f = s.get("f", i)
+        for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
         for collider in ti.static(m.colliders):
             f = collider.contact_force(x, v, f)
-        return v, f * m.inv_mass(i)
+        return v, f * s.get("inv_mass", i)
 
     @ti.func
-    def finish_step(self, i, x, v, dt):
-        """Collision response and aging after the last stage; returns the new (x, v)."""
-        s, m = self.state, self.model
-        for collider in ti.static(m.colliders):
+    def clear_force(self, i):
+        """Empty particle i's accumulator after a stage has used it."""
+        if ti.static(self.state.is_field("f")):
+            self.state.f[i] = ti.Vector.zero(self.state.real, 3)
+
+    @ti.func
+    def after_step(self, i, x, v, h, step, check: ti.template()):
+        """Collision response, after-step passes and the watchdog; returns the new (x, v)."""
+        for collider in ti.static(self.model.colliders):
             x, v = collider.respond(x, v)
-        if ti.static(m.has_lifespan):
-            s.age[i] += dt
-            if s.age[i] >= s.lifespan[i]:
-                s.alive[i] = 0
+        for part in ti.static(self.model.after_step):
+            x, v = part.after_step(self.state, i, x, v, h)
+        if ti.static(check):
+            self.watch(i, x, v, step)
         return x, v
 
     @ti.func
-    def watch(self, i, x, step):
+    def watch(self, i, x, v, step):
         # One integer compare per coordinate: for a float's bits with the sign
-        # cleared, NaN and inf compare above every finite bound. (A bad
-        # velocity shows up in x one step later.) Bit tests, not `x != x`,
-        # because fast-math lets the compiler assume there are no NaNs.
-        itype = ti.i64 if ti.static(self.state.real == ti.f64) else ti.i32
-        abs_mask = ti.static(0x7FFFFFFFFFFFFFFF if self.state.real == ti.f64 else 0x7FFFFFFF)
-        exponent = ti.static(0x7FF0000000000000 if self.state.real == ti.f64 else 0x7F800000)
-        limit = ti.static(float_bits(self.model.position_limit, self.state.real))
-        worst = ti.cast(0, itype)
+        # cleared, NaN and inf compare above every finite bound. Bit tests, not
+        # `x != x`, because fast-math lets the compiler assume there are no NaNs.
+        real = self.state.real
+        itype = ti.i64 if ti.static(real == ti.f64) else ti.i32
+        abs_mask = ti.static(0x7FFFFFFFFFFFFFFF if real == ti.f64 else 0x7FFFFFFF)
+        exponent = ti.static(0x7FF0000000000000 if real == ti.f64 else 0x7F800000)
+        limit = ti.static(float_bits(self.model.position_limit, real))
+        worst_x, worst_v = ti.cast(0, itype), ti.cast(0, itype)
         for c in ti.static(range(3)):
-            worst = ti.max(worst, ti.bit_cast(x[c], itype) & itype(abs_mask))
-        if worst > itype(limit):
-            key = ti.cast(step, ti.i64) * self.model.n + i
-            if worst >= itype(exponent):
+            worst_x = ti.max(worst_x, ti.bit_cast(x[c], itype) & itype(abs_mask))
+            worst_v = ti.max(worst_v, ti.bit_cast(v[c], itype) & itype(abs_mask))
+        if worst_x > itype(limit) or worst_v >= itype(exponent):
+            key = ti.cast(step, ti.i64) * self.state.n + i
+            if worst_x >= itype(exponent) or worst_v >= itype(exponent):
                 ti.atomic_min(self.nonfinite_key[None], key)
             else:
                 ti.atomic_min(self.bound_key[None], key)
 
-    # -- one step over all particles -------------------------------------------
+    # -- one step -----------------------------------------------------------------
     @ti.func
-    def one_step(self, step, dt, check: ti.template()):
-        s, m, integ = self.state, self.model, self.integrator
-        for k in ti.static(range(integ.stages)):
-            if ti.static(self.has_springs):
-                for i in range(m.n):
-                    s.f[i] = m.springs.force(i, s.x, s.v)
-            for i in range(m.n):
-                if ti.static(m.has_lifespan):
-                    if s.alive[i] != 0:
-                        self.particle_stage(k, i, step, dt, check)
-                else:
-                    self.particle_stage(k, i, step, dt, check)
+    def step_length(self, h):
+        """The integrator step: compiled in when the run is frozen, else the kernel argument."""
+        if ti.static(self.model.frozen):
+            return self.model.frozen_h[None]
+        else:
+            return ti.cast(h, self.state.real)
 
     @ti.func
-    def particle_stage(self, k: ti.template(), i, step, dt, check: ti.template()):
-        # The particle's state stays in registers from load to store: one read
-        # and one write of x and v per stage.
-        s = self.state
-        x, v = s.x[i], s.v[i]
-        dx, dv = self.derivative(i, x, v)
-        x, v = self.integrator.stage(k, i, x, v, dx, dv, dt)
-        if ti.static(k == self.integrator.stages - 1):
-            x, v = self.finish_step(i, x, v, dt)
-            if ti.static(check):
-                self.watch(i, x, step)
-        s.x[i], s.v[i] = x, v
+    def one_step(self, step, h, check: ti.template()):
+        for part in ti.static(self.model.pre_step):
+            part.pre_step(self, step, h)
+        self.integrator.step(self, step, h, check)
+        for part in ti.static(self.model.post_step):
+            part.post_step(self, step, h)
 
     @ti.kernel
-    def step_parallel(self, step: ti.i64, dt: ti.f64, check: ti.template()):
-        self.one_step(step, ti.cast(dt, self.state.real), check)
+    def step_parallel(self, step: ti.i64, h: ti.f64, check: ti.template()):
+        self.one_step(step, self.step_length(h), check)
+
+    @ti.kernel
+    def pre_step_kernel(self, step: ti.i64, h: ti.f64):
+        for part in ti.static(self.model.pre_step):
+            part.pre_step(self, step, self.step_length(h))
+
+    @ti.kernel
+    def post_step_kernel(self, step: ti.i64, h: ti.f64):
+        for part in ti.static(self.model.post_step):
+            part.post_step(self, step, self.step_length(h))
 
     @ti.kernel
     def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, h: ti.f64, substeps: ti.i32):
-        """`count` steps of `substeps` substeps of length h in one launch; copies the
-        state into the history buffer after every step whose number is a multiple of `every`."""
+        """`count` steps of `substeps` substeps of length h in one launch; copies the recorded
+        fields into the history buffer after every step whose number is a multiple of `every`."""
         ti.loop_config(serialize=True)
         for k in range(count):
             for _ in range(substeps):
-                self.one_step(first + k, ti.cast(h, self.state.real), True)
+                self.one_step(first + k, self.step_length(h), True)
             if every > 0 and (first + k + 1) % every == 0:
                 slot = self.history_count[None]
-                for i in range(self.model.n):
-                    self.history_x[slot, i] = self.state.x[i]
-                    self.history_v[slot, i] = self.state.v[i]
-                    self.history_alive[slot, i] = self.state.alive[i]
+                for b in ti.static(range(len(self.history))):
+                    for i in range(self.state.n):
+                        self.history[b][slot, i] = self.history_src[b][i]
                 self.history_count[None] = slot + 1
 
-    def snapshot(self) -> dict:
-        s = self.state
-        return {"x": s.x.to_numpy(), "v": s.v.to_numpy(), "alive": s.alive.to_numpy().astype(bool)}
+    def launch_step(self, step: int, h: float, check: bool) -> None:
+        """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
+        if self.integrator.fused:
+            self.step_parallel(step, h, check)
+        else:
+            self.pre_step_kernel(step, h)
+            self.integrator.step(self, step, h, check)
+            self.post_step_kernel(step, h)
 
-    def advance(self, first_step: int, count: int, every: int = 0) -> list[tuple[int, dict]]:
-        """Run steps first_step … first_step+count−1; return (step count, snapshot)
-        for each step count that is a multiple of `every` (none when every = 0)."""
+    # -- copies off the device, only when a frame is asked for -----------------
+    def snapshot(self) -> dict:
+        """The recorded frame now (record.py names its keys)."""
+        return self.state.snapshot()
+
+    def read_history(self, recorded: int) -> list[dict]:
+        """The first `recorded` frames of the serial history buffer."""
+        s = self.state
+        stored = {name: buf.to_numpy()[:recorded] for name, buf in zip(self.history_names, self.history)}
         frames = []
+        for j in range(recorded):
+            frame = {}
+            for name in s.frame_keys:
+                frame[name] = stored[name][j] if name in stored else s.values(name)
+            if "alive" in stored:
+                frame["alive"] = frame["alive"].astype(bool)
+            frames.append(frame)
+        return frames
+
+    # -- running -------------------------------------------------------------------
+    def advance(self, first_step: int, count: int, every: int = 0) -> list[tuple[int, dict]]:
+        """Run steps first_step … first_step+count−1; return (step count, frame) for each
+        step count that is a multiple of `every` (none when every = 0)."""
         if count <= 0:
-            return frames
+            return []
         substeps = self.model.substeps
         h = self.model.dt / substeps
         if self.serial:
-            todo = count
-            while todo > 0:
-                # never more frames than the history buffer holds
-                chunk = min(todo, every * self.history_frames - (first_step % every) if every else todo)
-                self.history_count[None] = 0
-                self.steps_serial(first_step, chunk, every, h, substeps)
-                recorded = self.history_count[None]
-                if recorded:
-                    buffers = (self.history_x, self.history_v, self.history_alive)
-                    xs, vs, alive = (b.to_numpy()[:recorded] for b in buffers)
-                    last = (first_step + chunk) // every * every
-                    for j in range(recorded):
-                        frames.append((last - (recorded - 1 - j) * every,
-                                       {"x": xs[j], "v": vs[j], "alive": alive[j].astype(bool)}))
-                first_step += chunk
-                todo -= chunk
-        else:
-            last = first_step + count - 1
-            for k in range(first_step, last + 1):
-                frame = every and (k + 1) % every == 0
-                check = bool(frame or k == last or (k + 1) % WATCH_EVERY == 0)
-                for sub in range(substeps):
-                    self.step_parallel(k, h, check and sub == substeps - 1)
-                if frame:
-                    frames.append((k + 1, self.snapshot()))
+            return self._advance_serial(first_step, count, every, h, substeps)
+        return self._advance_parallel(first_step, count, every, h, substeps)
+
+    def _advance_serial(self, first_step, count, every, h, substeps):
+        frames = []
+        while count > 0:
+            # never more frames than the history buffer holds
+            chunk = min(count, every * self.history_frames - (first_step % every)) if every else count
+            chunk = min(chunk, MAX_LAUNCH_STEPS)
+            self.history_count[None] = 0
+            self.steps_serial(first_step, chunk, every, h, substeps)
+            recorded = self.history_count[None] if every else 0
+            if recorded:
+                last = (first_step + chunk) // every * every
+                for j, frame in enumerate(self.read_history(recorded)):
+                    frames.append((last - (recorded - 1 - j) * every, frame))
+            first_step += chunk
+            count -= chunk
+        return frames
+
+    def _advance_parallel(self, first_step, count, every, h, substeps):
+        frames = []
+        last = first_step + count - 1
+        for k in range(first_step, last + 1):
+            frame = every and (k + 1) % every == 0
+            check = bool(frame or k == last or (k + 1) % WATCH_EVERY == 0)
+            for sub in range(substeps):
+                self.launch_step(k, h, check and sub == substeps - 1)
+            if frame:
+                frames.append((k + 1, self.snapshot()))
         return frames
 
     def blow_up(self):
@@ -193,7 +241,8 @@ class ParticleSystem:
         if key == NO_KEY:
             return None
         kind = "nonfinite" if nonfinite <= bound else "bound"
-        return key // self.model.n, key % self.model.n, kind
+        n = max(self.state.n, 1)
+        return key // n, key % n, kind
 
 
 def float_bits(value: float, real) -> int:

@@ -1,9 +1,10 @@
-"""Recorded frames of a run, and their .npz file format.
+"""Recorded frames of a run, kept in memory (`Simulation.run`).
 
-Arrays in the file: t (F,) [s]; x, v (F, N, 3) [m], [m/s]; alive (F, N) bool;
-and what re-rendering needs: color (N, 3), radius (N,) [m], springs (S, 2),
-ground (K,) heights [m] of horizontal floor planes, render (the scene's
-[render] table as JSON). Frame 0 is the first recorded state.
+A frame is {name: array} for the record's frame keys (record.py: x, v, alive,
+and colour, radius or age when a pass changes them). `static` holds what is
+stored once: colour (N, 3) and radius (N,) at the start, topology index
+arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
+floors, and render (the scene's [render] table as JSON).
 """
 from __future__ import annotations
 
@@ -13,25 +14,30 @@ from pathlib import Path
 import numpy as np
 
 
+def start_static(sim) -> dict:
+    """What a trajectory of `sim` stores once, besides its frames."""
+    static = {"color": sim.arrays["color"].astype(np.float32), "radius": sim.arrays["radius"].astype(np.float32),
+              "springs": np.zeros((0, 2), np.int64)}
+    for force in sim.model.nary:
+        static.update(force.topology())
+    static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
+    static["render"] = sim.scene.render.model_dump_json()
+    return static
+
+
 @dataclass
 class Trajectory:
-    color: np.ndarray
-    radius: np.ndarray
-    springs: np.ndarray
-    ground: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    render: str = "{}"
+    static: dict
     t: list = field(default_factory=list)
     frames: list = field(default_factory=list)
 
     @classmethod
     def start(cls, sim) -> "Trajectory":
-        springs = sim.springs.pairs if sim.springs is not None else np.zeros((0, 2), np.int64)
-        return cls(sim.arrays["color"].astype(np.float32), sim.arrays["radius"].astype(np.float32), springs,
-                   np.asarray(floor_heights(sim.scene)), sim.scene.render.model_dump_json())
+        return cls(start_static(sim))
 
-    def add(self, t: float, snapshot: dict) -> None:
+    def add(self, t: float, frame: dict) -> None:
         self.t.append(t)
-        self.frames.append(snapshot)
+        self.frames.append(frame)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -47,24 +53,42 @@ class Trajectory:
     def v(self) -> np.ndarray:
         return self.stacked("v")
 
+    @property
+    def color(self) -> np.ndarray:
+        return self.static["color"]
+
+    @property
+    def radius(self) -> np.ndarray:
+        return self.static["radius"]
+
+    @property
+    def springs(self) -> np.ndarray:
+        return self.static["springs"]
+
+    @property
+    def ground(self) -> np.ndarray:
+        return self.static["ground"]
+
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, t=np.asarray(self.t), x=self.x, v=self.v, alive=self.stacked("alive"),
-                            color=self.color, radius=self.radius, springs=self.springs, ground=self.ground,
-                            render=np.asarray(self.render))
-        return path
+        """Write a trajectory file (.npz or .h5, by suffix); returns the path written."""
+        from .io import check_output, open_writer
+
+        check_output(path, "trajectory")  # creates the folder; a bad path is a SceneError
+        writer = open_writer(path, self.static)
+        with writer:
+            for t, frame in zip(self.t, self.frames):
+                writer.add(t, frame)
+        return Path(path)
 
 
 def load_trajectory(path: str | Path) -> dict[str, np.ndarray]:
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+    """A trajectory file (.npz or .h5) as one dict of arrays (t, x, v, alive, color, ...)."""
+    from .io.trajectory_file import read_trajectory
+
+    return read_trajectory(path).as_dict()
 
 
 def floor_heights(scene) -> list[float]:
-    """Heights of the scene's plane colliders whose normal points up (drawn as floors)."""
-    heights = []
-    for cls, params in scene.typed_params("colliders"):
-        if cls.type_name == "plane" and params.normal[1] > 0.999:
-            heights.append(float(params.point[1]))
-    return heights
+    """Heights [m] of the scene's colliders that are horizontal floors (drawn as ground)."""
+    heights = [cls.floor_height(params) for cls, params in scene.typed_params("colliders")]
+    return [h for h in heights if h is not None]

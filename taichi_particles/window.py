@@ -48,8 +48,7 @@ class Orbit:
 
 def slider_range(sim, path: str, value: float) -> tuple[float, float]:
     """Bounds for a parameter's slider: its declared limits (ge/le...), else around the value."""
-    key, index, name = path.split(".")[:3]
-    owner = {"forces": sim.forces, "colliders": sim.colliders}[key][int(index)]
+    owner, name = sim.owner(path), path.split(".")[2]
     lo, hi = value - 2 * abs(value) - 1, value + 2 * abs(value) + 1
     for rule in type(owner.params).model_fields[name].metadata:
         lo = next((getattr(rule, a) for a in ("ge", "gt") if getattr(rule, a, None) is not None), lo)
@@ -60,7 +59,7 @@ def slider_range(sim, path: str, value: float) -> tuple[float, float]:
 def slider_label(sim, path: str) -> str:
     """A short label, e.g. "forces.0.g.1" -> "gravity g.y"."""
     key, index, name, *component = path.split(".")
-    owner = {"forces": sim.forces, "colliders": sim.colliders}[key][int(index)]
+    owner = sim.owner(path)
     return f"{owner.type_name} {index} {name}" + ("." + "xyz"[int(component[0])] if component else "")
 
 
@@ -117,7 +116,7 @@ def show(sim, look, steps_per_frame: int, max_frames: int | None = None) -> int:
                 new = gui.slider_float(labels[path], value, lo, hi)
                 if new != value:
                     sim.set_param(path, new)
-        draw_frame(renderer, look, snapshot["x"], snapshot["alive"], present=True)
+        draw_frame(renderer, look, snapshot, present=True)
         frames += 1
     renderer.close()
     return frames

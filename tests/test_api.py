@@ -73,12 +73,14 @@ def test_unused_features_leave_their_state_untouched():
     scene.add_particles(position=[[0, 1, 0], [1, 1, 0]])
     scene.add_force("gravity")
     sim = Simulation(scene)
-    sim.state.f.fill(7.0)
-    sim.run()
-    assert np.all(sim.state.f.to_numpy() == 7.0)
-    assert np.all(sim.state.age.to_numpy() == 0.0)
-    assert sim.model.uniform_mass  # one mass for all: no per-particle mass array
-    assert not hasattr(sim.model, "mass_field")
+    traj = sim.run()
+    # Unused record attributes are compile-time constants, not fields: no pass can read
+    # or write them, and one mass for all means no per-particle mass array.
+    for name in ("f", "age", "mass", "inv_mass", "lifespan", "alive"):
+        assert not sim.state.is_field(name) and not hasattr(sim.state, name)
+    assert sim.state.constants["f"] == (0.0, 0.0, 0.0) and sim.state.constants["mass"] == 1.0
+    assert set(traj.frames[-1]) == {"x", "v", "alive"}  # nothing unused is recorded either
+    assert traj.x[-1, 0, 1] < 1.0  # while gravity did act
 
 
 def test_lifespan_ages_and_kills_particles():

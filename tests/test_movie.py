@@ -77,5 +77,6 @@ def test_render_needs_a_trajectory(tmp_path, capsys):
     bogus = tmp_path / "t.npz"
     np.savez(bogus, x=np.zeros((1, 1, 3)))
     assert main(["render", str(bogus), "--out", str(tmp_path / "v.mp4")]) == 2
-    assert "missing alive" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "missing" in err and "alive" in err
     assert main(["render", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "v.mp4")]) == 2

@@ -39,8 +39,22 @@ def write_result(out_dir, name: str, text: str) -> Path:
     return path
 
 
-def run_benchmark(what: str, args) -> int:
-    from . import accuracy, core, render, stability
+def write_csv(path, rows: list[dict]) -> None:
+    """Rows (dicts) as CSV; the columns are every key seen, in first-seen order."""
+    import csv
 
-    runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main}
+    if not rows:
+        return
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def run_benchmark(what: str, args) -> int:
+    from . import accuracy, core, memory, render, stability
+
+    runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
+               "memory": memory.main}
     return runners[what](args)

@@ -9,7 +9,6 @@ the bouncing ball), the force evaluations (integrator stages × steps), and the 
 
 Writes accuracy.csv, energy.csv, work_precision_<problem>.png and accuracy.md to out_dir.
 """
-import csv
 import math
 import statistics
 import time
@@ -20,7 +19,7 @@ import numpy as np
 from .. import runtime
 from ..integrators import INTEGRATORS
 from ..simulation import Simulation
-from . import git_revision, machine_line
+from . import git_revision, machine_line, write_csv
 from .problems import PROBLEMS, convergence_order, phase_errors, scale, solve
 
 PREFERRED = ["explicit_euler", "symplectic_euler", "midpoint", "verlet", "rk4", "implicit_euler"]
@@ -191,15 +190,6 @@ def markdown(summary: list[dict], energy: list[dict], rows: list[dict], config: 
     return "\n".join(lines) + "\n"
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    if not rows:
-        return
-    with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def bench_accuracy(out_dir, quick: bool = False, problems=None) -> dict:
     """Run the work–precision benchmark; write CSV, PNG and Markdown into out_dir.
 
@@ -227,8 +217,8 @@ def bench_accuracy(out_dir, quick: bool = False, problems=None) -> dict:
         path = out / f"work_precision_{name}.png"
         plot(mine, problem, path, machine)
         files.append(path)
-    _write_csv(out / "accuracy.csv", rows)
-    _write_csv(out / "energy.csv", energy)
+    write_csv(out / "accuracy.csv", rows)
+    write_csv(out / "energy.csv", energy)
     text = markdown(summary, energy, rows, config, machine, time.perf_counter() - start)
     (out / "accuracy.md").write_text(text)
     files += [out / "accuracy.csv", out / "energy.csv", out / "accuracy.md"]

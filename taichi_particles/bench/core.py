@@ -104,10 +104,12 @@ def timed(step, steps: int) -> float:
 
 
 def measure(case: str, n: int, steps: int, repeats: int) -> dict:
-    """Ours and both hand-written kernels, alternating run by run so machine noise hits all."""
+    """Ours (tunable, and frozen: parameters compiled in) and both hand-written kernels,
+    alternating run by run so machine noise hits all."""
     sim = Simulation(scene_for(case, n))
+    frozen = Simulation(scene_for(case, n), tunable=False)
     kernels = {"fields": hand_written(case, n, True), "const": hand_written(case, n, False)}
-    resets = {"ours": sim.reset, "fields": kernels["fields"][1], "const": kernels["const"][1]}
+    resets = {"ours": sim.reset, "frozen": frozen.reset, "fields": kernels["fields"][1], "const": kernels["const"][1]}
 
     def hand(kernel):
         def run(k):
@@ -115,7 +117,7 @@ def measure(case: str, n: int, steps: int, repeats: int) -> dict:
                 kernel(DT)
         return run
 
-    runners = {"ours": sim.step,
+    runners = {"ours": sim.step, "frozen": frozen.step,
                "fields": hand(kernels["fields"][0]), "const": hand(kernels["const"][0])}
     first = {name: timed(run, 1) for name, run in runners.items()}  # includes JIT
     samples = {name: [] for name in runners}
@@ -131,26 +133,79 @@ def measure(case: str, n: int, steps: int, repeats: int) -> dict:
     # The machine's speed drifts between repeats (shared memory bandwidth), so
     # the ratio is the median of ratios of runs made next to each other.
     ratio = {name: statistics.median(o / h for o, h in zip(samples["ours"], samples[name])) for name in ("fields", "const")}
+    ratio["frozen"] = statistics.median(o / h for o, h in zip(samples["frozen"], samples["const"]))
     return {"case": case, "particles": n, "ours_ms": ms["ours"], "fields_ms": ms["fields"], "const_ms": ms["const"],
+            "frozen_ms": ms["frozen"], "ratio_frozen": ratio["frozen"],
             "ratio_fields": ratio["fields"], "ratio_const": ratio["const"],
             "ours_Mps": n / ms["ours"] / 1e3, "ours_compile_s": first["ours"], "hand_compile_s": first["fields"]}
 
 
 def table(rows: list[dict]) -> str:
     lines = ["| scene | particles | ours ms/step | hand, tunable ms/step | ratio | hand, constants ms/step | ratio "
-             "| ours M particle-steps/s | first call (JIT) ours / hand s |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| ours frozen ms/step | frozen / hand, constants | ours M particle-steps/s | first call (JIT) ours / hand s |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['case']} | {r['particles']:,} | {r['ours_ms']:.3f} | {r['fields_ms']:.3f} | {r['ratio_fields']:.3f} "
-                     f"| {r['const_ms']:.3f} | {r['ratio_const']:.3f} | {r['ours_Mps']:.0f} "
-                     f"| {r['ours_compile_s']:.2f} / {r['hand_compile_s']:.2f} |")
+                     f"| {r['const_ms']:.3f} | {r['ratio_const']:.3f} | {r['frozen_ms']:.3f} | {r['ratio_frozen']:.3f} "
+                     f"| {r['ours_Mps']:.0f} | {r['ours_compile_s']:.2f} / {r['hand_compile_s']:.2f} |")
     return "\n".join(lines)
+
+
+SCENE_TOML = """[simulation]
+dt = {dt}
+steps = 1
+[[particles]]
+count = {n}
+box = [[-1, 0, -1], [1, 2, 1]]
+velocity = [0.3, 0.0, 0.0]
+[[forces]]
+type = "gravity"
+g = [0, {g}, 0]
+"""
+
+
+def whole_command(n: int, short: int, long: int, repeats: int, hand_ms: dict) -> dict:
+    """`taichi-particles run` end to end (a new process, no output) on the gravity scene:
+    (time of a `long`-step run − time of a `short`-step run) / (long − short), so start-up,
+    import and JIT cancel; the median over `repeats` pairs, beside the hand kernels' ms/step."""
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "gravity.toml"
+        path.write_text(SCENE_TOML.format(dt=DT, n=n, g=G))
+
+        def wall(steps: int) -> float:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "taichi_particles", "run", str(path), "--quiet", "--steps", str(steps)],
+                           check=True, stdout=subprocess.DEVNULL)
+            return time.perf_counter() - t0
+
+        per_step = [(wall(long) - wall(short)) / (long - short) * 1e3 for _ in range(repeats)]
+    ms = statistics.median(per_step)
+    return {"particles": n, "steps": f"{long} − {short}", "ms": ms, "fields_ms": hand_ms["fields"],
+            "const_ms": hand_ms["const"], "ratio_fields": ms / hand_ms["fields"], "ratio_const": ms / hand_ms["const"]}
+
+
+def command_table(r: dict) -> str:
+    return ("| command | particles | steps | ms/step | hand, tunable ms/step | ratio | hand, constants ms/step | ratio |\n"
+            "|---|---:|---|---:|---:|---:|---:|---:|\n"
+            f"| `taichi-particles run` (gravity, no output) | {r['particles']:,} | {r['steps']} | {r['ms']:.3f} "
+            f"| {r['fields_ms']:.3f} | {r['ratio_fields']:.3f} | {r['const_ms']:.3f} | {r['ratio_const']:.3f} |")
 
 
 def main(args) -> int:
     runtime.init("cpu")
-    rows = [measure(case, args.particles, args.steps, args.repeats) for case in ("gravity", "gravity+drag+plane")]
-    text = (f"Core throughput, float32, symplectic Euler, median of {args.repeats} runs of {args.steps} steps "
-            f"(git {git_revision()}; {machine_line()}):\n\n{table(rows)}\n")
+    n, steps = args.particles or 1_000_000, args.steps or 100
+    rows = [measure(case, n, steps, args.repeats) for case in ("gravity", "gravity+drag+plane")]
+    gravity = rows[0]
+    command = whole_command(n, 100, 1000, max(3, args.repeats // 2),
+                            {"fields": gravity["fields_ms"], "const": gravity["const_ms"]})
+    text = (f"Core throughput, float32, symplectic Euler, median of {args.repeats} runs of {steps} steps "
+            f"(git {git_revision()}; {machine_line()}):\n\n{table(rows)}\n\n"
+            f"The whole command, end to end (median of {max(3, args.repeats // 2)} pairs of runs), against the hand "
+            f"kernels' ms/step measured above:\n\n{command_table(command)}\n")
     write_result(args.out, "core.md", text)
     return 0

@@ -12,7 +12,7 @@ from . import git_revision, machine_line, write_result
 
 def demo_share() -> dict:
     """Run the bundled demo to an MP4 with the software renderer; split its time."""
-    from ..cli import bundled_scene
+    from ..bundled import bundled_scene
     from ..movie import look_for_simulation, steps_per_frame
     from ..jobs import open_movie
     from ..scene import load_scene
@@ -26,7 +26,7 @@ def demo_share() -> dict:
             movie = open_movie(look_for_simulation(sim), [str(Path(tmp) / "demo.mp4")], "software", True, "demo")
         t0 = time.perf_counter()
         with movie:
-            sim.run(every=spf, keep_every=0, on_frame=lambda step, frame: movie.add(frame["x"], frame["alive"]))
+            sim.run(every=spf, keep_every=0, on_frame=lambda step, frame: movie.add(frame))
         wall = time.perf_counter() - t0
     return {"frames": movie.frames, "wall_s": wall, "render_s": movie.render_s, "write_s": movie.write_s,
             "compile_s": sim.stats.compile_s,

@@ -10,7 +10,6 @@
 
 Writes stability.md, stability_1d.csv and stability_cloth.csv to out_dir.
 """
-import csv
 import math
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ from ..meshes import add_cloth
 from ..scene import Scene
 from ..simulation import Simulation
 from ..stability import ONE_STEP, check, theory_limit
-from . import git_revision, machine_line
+from . import git_revision, machine_line, write_csv
 from .accuracy import PREFERRED, integrator_names
 
 ENERGY_FACTOR = 100.0
@@ -220,14 +219,6 @@ def markdown(spring_rows, cloth_rows, config, machine: str, seconds: float) -> s
     return "\n".join(lines) + "\n"
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def bench_stability(out_dir, quick: bool = False) -> dict:
     """Run the stability benchmark; write stability.md and two CSVs into out_dir.
 
@@ -243,8 +234,8 @@ def bench_stability(out_dir, quick: bool = False) -> dict:
     text = markdown(spring_rows, cloth_rows, config, machine_line(), time.perf_counter() - start)
     files = [out / "stability.md", out / "stability_1d.csv", out / "stability_cloth.csv"]
     files[0].write_text(text)
-    _write_csv(files[1], spring_rows)
-    _write_csv(files[2], cloth_rows)
+    write_csv(files[1], spring_rows)
+    write_csv(files[2], cloth_rows)
     return {"spring": spring_rows, "cloth": cloth_rows, "markdown": text, "files": files}
 
 

@@ -15,13 +15,13 @@ import math
 import taichi as ti
 from pydantic import Field, field_validator
 
-from ..params import Parametric, ParamsModel
+from ..params import ParamsModel
 from ..types import Real, Vec3
-from .base import register_collider
+from .base import Collider, register_collider
 
 
 @register_collider("plane")
-class Plane(Parametric):
+class Plane(Collider):
     class Params(ParamsModel):
         point: Vec3 = (0.0, 0.0, 0.0)
         """a point on the plane [m]"""
@@ -41,6 +41,11 @@ class Plane(Parametric):
             if length < 1e-12:
                 raise ValueError("must not be the zero vector")
             return tuple(c / length for c in n)
+
+    @classmethod
+    def floor_height(cls, params) -> float | None:
+        """The plane's height [m] when its normal points up (drawn as a floor)."""
+        return float(params.point[1]) if params.normal[1] > 0.999 else None
 
     @ti.func
     def contact_force(self, x, v, f):

@@ -1,7 +1,12 @@
-"""Forces. To add one: write a small class in a module here (see unary.py),
-decorate it with `@register_force("name")`, and import the module below."""
-from .base import FORCES, ParamsModel, UnaryForce, register_force
+"""Forces. To add one: write a small class in a module here (see unary.py for a
+unary force, springs.py for an n-ary one), decorate it with
+`@register_force("name")`, and import the module below."""
+from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
 from . import unary  # noqa: F401  (registers gravity, drag, wind)
-from .springs import Springs, build_springs
+from .springs import Springs, spring_arrays
 
-__all__ = ["FORCES", "ParamsModel", "UnaryForce", "register_force", "Springs", "build_springs"]
+SCENE_FORCES = [Springs]
+"""n-ary forces built from the scene's topology rather than a [[forces]] entry (see NaryForce.from_scene)"""
+
+__all__ = ["FORCES", "SCENE_FORCES", "NaryForce", "ParamsModel", "UnaryForce", "register_force", "Springs",
+           "spring_arrays"]

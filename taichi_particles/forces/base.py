@@ -1,12 +1,18 @@
 """Force objects (Witkin & Baraff): each adds into the particle's force accumulator.
 
 Kinds, which decide where the system evaluates them:
-- "unary": depends only on the particle's own state (gravity, drag, wind).
-  Its `force` is inlined into the integrator's per-particle loop, so a scene
-  with only unary forces runs one fused loop per stage.
-- "nary": couples particles (springs). Gathered per particle into the
-  accumulator field `state.f` in a pass before the integrator's loop.
-- "spatial" (roadmap): neighbours found through a spatial grid.
+- "unary" (`UnaryForce`): depends only on the particle's own state (gravity,
+  drag, wind). Its `force` is inlined into the integrator's per-particle loop,
+  so a scene with only unary forces runs one fused loop per stage.
+- "nary" (`NaryForce`): couples particles (springs, a pull to the centre of
+  mass, later bending and triangle forces). Each has its own pass,
+  `accumulate(state)`, that adds into the accumulator field `state.f` before
+  the per-particle loop, and may give `apply_jacobian` for implicit solvers.
+
+Both kinds are registered the same way, `@register_force("name")`, and are
+then usable as `[[forces]] type = "name"`. N-ary forces whose data is the
+scene's topology rather than a `[[forces]]` entry (the `[[springs]]` sets)
+build themselves in `from_scene`, listed in `forces.SCENE_FORCES`.
 """
 
 import taichi as ti
@@ -24,9 +30,41 @@ class UnaryForce(Parametric):
 
     kind = "unary"
 
+    @classmethod
+    def damping_rate(cls, params) -> float:
+        """Linear damping coefficient c [N·s/m] in f = −c v, if the force has one (for stability)."""
+        return 0.0
+
     @ti.func
     def force(self, i, x, v, m):
         raise NotImplementedError
 
 
-__all__ = ["FORCES", "register_force", "UnaryForce", "ParamsModel"]
+class NaryForce(Parametric):
+    """A force that couples particles. Subclasses define `accumulate(self, state)`:
+    a @ti.func with its own loop(s) over `range(state.n)` that adds each particle's
+    force [N] into `state.f[i]`, skipping slots where `state.is_alive(i)` is false.
+
+    Optionally `apply_jacobian(self, state, u, out, a, b)`: out[i] += a·(∂f/∂x u)[i]
+    + b·(∂f/∂v u)[i] for a field u of 3-vectors (what implicit Euler's linear solve needs)."""
+
+    kind = "nary"
+    writes = ("f",)
+    Params = ParamsModel
+    apply_jacobian = None
+
+    @classmethod
+    def from_scene(cls, scene, initial: dict, real, arena) -> "NaryForce | None":
+        """An instance built from the scene's topology (e.g. its [[springs]]), or None."""
+        return None
+
+    def topology(self) -> dict:
+        """Index arrays the trajectory records and the renderer draws, e.g. {"springs": (S, 2)}."""
+        return {}
+
+    @ti.func
+    def accumulate(self, state):
+        raise NotImplementedError
+
+
+__all__ = ["FORCES", "register_force", "UnaryForce", "NaryForce", "ParamsModel"]

@@ -1,24 +1,55 @@
-"""Damped springs between particle pairs (an n-ary force).
+"""Damped springs between particle pairs: the first n-ary force.
 
-For a spring between a and b with l = x_a − x_b and Δv = v_a − v_b:
+For a spring between a and b with l = x_a − x_b, L = |l|, d = l/L, Δv = v_a − v_b
+and rest length r:
 
-    f_a = −[k_s (|l| − r) + k_d (Δv·l)/|l|] l/|l|,    f_b = −f_a.
+    f_a = −[k_s (L − r) + k_d (Δv·d)] d,    f_b = −f_a.
 
 Each particle gathers the forces of its own springs from an adjacency list
 (CSR: `offsets`, `other`, `spring`), so there are no atomic adds; the formula
 is antisymmetric in a and b, so both ends compute exactly opposite forces.
+
+Jacobians (Baraff & Witkin 1998), for implicit solvers, per spring and end a:
+
+    ∂f_a/∂x_a = −k_s [d dᵀ + (1 − r/L)(I − d dᵀ)],    ∂f_a/∂v_a = −k_d d dᵀ,
+
+with ∂f_a/∂x_b = −∂f_a/∂x_a (likewise for v). The damping term's dependence on
+x is left out, as in Baraff & Witkin, which keeps the matrices symmetric.
 """
 
 import numpy as np
 import taichi as ti
 
+from ..params import ParamsModel
+from ..record import numpy_dtype
+from .base import NaryForce
+
+
+def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
+    """The scene's [[springs]] sets concatenated: pairs (S, 2) int64, ks [N/m], kd [N·s/m],
+    rest [m] (S,) float64; rest defaults to the distance at the initial positions x (n, 3)."""
+    pairs, ks, kd, rest = [np.zeros((0, 2), np.int64)], [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
+    for spec in scene.springs:
+        p = np.asarray(spec.pairs, dtype=np.int64).reshape(-1, 2)
+        per = lambda value: np.broadcast_to(np.asarray(value, dtype=np.float64), (len(p),))  # noqa: E731
+        pairs.append(p)
+        ks.append(per(spec.ks))
+        kd.append(per(spec.kd))
+        initial = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1)
+        rest.append(initial if spec.rest_length is None else per(spec.rest_length))
+    return {"pairs": np.concatenate(pairs), "ks": np.concatenate(ks), "kd": np.concatenate(kd),
+            "rest": np.concatenate(rest)}
+
 
 @ti.data_oriented
-class Springs:
-    kind = "nary"
+class Springs(NaryForce):
+    """All of a scene's springs; per-spring ks, kd and rest length live in fields."""
+
+    type_name = "springs"
 
     def __init__(self, pairs: np.ndarray, ks: np.ndarray, kd: np.ndarray, rest: np.ndarray, n: int, real, arena):
-        """pairs (S, 2) int; ks [N/m], kd [N·s/m], rest [m] each (S,); n particles."""
+        """pairs (S, 2) int; ks [N/m], kd [N·s/m], rest [m] each (S,); n particle slots."""
+        super().__init__(ParamsModel(), real, arena)
         self.count, self.n, self.real = len(pairs), n, real
         self.pairs = pairs
         self.initial = {"ks": ks, "kd": kd, "rest": rest}
@@ -29,9 +60,25 @@ class Springs:
         self.other = arena.scalar(ti.i32, 2 * self.count)
         self.spring = arena.scalar(ti.i32, 2 * self.count)
 
+    @classmethod
+    def from_scene(cls, scene, initial: dict, real, arena) -> "Springs | None":
+        if not scene.springs:
+            return None
+        a = spring_arrays(scene, initial["x"])
+        return cls(a["pairs"], a["ks"], a["kd"], a["rest"], len(initial["x"]), real, arena)
+
+    def topology(self) -> dict:
+        return {"springs": self.pairs}
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The live parameters as float64 numpy: pairs, ks, kd, rest (as `spring_arrays`)."""
+        out = {name: getattr(self, name).to_numpy().astype(np.float64) for name in ("ks", "kd", "rest")}
+        out["pairs"] = self.pairs
+        return out
+
     def upload(self) -> None:
         """Write parameters and the adjacency list (after the arena is finalised)."""
-        dtype = np.float64 if self.real == ti.f64 else np.float32
+        dtype = numpy_dtype(self.real)
         for name, values in self.initial.items():
             getattr(self, name).from_numpy(values.astype(dtype))
         pairs = self.pairs
@@ -42,31 +89,45 @@ class Springs:
         self.spring.from_numpy(np.tile(np.arange(self.count), 2)[order].astype(np.int32))
 
     @ti.func
-    def force(self, i, x: ti.template(), v: ti.template()):
-        """Total spring force [N] on particle i, from the position and velocity fields."""
-        f = ti.Vector.zero(x.dtype, 3)
+    def accumulate(self, state):
+        for i in range(state.n):
+            if state.is_alive(i):
+                state.f[i] += self.force_on(state, i)
+
+    @ti.func
+    def force_on(self, state, i):
+        """Total spring force [N] on particle i (springs to dead slots are inactive)."""
+        x, v = ti.static(state.x, state.v)
+        f = ti.Vector.zero(state.real, 3)
         for e in range(self.offsets[i], self.offsets[i + 1]):
             j, s = self.other[e], self.spring[e]
-            l = x[i] - x[j]
-            dv = v[i] - v[j]
-            length = l.norm()
-            if length > 0:
-                direction = l / length
-                f -= (self.ks[s] * (length - self.rest[s]) + self.kd[s] * dv.dot(direction)) * direction
+            if state.is_alive(j):
+                l = x[i] - x[j]
+                dv = v[i] - v[j]
+                length = l.norm()
+                if length > 0:
+                    d = l / length
+                    f -= (self.ks[s] * (length - self.rest[s]) + self.kd[s] * dv.dot(d)) * d
         return f
 
-
-def build_springs(scene, positions: np.ndarray, real, arena) -> Springs | None:
-    """Concatenate the scene's spring sets; rest length defaults to the initial distance."""
-    if not scene.springs:
-        return None
-    pairs, ks, kd, rest = [], [], [], []
-    for spec in scene.springs:
-        p = np.asarray(spec.pairs, dtype=np.int64).reshape(-1, 2)
-        m = len(p)
-        pairs.append(p)
-        ks.append(np.broadcast_to(np.asarray(spec.ks, dtype=np.float64), (m,)))
-        kd.append(np.broadcast_to(np.asarray(spec.kd, dtype=np.float64), (m,)))
-        initial = np.linalg.norm(positions[p[:, 0]] - positions[p[:, 1]], axis=1)
-        rest.append(initial if spec.rest_length is None else np.broadcast_to(np.asarray(spec.rest_length, dtype=np.float64), (m,)))
-    return Springs(np.concatenate(pairs), np.concatenate(ks), np.concatenate(kd), np.concatenate(rest), len(positions), real, arena)
+    @ti.func
+    def apply_jacobian(self, state, u: ti.template(), out: ti.template(), a, b):
+        """out[i] += a·(∂f/∂x u)[i] + b·(∂f/∂v u)[i] for every living particle i."""
+        x = ti.static(state.x)
+        for i in range(state.n):
+            if state.is_alive(i):
+                total = ti.Vector.zero(state.real, 3)
+                for e in range(self.offsets[i], self.offsets[i + 1]):
+                    j, s = self.other[e], self.spring[e]
+                    if state.is_alive(j):
+                        l = x[i] - x[j]
+                        length = l.norm()
+                        if length > 0:
+                            d = l / length
+                            du = u[i] - u[j]
+                            along = d.dot(du) * d
+                            stretch = 1 - self.rest[s] / length
+                            kx = -self.ks[s] * (along + stretch * (du - along))
+                            kv = -self.kd[s] * along
+                            total += a * kx + b * kv
+                out[i] += total

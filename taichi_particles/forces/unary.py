@@ -28,6 +28,10 @@ class Drag(UnaryForce):
         kd: Real = Field(default=0.1, ge=0)
         """drag coefficient [N·s/m], ≥ 0 (a negative one would pump energy in)"""
 
+    @classmethod
+    def damping_rate(cls, params) -> float:
+        return params.kd
+
     @ti.func
     def force(self, i, x, v, m):
         return -self.kd[None] * v

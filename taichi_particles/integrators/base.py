@@ -1,12 +1,20 @@
-"""ODE solvers for phase space y = (x, v), ẏ = (v, f/m).
+"""ODE solvers for phase space y = (x, v), ẏ = (v, f/m). The solver owns the step.
 
-An integrator maps state to state and sees only the solver interface: the
-particle's phase-space state (x, v), the derivative (dx, dv) = (v, f/m) that
-the particle system evaluated there, and scratch fields it asks for. A step
-is `stages` derivative evaluations; after evaluation k the system calls
-`x, v = stage(k, i, x, v, dx, dv, dt)` for every particle i and stores the
-result, where the next evaluation reads it. Multi-stage methods keep the
-start-of-step state in scratch and return each intermediate state.
+`Integrator.step(system, step, h, check)` advances every living particle by h.
+It sees only the solver interface of the particle system: `accumulate_forces()`
+(n-ary forces into state.f), `derivative(i, x, v)` -> (dx, dv) = (v, f/m),
+`after_step(i, x, v, h, step, check)` (collision response, aging, watchdog),
+and the state's fields.
+
+Explicit methods derive from `StagedIntegrator`, whose `step` is the fused
+stage loop: for each of the method's `stages` derivative evaluations, the
+n-ary forces are accumulated, then one loop over particles loads (x, v), calls
+`stage(k, i, x, v, dx, dv, h)` and stores the result, where the next
+evaluation reads it. Multi-stage methods keep the start-of-step state in
+scratch fields. A method that needs global passes (implicit Euler: forces,
+Jacobian products, a conjugate-gradient solve, the update) overrides `step`
+with its own sequence of loops, or sets `fused = False` and writes `step` in
+Python, launching its own kernels.
 
 Only dyadic literals (0.5, 2, 6 as a divisor...) appear in the formulas, so
 float64 scenes stay exact whatever Taichi's default float is.
@@ -28,12 +36,42 @@ class Integrator:
     """derivative evaluations per step"""
     scratch: tuple[str, ...] = ()
     """names of extra per-particle 3-vector fields the method needs"""
+    fused: bool = True
+    """True: `step` is a @ti.func run inside the system's step kernels (so many small
+    steps can run in one serial launch). False: `step(system, step, h, check)` is Python
+    that launches its own kernels, between the system's pre- and post-step kernels."""
 
     def __init__(self, state, arena):
         for name in self.scratch:
             setattr(self, name, arena.vector(3, state.real, state.n))
 
     @ti.func
-    def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
+    def step(self, system, step, h, check: ti.template()):
+        """Advance every living particle by h [s]; `check`: run the watchdog on the result."""
+        raise NotImplementedError
+
+
+class StagedIntegrator(Integrator):
+    """The default step of explicit methods: `stages` fused passes over the particles."""
+
+    @ti.func
+    def step(self, system, step, h, check: ti.template()):
+        state = system.state
+        for k in ti.static(range(self.stages)):
+            system.accumulate_forces()
+            for i in range(state.n):
+                if state.is_alive(i):
+                    # The particle's state stays in registers from load to store:
+                    # one read and one write of x and v per stage.
+                    x, v = state.x[i], state.v[i]
+                    dx, dv = system.derivative(i, x, v)
+                    system.clear_force(i)
+                    x, v = self.stage(k, i, x, v, dx, dv, h)
+                    if ti.static(k == self.stages - 1):
+                        x, v = system.after_step(i, x, v, h, step, check)
+                    state.x[i], state.v[i] = x, v
+
+    @ti.func
+    def stage(self, k: ti.template(), i, x, v, dx, dv, h):
         """Stage k for particle i at state (x, v) with derivative (dx, dv): returns the new (x, v)."""
         raise NotImplementedError

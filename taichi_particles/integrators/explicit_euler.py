@@ -1,10 +1,10 @@
 import taichi as ti
 
-from .base import Integrator, register_integrator
+from .base import StagedIntegrator, register_integrator
 
 
 @register_integrator("explicit_euler")
-class ExplicitEuler(Integrator):
+class ExplicitEuler(StagedIntegrator):
     """Forward Euler: y(t+h) = y(t) + h ẏ(t). First order; gains energy on oscillators."""
 
     order, stages = 1, 1

@@ -1,10 +1,10 @@
 import taichi as ti
 
-from .base import Integrator, register_integrator
+from .base import StagedIntegrator, register_integrator
 
 
 @register_integrator("midpoint")
-class Midpoint(Integrator):
+class Midpoint(StagedIntegrator):
     """Explicit midpoint (RK2): y_mid = y + h/2 ẏ(y), then y(t+h) = y + h ẏ(y_mid)."""
 
     order, stages = 2, 2

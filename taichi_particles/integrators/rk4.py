@@ -1,10 +1,10 @@
 import taichi as ti
 
-from .base import Integrator, register_integrator
+from .base import StagedIntegrator, register_integrator
 
 
 @register_integrator("rk4")
-class RK4(Integrator):
+class RK4(StagedIntegrator):
     """Classical Runge-Kutta: k1 = ẏ(y), k2 = ẏ(y + h/2 k1), k3 = ẏ(y + h/2 k2),
     k4 = ẏ(y + h k3);  y(t+h) = y + h/6 (k1 + 2 k2 + 2 k3 + k4)."""
 

@@ -1,10 +1,10 @@
 import taichi as ti
 
-from .base import Integrator, register_integrator
+from .base import StagedIntegrator, register_integrator
 
 
 @register_integrator("symplectic_euler")
-class SymplecticEuler(Integrator):
+class SymplecticEuler(StagedIntegrator):
     """Semi-implicit Euler: v(t+h) = v + h a(t), then x(t+h) = x + h v(t+h).
     First order, symplectic: energy error stays bounded."""
 

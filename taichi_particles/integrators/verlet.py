@@ -1,10 +1,10 @@
 import taichi as ti
 
-from .base import Integrator, register_integrator
+from .base import StagedIntegrator, register_integrator
 
 
 @register_integrator("verlet")
-class VelocityVerlet(Integrator):
+class VelocityVerlet(StagedIntegrator):
     """Velocity Verlet: x(t+h) = x + h v + h²/2 a(t);  v(t+h) = v + h/2 (a(t) + a(t+h)).
     Second order and symplectic for position-only forces. Velocity-dependent
     forces at t+h are evaluated with the predicted velocity v + h a(t)."""

@@ -30,7 +30,7 @@ TAG_PARTICLE, TAG_TRIANGLE, TAG_LINE = 0, 1, 2
 INDEX_BITS = 29  # 2 tag bits + 29 index bits stay positive in an int32
 MAX_ITEMS = 1 << INDEX_BITS
 ID_ULPS = 8
-AMBIENT, DIFFUSE = 0.25, 0.75
+from .base import AMBIENT, DIFFUSE  # noqa: E402,F401  (one lighting model for both renderers)
 MIN_SPLAT_PX = 0.7072  # a disc this big always covers the pixel holding its centre
 
 vec3 = ti.math.vec3

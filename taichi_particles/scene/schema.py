@@ -114,7 +114,7 @@ class ParticleGroup(Strict):
     mass: OneOrListReal = Field(default=1.0, description="[kg], scalar or (n,)")
     pinned: list[Int] = Field(default_factory=list, description="indices within the group that never move")
     color: Color = (0.9, 0.9, 0.9)
-    radius: Real = Field(default=0.02, gt=0, description="[m], for rendering and collisions")
+    radius: Real = Field(default=0.02, gt=0, description="drawing radius [m] (collisions treat particles as points)")
     lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
     alive: bool = Field(default=True, description="false: the group's slots start dead (room for particles born later)")
 

@@ -1,0 +1,119 @@
+"""The particle record, declared once.
+
+Every per-particle attribute is declared here (name, components, dtype,
+default, whether recorded frames carry it). `State` allocates storage from
+this table, the recorded frame and the trajectory file take their keys from
+it, and the renderer reads colour and radius from frames or from the
+trajectory's start by the same names. A per-effect attribute (temperature,
+say) is one more `declare(...)` line in the module that uses it.
+
+Storage is decided per scene (see `State`): an attribute that some pass
+writes, or whose initial values differ between slots, is a Taichi field; one
+that is the same in every slot and never written is a compile-time constant,
+so a scene that does not use it pays nothing for it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+REAL = "real"  # the scene's float type (f32 or f64)
+
+
+@dataclass(frozen=True)
+class Attribute:
+    name: str
+    width: int
+    """components: 1 (scalar) or 3 (vector)"""
+    dtype: str
+    """"real" (the scene's precision), "f32" or "i8" """
+    default: float | tuple
+    recorded: str
+    """"always": in every recorded frame; "changed": in every frame when some pass writes it,
+    else once at the start; "never": not recorded"""
+    doc: str
+
+
+RECORD: dict[str, Attribute] = {}
+
+
+def declare(name: str, width: int, dtype: str, default, recorded: str, doc: str) -> Attribute:
+    """Add an attribute to the particle record (once per name)."""
+    if name in RECORD:
+        raise ValueError(f"particle attribute {name!r} is already declared")
+    RECORD[name] = Attribute(name, width, dtype, default, recorded, doc)
+    return RECORD[name]
+
+
+declare("x", 3, REAL, (0.0, 0.0, 0.0), "always", "position [m]")
+declare("v", 3, REAL, (0.0, 0.0, 0.0), "always", "velocity [m/s]")
+declare("f", 3, REAL, (0.0, 0.0, 0.0), "never", "accumulator of n-ary forces [N]; consumed by each stage")
+declare("mass", 1, REAL, 1.0, "never", "mass [kg]")
+declare("inv_mass", 1, REAL, 1.0, "never", "1/mass [1/kg]; 0 for pinned particles")
+declare("age", 1, REAL, 0.0, "changed", "time since birth [s]")
+declare("lifespan", 1, REAL, math.inf, "never", "age at which the particle dies [s]; inf: never")
+declare("alive", 1, "i8", 1, "always", "1 while the slot holds a living particle, 0 for a dead slot")
+declare("color", 3, "f32", (0.9, 0.9, 0.9), "changed", "RGB in [0, 1]")
+declare("radius", 1, "f32", 0.02, "changed", "drawing radius [m]")
+
+
+def taichi_type(attribute: Attribute, real):
+    return {REAL: real, "f32": ti.f32, "i8": ti.i8}[attribute.dtype]
+
+
+def numpy_dtype(real) -> type:
+    """The numpy float type of a Taichi float type (f32 or f64)."""
+    return np.float64 if real == ti.f64 else np.float32
+
+
+def storage_dtype(attribute: Attribute, real) -> type:
+    """The numpy dtype a frame or trajectory stores this attribute in (alive as bool)."""
+    if attribute.name == "alive":
+        return np.bool_
+    return {REAL: numpy_dtype(real), "f32": np.float32, "i8": np.int8}[attribute.dtype]
+
+
+def bytes_per_slot(real, names) -> int:
+    """Field bytes per particle slot for the attributes `names`."""
+    size = {REAL: 8 if real == ti.f64 else 4, "f32": 4, "i8": 1}
+    return sum(RECORD[n].width * size[RECORD[n].dtype] for n in names)
+
+
+def initial_values(scene) -> dict[str, np.ndarray]:
+    """Each record attribute's initial value per slot, float64 (alive as bool), from the
+    scene's particle groups concatenated in file order: x, v (n, 3), mass, inv_mass,
+    lifespan (n,), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    rng = np.random.default_rng(scene.simulation.seed)
+    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius")}
+    for g in scene.particles:
+        n = g.size
+        if g.position is not None:
+            x = np.asarray(g.position, dtype=np.float64).reshape(n, 3)
+        else:
+            lo, hi = np.asarray(g.box, dtype=np.float64)
+            x = lo + (hi - lo) * rng.random((n, 3))
+        pinned = np.zeros(n, dtype=bool)
+        pinned[list(g.pinned)] = True
+        v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
+        v[pinned] = 0.0
+        parts["x"].append(x)
+        parts["v"].append(v)
+        parts["mass"].append(np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)))
+        parts["pinned"].append(pinned)
+        parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
+        parts["alive"].append(np.full(n, getattr(g, "alive", True), dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, g.radius))
+    out = {}
+    for key, chunks in parts.items():
+        width = RECORD[key].width if key in RECORD else 1
+        empty = np.zeros((0, 3) if width == 3 else (0,), dtype=bool if key in ("pinned", "alive") else np.float64)
+        out[key] = np.concatenate(chunks) if chunks else empty
+    mass = out["mass"]
+    out["inv_mass"] = np.where(out["pinned"], 0.0, 1.0 / np.where(mass > 0, mass, 1.0))
+    out["age"] = np.zeros(len(mass))
+    out["f"] = np.zeros((len(mass), 3))
+    return out

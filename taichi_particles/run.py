@@ -1,0 +1,86 @@
+"""The run plan: which steps produce frames, and how often control returns to Python.
+
+A run asks for two kinds of frames: recorded frames (a trajectory) every
+`record_every` steps, and movie frames every `movie_every` steps; each kind
+also takes the first and the last state. Nothing else is copied off the
+device: with neither, a run takes no snapshot at all. Between returns to
+Python (`chunk`) the watchdog is read and the progress bar moves, from the
+step counter alone.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .system import WATCH_EVERY
+
+SERIAL_CHUNK_VALUES = 2**20  # particle-steps per serial launch when no frame is wanted (progress cadence)
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    steps: int
+    """steps to run"""
+    record_every: int = 0
+    """recorded frames at step counts that are multiples of this (and the first and last); 0: none"""
+    movie_every: int = 0
+    """movie frames likewise; 0: none"""
+
+    def __post_init__(self):
+        for name in ("steps", "record_every", "movie_every"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+
+    @property
+    def snapshot_every(self) -> int:
+        """Steps between snapshots: every step count that some output wants is a multiple."""
+        wanted = [k for k in (self.record_every, self.movie_every) if k]
+        return math.gcd(*wanted) if wanted else 0
+
+    def wants(self, every: int, k: int, start: int) -> bool:
+        """Whether an output taking a frame every `every` steps wants the frame at step count k."""
+        return bool(every) and (k % every == 0 or k in (start, start + self.steps))
+
+    def chunk(self, system) -> int:
+        """Steps per call into the system: a history buffer's worth of frames (serial), or
+        every frame / every watchdog interval, whichever is longer (parallel)."""
+        every = self.snapshot_every if self.snapshot_every <= self.steps else 0
+        if system.serial:
+            return every * system.history_frames if every else max(1, SERIAL_CHUNK_VALUES // max(system.state.n, 1))
+        return every * max(1, WATCH_EVERY // every) if every else WATCH_EVERY
+
+
+def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:
+    """Run `plan` on a Simulation. `on_frame(step, frame, record, film)` gets each snapshot
+    with whether the trajectory and the movie want it; `on_progress(steps_done)` is called
+    after each chunk. On a watchdog stop the good frames are delivered, then the
+    SimulationBlowUp is raised."""
+    from .errors import SimulationBlowUp
+
+    start = sim.step_count
+    end = start + plan.steps
+    every = plan.snapshot_every
+    if every > plan.steps:
+        every = 0  # only the first and last frames: no multiple falls in between (and kernels take i32)
+
+    def emit(k: int, frame: dict) -> None:
+        record, film = plan.wants(plan.record_every, k, start), plan.wants(plan.movie_every, k, start)
+        if on_frame is not None and (record or film):
+            on_frame(k, frame, record, film)
+
+    if plan.snapshot_every:
+        emit(start, sim.snapshot())
+    chunk = plan.chunk(sim.system)
+    try:
+        while sim.step_count < end:
+            for k, frame in sim.step(min(chunk, end - sim.step_count), every):
+                emit(k, frame)
+            if on_progress is not None:
+                on_progress(sim.step_count - start)
+        if plan.snapshot_every and plan.steps and (not every or sim.step_count % every):
+            emit(sim.step_count, sim.snapshot())
+    except SimulationBlowUp as err:
+        for k, frame in err.frames:
+            emit(k, frame)
+        raise
