@@ -74,16 +74,19 @@ def check_scene(scene_path, overrides=()) -> int:
     return 0
 
 
-def check_outputs(where: str, dump, videos: list, frames) -> None:
-    """Every output path is checked before anything is simulated (SceneError, exit 2)."""
+def check_outputs(where: str, outputs: dict) -> None:
+    """Every output path is checked before anything is simulated (SceneError, exit 2).
+    outputs: kind ("trajectory", "video", "frames") -> (path or None, key that asked for it)."""
     from .io import check_output
 
-    if dump:
-        check_output(dump, "trajectory", where, ("output", "trajectory"))
-    for path in videos:
-        check_output(path, "video", where, ("output", "video"))
-    if frames:
-        check_output(frames, "frames", where, ("output", "frames"))
+    for kind, (path, key) in outputs.items():
+        if path:
+            check_output(path, kind, where, key)
+
+
+def asked(option, scene_value, option_name: str, key: tuple):
+    """The output an option or the scene's [output] key asks for, with the name of who asked."""
+    return (option, (option_name,)) if option else (scene_value, key)
 
 
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
@@ -99,9 +102,11 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
 
     where = str(scene_path)
     scene = load_scene(scene_path, overrides)
-    dump = dump or scene.output.trajectory
-    video, frames = out or scene.output.video, frames or scene.output.frames
-    check_outputs(where, dump, [video] if video else [], frames)
+    outputs = {"trajectory": asked(dump, scene.output.trajectory, "--dump", ("output", "trajectory")),
+               "video": asked(out, scene.output.video, "--out", ("output", "video")),
+               "frames": asked(frames, scene.output.frames, "--frames", ("output", "frames"))}
+    check_outputs(where, outputs)
+    dump, video, frames = (outputs[k][0] for k in ("trajectory", "video", "frames"))
     sim = Simulation(scene, tunable=False)  # nothing tunes a command-line run: parameters compiled in
     warning = warning_line(sim, where)
     if warning:
@@ -201,7 +206,7 @@ def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, *
     outs = [p for p in (out, frames) if p]
     if not outs:
         raise SceneError((), "nothing to write: give --out VIDEO and/or --frames DIR", file=where)
-    check_outputs(where, None, [out] if out else [], frames)
+    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",))})
     with read_trajectory(path) as data:
         look = look_for_trajectory(data, overrides, where)
         runtime.init("cpu")

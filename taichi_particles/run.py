@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .io.interrupt import shielded
 from .system import WATCH_EVERY
 
 SERIAL_CHUNK_VALUES = 2**20  # particle-steps per serial launch when no frame is wanted (progress cadence)
@@ -74,8 +75,11 @@ def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:
     chunk = plan.chunk(sim.system)
     try:
         while sim.step_count < end:
-            for k, frame in sim.step(min(chunk, end - sim.step_count), every):
-                emit(k, frame)
+            # A Ctrl-C during a chunk waits for its end (≲ 1 s; a second one does not wait), so the
+            # step count and the frames the chunk took are kept; a later interruption loses nothing.
+            with shielded():
+                for k, frame in sim.step(min(chunk, end - sim.step_count), every):
+                    emit(k, frame)
             if on_progress is not None:
                 on_progress(sim.step_count - start)
         if plan.snapshot_every and plan.steps and (not every or sim.step_count % every):
