@@ -77,8 +77,19 @@ def check_scene(scene_path, overrides=()) -> int:
 def check_outputs(where: str, outputs: dict) -> None:
     """Every output path is checked before anything is simulated (SceneError, exit 2).
     outputs: kind ("trajectory", "video", "frames") -> (path or None, key that asked for it)."""
+    from pathlib import Path
+
     from .io import check_output
 
+    seen = {}
+    for kind, (path, key) in outputs.items():
+        if not path:
+            continue
+        same = seen.get(Path(path).resolve())
+        if same is not None:
+            raise SceneError(key, f"{path} is also the {same[0]} output ({'.'.join(map(str, same[1]))}): "
+                                  "give each output its own path", file=where)
+        seen[Path(path).resolve()] = (kind, key)
     for kind, (path, key) in outputs.items():
         if path:
             check_output(path, kind, where, key)
@@ -113,7 +124,7 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
         print(warning, file=sys.stderr)
     steps = scene.simulation.step_count() if steps is None else steps
     outs = [p for p in (video, frames) if p]
-    movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where)
+    movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where) if outs else None
     plan = RunPlan(steps, record_every=scene.output.every if dump else 0,
                    movie_every=steps_per_frame(scene.render, sim.dt) if movie else 0)
     return simulate(sim, plan, where, dump, movie, outs, quiet)
@@ -148,41 +159,45 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool) -> int
         status, ending = OUTPUT_FAULT, f"error: {err}"
     finally:
         progress.close()
-    written = close_outputs(writer, movie, dump, outs)
+    wrote, errors = close_outputs(writer, movie, dump, outs)
     if ending:
         print(ending, file=sys.stderr)
-    for line in written:
-        say(quiet and not status, line)
-    if any(line.startswith("error") for line in written):
-        status = status or OUTPUT_FAULT
+    status = report(wrote, errors, quiet, status)
     if not status:
         say(quiet, summary(sim, movie, time.perf_counter() - t0, where))
     return status
 
 
-def close_outputs(writer, movie, dump, outs: list) -> list[str]:
-    """Close the trajectory and the movie, each on its own (one failing keeps the other);
-    one line per output saying what is on disk."""
+def close_outputs(writer, movie, dump, outs: list) -> tuple[list[str], list[str]]:
+    """Close the trajectory and the movie, each on its own (one failing keeps the other).
+    Returns (what was written, errors): one line per output."""
     from .io import OutputError
 
-    lines = []
-    if writer is not None:
+    wrote, errors = [], []
+    for what, count, path, close, discard in (
+            ("trajectory", writer.frames if writer else 0, dump, writer and writer.close, writer and writer.abort),
+            ("movie", movie.frames if movie else 0, ", ".join(outs), movie and movie.close, movie and movie.abort)):
+        if not close:
+            continue
         try:
-            if writer.frames:
-                writer.close()
-                lines.append(f"wrote {writer.frames} frames to {dump}")
+            if count:
+                close()
+                wrote.append(f"wrote {count} frames to {path}")
             else:
-                writer.abort()
-                lines.append(f"no frames recorded: {dump} was not written")
+                discard()
+                wrote.append(f"no frames were recorded: {path} was not written")
         except OutputError as err:
-            lines.append(f"error: {err}")
-    if movie is not None:
-        try:
-            movie.close()
-            lines += [f"wrote {movie.frames} frames to {path}" for path in outs]
-        except OutputError as err:
-            lines.append(f"error: {err}")
-    return lines
+            errors.append(f"error: {err}")
+    return wrote, errors
+
+
+def report(wrote: list[str], errors: list[str], quiet: bool, status: int, suffix: str = "") -> int:
+    """Print what close_outputs found (errors on stderr, always); the exit status it leaves."""
+    for line in errors:
+        print(line, file=sys.stderr)
+    for line in wrote:
+        say(quiet and not status, line + (suffix if not status and line.startswith("wrote") else ""))
+    return status or (OUTPUT_FAULT if errors else 0)
 
 
 def summary(sim, movie, wall: float, where: str) -> str:
@@ -208,6 +223,8 @@ def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, *
         raise SceneError((), "nothing to write: give --out VIDEO and/or --frames DIR", file=where)
     check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",))})
     with read_trajectory(path) as data:
+        if not len(data):
+            raise SceneError((), "the trajectory has no frames: nothing to render", file=where)
         look = look_for_trajectory(data, overrides, where)
         runtime.init("cpu")
         movie = open_movie(look, outs, renderer or look.spec.renderer, quiet, where)
@@ -223,7 +240,5 @@ def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, *
             print(f"error: {err}", file=sys.stderr)
             movie.abort()
             return OUTPUT_FAULT
-    lines = close_outputs(None, movie, None, outs)
-    for line in lines:
-        say(quiet and not status, line + (f" in {time.perf_counter() - t0:.2f} s" if not status else ""))
-    return status or (OUTPUT_FAULT if any(line.startswith("error") for line in lines) else 0)
+    wrote, errors = close_outputs(None, movie, None, outs)
+    return report(wrote, errors, quiet, status, f" in {time.perf_counter() - t0:.2f} s")

@@ -40,7 +40,14 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
         floor = points.copy()
         floor[:, 1] = max(ground)
         points = np.concatenate([points, floor])
-    return auto_frame(points, aspect=spec.width / spec.height)
+    try:
+        camera = auto_frame(points, aspect=spec.width / spec.height)
+        camera.basis()  # raises when the view direction does not survive float64 rounding
+        return camera
+    except ValueError:  # so far from the origin that a float64 camera cannot resolve the view
+        scale = float(np.abs(points).max()) if len(points) else 0.0
+        raise SceneError(("render", "camera"), f"cannot frame particles {scale:.3g} m from the origin "
+                                               "automatically: give [render] camera") from None
 
 
 def draw_frame(renderer, look: Look, frame: dict, present: bool = False):

@@ -13,7 +13,9 @@ from . import runtime
 from .aging import Aging
 from .collisions import COLLIDERS  # noqa: F401  (registers the colliders the schema names)
 from .constants import Frozen, freeze
-from .errors import ParameterError, SceneError, SimulationBlowUp
+from pydantic import ValidationError
+
+from .errors import ParameterError, SceneError, SimulationBlowUp, from_validation_error
 from .fields import FieldArena, adopt, reap
 from .forces import SCENE_FORCES
 from .integrators import INTEGRATORS
@@ -138,14 +140,18 @@ class Simulation:
             raise ParameterError(("simulation", "dt"), "this Simulation was built with tunable=False")
         if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0 and math.isfinite(dt)):
             raise ParameterError(("simulation", "dt"), f"must be a finite number > 0, got {dt!r}")
+        spec = self.scene.simulation
+        try:  # the scene's own checks (e.g. representable in its precision), before anything changes
+            validated(type(spec), {**spec.model_dump(exclude_none=True), "dt": float(dt)})
+        except SceneError as err:
+            raise ParameterError(("simulation", "dt"), err.message) from None
         eps = float(np.finfo(numpy_dtype(self.state.real)).eps)
-        duration = self.scene.simulation.step_count() * self.dt
+        duration = spec.step_count() * self.dt
         if dt < eps * max(duration, self.dt):
-            warnings.warn(f"dt = {dt:g} s is below the {self.scene.simulation.precision} resolution of this "
-                          f"scene's time scale ({duration:g} s × ε = {eps * duration:.3g} s): particles may not move",
-                          stacklevel=2)
+            warnings.warn(f"dt = {dt:g} s is below the {spec.precision} resolution of this scene's time scale "
+                          f"({duration:g} s × ε = {eps * duration:.3g} s): particles may not move", stacklevel=2)
+        spec.dt = float(dt)
         self.model.dt = float(dt)
-        self.scene.simulation.dt = float(dt)
 
     def reset(self) -> None:
         """Back to the initial state (same compiled kernels)."""
@@ -174,6 +180,8 @@ class Simulation:
         ("forces.0.g", [0, -1.6, 0]) or one component, ("forces.0.g.1", -1.6).
         Every problem raises ParameterError (a SceneError and ValueError) naming the path."""
         self._usable()
+        if not isinstance(path, str):
+            raise ParameterError((repr(path),), "a parameter path is a string, e.g. \"forces.0.kd\"")
         keys = tuple(path.split("."))
         if not self.tunable:
             raise ParameterError(keys, "this Simulation was built with tunable=False")
@@ -182,16 +190,16 @@ class Simulation:
             names = ", ".join(type(owner.params).model_fields) or "none"
             raise ParameterError(keys, f"{owner.type_name} has no parameter {'.'.join(keys[2:])!r} (parameters: {names})")
         name = keys[2]
+        if len(keys) == 4:
+            vector = list(getattr(owner.params, name)) if isinstance(getattr(owner.params, name), tuple) else None
+            if vector is None or not keys[3].isdigit() or int(keys[3]) >= len(vector):
+                raise ParameterError(keys, f"{name} has no component {keys[3]!r}")
+            vector[int(keys[3])] = value
+            value = vector
         try:
-            if len(keys) == 4:
-                vector = list(getattr(owner.params, name))
-                vector[int(keys[3])] = value
-                value = vector
             owner.set(name, value)
-        except SceneError as err:
-            raise ParameterError(keys, err.message) from None
-        except (ValueError, TypeError, IndexError) as err:
-            raise ParameterError(keys, str(err).splitlines()[0]) from None
+        except ValidationError as err:
+            raise ParameterError(keys, from_validation_error(err, type(owner.params)).message) from None
 
     def tunables(self) -> list[tuple[str, float]]:
         """(path, value) for every force/collider parameter (vector components as

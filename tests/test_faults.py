@@ -223,11 +223,6 @@ def test_bad_output_fails_before_simulating(tmp_path, capsys, no_simulating, cas
     assert leftovers(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="jobs.py check_outputs checks each output on its own and check_output "
-                                       "creates the --frames folder: with --dump on that path the rename fails only "
-                                       "after simulating (exit 4, 'Is a directory (nothing replaced the earlier "
-                                       "file)'); with --out on it, video.py _kind sees a folder and writes PNGs "
-                                       "there instead of an MP4, exit 0, 'wrote 8 frames to same.mp4' twice")
 @pytest.mark.parametrize("first", ["--dump", "--out"])
 def test_two_outputs_on_one_path_fail_before_simulating(tmp_path, capsys, no_simulating, first):
     scene = write_scene(tmp_path, scene_text(10, 20, 5))
@@ -273,7 +268,7 @@ def test_trajectory_write_failure_exits_4_and_keeps_the_earlier_file(tmp_path, c
     assert main(["run", str(scene), "--dump", str(out)]) == 4
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err + captured.out
-    lines = cannot_write_lines(captured.out + captured.err)  # (which stream: see the xfail test below)
+    lines = cannot_write_lines(captured.out + captured.err)  # (which stream: see the stderr test below)
     assert len(lines) == 1, (captured.out, captured.err)
     assert str(out) in lines[0] and "No space left on device" in lines[0] and "earlier file" in lines[0]
     assert "wrote" not in captured.out  # no summary claims the file was written
@@ -302,9 +297,6 @@ def test_failing_video_still_writes_the_trajectory_and_exits_4(tmp_path, capsys,
     assert leftovers(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="jobs.py simulate() / render_trajectory() print the close_outputs lines with "
-                                       "say(quiet and not status, line): status is still 0 then, so --quiet drops "
-                                       "the error line, and without --quiet it goes to stdout, not stderr")
 @pytest.mark.parametrize("quiet", [True, False], ids=["quiet", "verbose"])
 @pytest.mark.parametrize("case", ["run trajectory", "run video", "render video"])
 def test_an_output_failing_at_close_is_one_error_line_on_stderr(tmp_path, capsys, monkeypatch, case, quiet):
@@ -462,8 +454,6 @@ def test_render_of_an_h5_makes_one_video_frame_per_trajectory_frame(tmp_path, ca
     assert leftovers(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="jobs.py close_outputs says 'wrote 0 frames to v.mp4' (exit 0) for a movie "
-                                       "with no frames, but FrameWriter.close writes no file then")
 def test_render_of_a_trajectory_without_frames_does_not_claim_a_video(tmp_path, capsys, good_npz):
     empty = tmp_path / "empty.npz"
     with np.load(good_npz) as z:
@@ -505,9 +495,6 @@ renderer = "software"
 """
 
 
-@pytest.mark.xfail(strict=True, reason="render/camera.py auto_frame: the probe camera at centre + back (a 1 m offset) "
-                                       "coincides with centre once |centre| >~ 1e16 m, and Camera.basis raises "
-                                       "ValueError('camera view direction ... is degenerate'), uncaught: a traceback")
 @pytest.mark.parametrize("command", ["run", "render"])
 def test_particles_far_from_the_origin_render_or_fail_with_one_line(tmp_path, capsys, command):
     scene, dump, video = write_scene(tmp_path, FAR, "far.toml"), tmp_path / "far.npz", tmp_path / "far.mp4"
@@ -566,9 +553,6 @@ def test_set_param_misuse_raises_parameter_error_naming_the_path(sim, path, valu
     assert isinstance(info.value, ValueError)
 
 
-@pytest.mark.xfail(strict=True, reason="simulation.py set_param turns the pydantic ValidationError of Parametric.set "
-                                       "into ParameterError(keys, str(err).splitlines()[0]): the message is only "
-                                       "'1 validation error for Params', never what is wrong")
 @pytest.mark.parametrize("path, value", [("forces.0.kd", "abc"), ("forces.0.kd", -1.0),
                                          ("colliders.0.normal", [0, 0, 0]), ("colliders.0.restitution", 2.0)])
 def test_set_param_says_what_is_wrong_with_the_value(sim, path, value):
@@ -578,8 +562,6 @@ def test_set_param_says_what_is_wrong_with_the_value(sim, path, value):
     assert str(value) in str(info.value) or "must" in str(info.value) or "should" in str(info.value)
 
 
-@pytest.mark.xfail(strict=True, reason="simulation.py set_param calls path.split before any check: a path that is not "
-                                       "a str raises AttributeError, though the docstring promises ParameterError")
 @pytest.mark.parametrize("path", [None, 3])
 def test_set_param_with_a_path_that_is_not_text_is_a_parameter_error(sim, path):
     with pytest.raises(ParameterError):
@@ -606,10 +588,8 @@ def test_tiny_dt_warns_and_bad_dt_refuses():
         sim64.close()
 
 
-@pytest.mark.xfail(strict=True, reason="simulation.py set_dt sets model.dt before the scene's validate_assignment, "
-                                       "which raises a raw pydantic ValidationError for a dt below FLOAT_TINY[f32]")
 def test_dt_below_the_f32_range_is_a_parameter_error_and_changes_nothing(sim):
-    with pytest.warns(UserWarning), pytest.raises(ParameterError, match="simulation.dt"):
+    with pytest.raises(ParameterError, match="simulation.dt"):
         sim.set_dt(1e-50)
     assert sim.dt == sim.model.dt == 1e-3
 

@@ -157,7 +157,7 @@ def auto_frame(positions, aspect: float = 16 / 9, fov: float = 45.0, margin: flo
 
     az, el = math.radians(azimuth), math.radians(elevation)
     back = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
-    probe = Camera(position=tuple(centre + back), lookat=tuple(centre), fov=fov)
+    probe = Camera(position=tuple(back), lookat=(0.0, 0.0, 0.0), fov=fov)  # the basis needs only the direction
     right, up, _ = probe.basis()
 
     tan_v = math.tan(math.radians(fov) * 0.5) / margin
