@@ -16,6 +16,7 @@ from .io.interrupt import shielded
 from .system import WATCH_EVERY
 
 SERIAL_CHUNK_VALUES = 2**20  # particle-steps per serial launch when no frame is wanted (progress cadence)
+FRAMES_IN_FLIGHT_BYTES = 2**24  # frames of one chunk held before they reach the outputs (parallel path)
 
 
 @dataclass(frozen=True)
@@ -45,11 +46,15 @@ class RunPlan:
 
     def chunk(self, system) -> int:
         """Steps per call into the system: a history buffer's worth of frames (serial), or
-        every frame / every watchdog interval, whichever is longer (parallel)."""
+        every frame / every watchdog interval, whichever is longer (parallel), but never more
+        frames than FRAMES_IN_FLIGHT_BYTES hold, so memory stays flat whatever the run."""
         every = self.snapshot_every if self.snapshot_every <= self.steps else 0
         if system.serial:
             return every * system.history_frames if every else max(1, SERIAL_CHUNK_VALUES // max(system.state.n, 1))
-        return every * max(1, WATCH_EVERY // every) if every else WATCH_EVERY
+        if not every:
+            return WATCH_EVERY
+        frames = min(WATCH_EVERY // every, FRAMES_IN_FLIGHT_BYTES // max(system.state.frame_bytes(), 1))
+        return every * max(1, frames)
 
 
 def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:

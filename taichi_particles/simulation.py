@@ -20,7 +20,7 @@ from .fields import FieldArena, adopt, reap
 from .forces import SCENE_FORCES
 from .integrators import INTEGRATORS
 from .model import Model
-from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype, storage_dtype
+from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype
 from .run import RunPlan, execute
 from .scene.schema import Scene, validated
 from .stability import stable_dt_for, substeps_for
@@ -262,12 +262,6 @@ class Simulation:
         self._usable()
         return self.system.snapshot()
 
-    def frame_bytes(self) -> int:
-        """Bytes of one recorded frame."""
-        per_slot = sum(RECORD[k].width * np.dtype(storage_dtype(RECORD[k], self.state.real)).itemsize
-                       for k in self.state.frame_keys)
-        return per_slot * self.state.n
-
     def record(self, path, steps: int | None = None, every: int | None = None) -> int:
         """Run `steps` (default: the scene's) and stream a frame every `every` steps (default
         output.every; and the first and last) to a trajectory file, .h5 (written frame by
@@ -304,7 +298,7 @@ class Simulation:
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < (1 if name == "every" else 0):
                 raise ValueError(f"{name} must be an integer >= {1 if name == 'every' else 0}, got {value!r}")
         kept = (steps // keep_every + 2) if keep_every else 1
-        need, budget = kept * self.frame_bytes(), available_memory() // 2
+        need, budget = kept * self.state.frame_bytes(), available_memory() // 2
         if need > budget:
             raise MemoryError(f"keeping {kept:,} frames of {self.state.n:,} particles in memory needs "
                               f"{need / 2**30:.1f} GiB (half the available memory is {budget / 2**30:.1f} GiB): "

@@ -86,6 +86,11 @@ class State:
         shape = (self.n, 3) if attribute.width == 3 else (self.n,)
         return np.full(shape, self.constants[name], dtype=dtype)
 
+    def frame_bytes(self) -> int:
+        """Bytes of one recorded frame."""
+        per_slot = sum(RECORD[k].width * np.dtype(storage_dtype(RECORD[k], self.real)).itemsize for k in self.frame_keys)
+        return per_slot * self.n
+
     def snapshot(self) -> dict[str, np.ndarray]:
         """The recorded frame now: {name: array} for `frame_keys`."""
         return {name: self.values(name) for name in self.frame_keys}

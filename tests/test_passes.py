@@ -245,3 +245,16 @@ def test_an_unfused_integrator_owns_its_step():
     assert not ours.system.serial  # global passes: one launch per pass, never a serial batch
     a, b = ours.run(every=50), Simulation(scene("explicit_euler")).run(every=50)
     assert np.abs(a.x - b.x).max() < 1e-12 and np.abs(a.x[-1] - a.x[0]).max() > 0.01
+
+
+def test_frames_in_flight_stay_within_the_budget():
+    # a chunk's frames are held until it returns: bounded, so a long recorded run keeps flat memory
+    from taichi_particles.run import FRAMES_IN_FLIGHT_BYTES
+
+    scene = Scene.create(dt=1e-3, steps=10)
+    scene.add_particles(count=SERIAL_BELOW["cpu"] * 20, box=[[0, 0, 0], [1, 1, 1]])
+    sim = Simulation(scene)
+    for every in (1, 3, 50):
+        chunk = RunPlan(1000, record_every=every).chunk(sim.system)
+        assert chunk % every == 0 and (chunk // every) * sim.state.frame_bytes() <= max(FRAMES_IN_FLIGHT_BYTES, sim.state.frame_bytes())
+    assert RunPlan(1000).chunk(sim.system) == 100  # no frames: one chunk per watchdog interval

@@ -164,15 +164,18 @@ g = [0, {g}, 0]
 """
 
 
-def whole_command(n: int, short: int, long: int, repeats: int, hand_ms: dict) -> dict:
+def whole_command(n: int, short: int, long: int, repeats: int, hands: dict) -> dict:
     """`taichi-particles run` end to end (a new process, no output) on the gravity scene:
     (time of a `long`-step run − time of a `short`-step run) / (long − short), so start-up,
-    import and JIT cancel; the median over `repeats` pairs, beside the hand kernels' ms/step."""
+    import and JIT cancel. After each pair, each hand kernel in `hands` (name -> (kernel,
+    reset)) runs long − short steps here, so every ratio compares runs made side by side;
+    the medians are reported."""
     import subprocess
     import sys
     import tempfile
     from pathlib import Path
 
+    samples = {"ours": [], **{name: [] for name in hands}}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "gravity.toml"
         path.write_text(SCENE_TOML.format(dt=DT, n=n, g=G))
@@ -183,10 +186,15 @@ def whole_command(n: int, short: int, long: int, repeats: int, hand_ms: dict) ->
                            check=True, stdout=subprocess.DEVNULL)
             return time.perf_counter() - t0
 
-        per_step = [(wall(long) - wall(short)) / (long - short) * 1e3 for _ in range(repeats)]
-    ms = statistics.median(per_step)
-    return {"particles": n, "steps": f"{long} − {short}", "ms": ms, "fields_ms": hand_ms["fields"],
-            "const_ms": hand_ms["const"], "ratio_fields": ms / hand_ms["fields"], "ratio_const": ms / hand_ms["const"]}
+        for _ in range(repeats):
+            samples["ours"].append((wall(long) - wall(short)) / (long - short))
+            for name, (kernel, reset) in hands.items():
+                reset()
+                samples[name].append(timed(lambda k: [kernel(DT) for _ in range(k)], long - short) / (long - short))
+    ms = {name: statistics.median(v) * 1e3 for name, v in samples.items()}
+    ratio = {name: statistics.median(o / h for o, h in zip(samples["ours"], samples[name])) for name in hands}
+    return {"particles": n, "steps": f"{long} − {short}", "ms": ms["ours"], "fields_ms": ms["fields"],
+            "const_ms": ms["const"], "ratio_fields": ratio["fields"], "ratio_const": ratio["const"]}
 
 
 def command_table(r: dict) -> str:
@@ -200,12 +208,11 @@ def main(args) -> int:
     runtime.init("cpu")
     n, steps = args.particles or 1_000_000, args.steps or 100
     rows = [measure(case, n, steps, args.repeats) for case in ("gravity", "gravity+drag+plane")]
-    gravity = rows[0]
-    command = whole_command(n, 100, 1000, max(3, args.repeats // 2),
-                            {"fields": gravity["fields_ms"], "const": gravity["const_ms"]})
+    hands = {"fields": hand_written("gravity", n, True), "const": hand_written("gravity", n, False)}
+    command = whole_command(n, 100, 1000, max(3, args.repeats // 2), hands)
     text = (f"Core throughput, float32, symplectic Euler, median of {args.repeats} runs of {steps} steps "
             f"(git {git_revision()}; {machine_line()}):\n\n{table(rows)}\n\n"
-            f"The whole command, end to end (median of {max(3, args.repeats // 2)} pairs of runs), against the hand "
-            f"kernels' ms/step measured above:\n\n{command_table(command)}\n")
+            f"The whole command, end to end (median of {max(3, args.repeats // 2)} pairs of runs, each followed by "
+            f"the hand kernels run for as many steps):\n\n{command_table(command)}\n")
     write_result(args.out, "core.md", text)
     return 0
