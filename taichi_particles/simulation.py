@@ -237,8 +237,13 @@ class Simulation:
             self.stats.compile_s = time.perf_counter() - t0
             count -= 1
         t0 = time.perf_counter()
-        frames += self._advance(count, every)
-        self.stats.step_s += time.perf_counter() - t0
+        try:
+            frames += self._advance(count, every)
+        except SimulationBlowUp as err:
+            err.frames = frames + err.frames  # the compile step's frame is a good one too
+            raise
+        finally:
+            self.stats.step_s += time.perf_counter() - t0
         self.stats.steps = self.step_count
         return frames
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_particles.forces import NaryForce, ParamsModel, register_force
+from taichi_particles.forces import NaryForce, ParamsModel, UnaryForce, register_force
 from taichi_particles.integrators import Integrator, register_integrator
 from taichi_particles.run import RunPlan, execute
 from taichi_particles.scene import Scene
@@ -222,10 +222,10 @@ class GlobalPassEuler(Integrator):
 
     @ti.kernel
     def update(self, system: ti.template(), step: ti.i64, h: ti.f64, check: ti.template()):
-        s = system.state
+        s, hh = system.state, system.step_length(h)  # h in the scene's precision (f32 or f64)
         for i in range(s.n):
-            x, v = s.x[i] + h * s.v[i], s.v[i] + h * self.dv[i]
-            s.x[i], s.v[i] = system.after_step(i, x, v, h, step, check)
+            x, v = s.x[i] + hh * s.v[i], s.v[i] + hh * self.dv[i]
+            s.x[i], s.v[i] = system.after_step(i, x, v, hh, step, check)
 
     def step(self, system, step, h, check):
         self.derivatives(system)
@@ -258,3 +258,32 @@ def test_frames_in_flight_stay_within_the_budget():
         chunk = RunPlan(1000, record_every=every).chunk(sim.system)
         assert chunk % every == 0 and (chunk // every) * sim.state.frame_bytes() <= max(FRAMES_IN_FLIGHT_BYTES, sim.state.frame_bytes())
     assert RunPlan(1000).chunk(sim.system) == 100  # no frames: one chunk per watchdog interval
+
+
+@register_force("test_velocity_bomb")
+class VelocityBomb(UnaryForce):
+    """f = 1e30 m v once the particle is moving: v overflows to inf a step before x does
+    (explicit Euler moves x with the old v)."""
+
+    class Params(ParamsModel):
+        pass
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return 1e30 * m * v
+
+
+def test_watchdog_catches_a_bad_velocity_before_the_position():
+    scene = Scene.create(dt=0.1, steps=20, integrator="explicit_euler")
+    scene.add_particles(position=[[0, 0, 0]], velocity=[1, 0, 0])
+    scene.add_force("test_velocity_bomb")
+    sim = Simulation(scene)
+    with pytest.raises(Exception) as caught:
+        sim.run(every=1)
+    err = caught.value
+    assert "not finite" in str(err) and "velocity" in str(err)
+    good = err.trajectory
+    # v = (1e29)^k overflows float32 at step 2, while x is still finite: the watchdog
+    # stops there, and every kept frame is finite in x and in v
+    assert err.step == 2 and len(good) == 2
+    assert np.isfinite(good.x).all() and np.isfinite(good.v).all()

@@ -39,7 +39,8 @@ class Integrator:
     fused: bool = True
     """True: `step` is a @ti.func run inside the system's step kernels (so many small
     steps can run in one serial launch). False: `step(system, step, h, check)` is Python
-    that launches its own kernels, between the system's pre- and post-step kernels."""
+    that launches its own kernels, between the system's pre- and post-step kernels; those
+    kernels take h as ti.f64 and read it as `system.step_length(h)` (the scene's precision)."""
 
     def __init__(self, state, arena):
         for name in self.scratch:
