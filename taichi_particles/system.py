@@ -17,6 +17,8 @@ so a gravity-only scene compiles to one loop doing `v += g h; x += v h` plus
 the watchdog's compare on checked steps. Dead slots are skipped by every pass.
 """
 
+import weakref
+
 import numpy as np
 import taichi as ti
 
@@ -44,6 +46,7 @@ class ParticleSystem:
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
         self.serial = integrator.fused and state.n < SERIAL_BELOW.get(arch, 64)
+        self.step_kernels = self.parallel_kernels()
         self.history_frames = 0
         if self.serial:
             n = max(state.n, 1)
@@ -135,9 +138,21 @@ class ParticleSystem:
         for part in ti.static(self.model.post_step):
             part.post_step(self, step, h)
 
-    @ti.kernel
-    def step_parallel(self, step: ti.i64, h: ti.f64, check: ti.template()):
-        self.one_step(step, self.step_length(h), check)
+    def parallel_kernels(self) -> dict:
+        """One step over all particles, unchecked and checked: plain kernels that close over
+        the system, because a kernel method's launch costs ~50 µs more here (Taichi maps
+        `self` and template arguments on every call) and the parallel path launches one per step."""
+        system = weakref.proxy(self)  # Taichi keeps every kernel object: don't keep the system alive with it
+
+        @ti.kernel
+        def step_unchecked(step: ti.i64, h: ti.f64):
+            system.one_step(step, system.step_length(h), False)
+
+        @ti.kernel
+        def step_checked(step: ti.i64, h: ti.f64):
+            system.one_step(step, system.step_length(h), True)
+
+        return {False: step_unchecked, True: step_checked}
 
     @ti.kernel
     def pre_step_kernel(self, step: ti.i64, h: ti.f64):
@@ -167,7 +182,7 @@ class ParticleSystem:
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
         if self.integrator.fused:
-            self.step_parallel(step, h, check)
+            self.step_kernels[check](step, h)
         else:
             self.pre_step_kernel(step, h)
             self.integrator.step(self, step, h, check)

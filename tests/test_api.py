@@ -33,8 +33,8 @@ def test_custom_force_registered_from_outside():
 
 
 def compiled_kernels(sim) -> int:
-    cls = type(sim.system)
-    return sum(len(getattr(cls, name)._primal.compiled_kernels) for name in ("steps_serial", "step_parallel"))
+    kernels = [type(sim.system).steps_serial, *sim.system.step_kernels.values()]
+    return sum(len(kernel._primal.compiled_kernels) for kernel in kernels)
 
 
 @pytest.mark.parametrize("count", [1, 5000])  # serial and parallel step kernels
