@@ -19,6 +19,7 @@ from taichi_particles.errors import ParameterError
 from taichi_particles.io import OutputError, read_trajectory
 from taichi_particles.scene import Scene, load_scene
 from taichi_particles.simulation import Simulation
+from test_watchdog import UNSTABLE  # explicit Euler on a stiff spring: blows up
 
 ROOT = Path(taichi_particles.__file__).resolve().parent.parent
 
@@ -321,26 +322,6 @@ def test_an_output_failing_at_close_is_one_error_line_on_stderr(tmp_path, capsys
 
 
 # -- 5. watchdog stop with an .h5 -------------------------------------------------------------
-
-UNSTABLE = """
-[simulation]
-dt = 0.05
-steps = 2000
-integrator = "explicit_euler"
-
-[[particles]]
-position = [[0, 0, 0], [1, 0, 0]]
-pinned = [0]
-
-[[springs]]
-pairs = [[0, 1]]
-ks = 100.0
-rest_length = 0.5
-
-[output]
-every = 10
-"""
-
 
 def test_watchdog_stop_writes_the_good_frames_to_h5(tmp_path, capsys):
     scene, out = write_scene(tmp_path, UNSTABLE), tmp_path / "x.h5"
