@@ -6,6 +6,7 @@ the test session fixture, or by `Simulation` on first use).
 """
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from functools import lru_cache
@@ -30,10 +31,12 @@ def init(arch: str = "cpu", **kwargs) -> str:
     if arch not in ARCHS:
         raise ValueError(f"unknown arch {arch!r} (choose from: {', '.join(ARCHS)})")
     if arch != "cpu":
-        ok, reason = probe(arch)
+        ok, what = probe(arch)
         if not ok:
-            print(f"arch {arch!r} is not available here ({reason}): running on the CPU", file=sys.stderr)
+            print(f"arch {arch!r} is not available here ({what}): running on the CPU", file=sys.stderr)
             arch = "cpu"
+        else:
+            print(f"arch {arch!r}: running on {what}", file=sys.stderr)
     options = dict(arch=getattr(ti, arch), offline_cache=True, log_level=ti.WARN)
     options.update(kwargs)
     ti.init(**options)
@@ -50,11 +53,16 @@ def real_type(precision: str):
     return PRECISIONS[precision]
 
 
+SOFTWARE_VULKAN = ("llvmpipe", "lavapipe", "swiftshader", "softpipe")
+"""Vulkan device names of CPU emulations (no GPU behind them)"""
+
+
 @lru_cache(maxsize=None)
 def probe(arch: str) -> tuple[bool, str]:
-    """(usable, why not): start Taichi on `arch` in a subprocess, because a missing GPU
-    driver can crash the process (a segfault here, with no Python error to catch)."""
-    code = (f"import taichi as ti; ti.init(arch=ti.{arch}, log_level=ti.ERROR); "
+    """(usable, what): start Taichi on `arch` in a subprocess, because a missing GPU
+    driver can crash the process (a segfault here, with no Python error to catch).
+    A Vulkan that is a CPU emulation (lavapipe) does not count: the CPU backend is faster."""
+    code = (f"import taichi as ti; ti.init(arch=ti.{arch}, log_level=ti.TRACE); "
             "from taichi.lang import impl; print('ARCH', impl.current_cfg().arch.name)")
     try:
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -66,4 +74,7 @@ def probe(arch: str) -> tuple[bool, str]:
     got = next((line.split()[1] for line in done.stdout.splitlines() if line.startswith("ARCH ")), "?")
     if got in ("x64", "arm64"):
         return False, "Taichi found no GPU and would fall back to the CPU"
-    return True, got
+    device = re.search(r'Vulkan Device "([^"]+)"', done.stdout + done.stderr)
+    if got == "vulkan" and device and any(s in device.group(1).lower() for s in SOFTWARE_VULKAN):
+        return False, f"its only device is {device.group(1)}, a CPU emulation of Vulkan"
+    return True, got + (f" ({device.group(1)})" if device else "")

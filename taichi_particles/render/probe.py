@@ -43,7 +43,7 @@ print("PROBE_RESULT " + json.dumps(dict(ok=ok, raw_shape=list(raw.shape), raw_dt
       red_pixels=int(red.sum()), reason="" if ok else "image read back but the test particle is misplaced")))
 """
 
-_SOFTWARE_VULKAN = ("llvmpipe", "lavapipe", "swiftshader", "softpipe")
+from ..runtime import SOFTWARE_VULKAN as _SOFTWARE_VULKAN  # noqa: E402
 
 
 def probe_info(arch: str | None = None, timeout: float = PROBE_TIMEOUT_S, refresh: bool = False) -> dict:
