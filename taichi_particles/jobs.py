@@ -206,6 +206,9 @@ def summary(sim, movie, wall: float, where: str) -> str:
     if movie:
         share = (f", render {movie.render_s:.2f} s ({100 * movie.render_s / max(wall, 1e-9):.0f}% of the run)"
                  f", encode {movie.write_s:.2f} s")
+    solver = sim.integrator
+    if getattr(solver, "solves", 0):
+        share += f", CG {solver.iterations / solver.solves:.1f} iterations per step (at most {solver.most_iterations})"
     return (f"{where}: {st.steps} steps of {sim.state.n} particles ({spec.integrator}, {spec.precision}): "
             f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
 

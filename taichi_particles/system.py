@@ -71,9 +71,9 @@ class ParticleSystem:
             force.accumulate(self.state)
 
     @ti.func
-    def derivative(self, i, x, v):
-        """(dx, dv) = (v, f/m) for particle i at position x, velocity v, with the
-        n-ary forces accumulated in state.f[i]."""
+    def total_force(self, i, x, v):
+        """The force [N] on particle i at position x, velocity v: the n-ary forces
+        accumulated in state.f[i], the unary forces and the colliders' contact forces."""
         s, m = self.state, self.model
         mass = s.get("mass", i)
         f = s.get("f", i)
@@ -81,7 +81,12 @@ class ParticleSystem:
             f += force.force(i, x, v, mass)
         for collider in ti.static(m.colliders):
             f = collider.contact_force(x, v, f)
-        return v, f * s.get("inv_mass", i)
+        return f
+
+    @ti.func
+    def derivative(self, i, x, v):
+        """(dx, dv) = (v, f/m) for particle i at position x, velocity v."""
+        return v, self.total_force(i, x, v) * self.state.get("inv_mass", i)
 
     @ti.func
     def clear_force(self, i):

@@ -46,12 +46,15 @@ class NaryForce(Parametric):
     force [N] into `state.f[i]`, skipping slots where `state.is_alive(i)` is false.
 
     Optionally `apply_jacobian(self, state, u, out, a, b)`: out[i] += a·(∂f/∂x u)[i]
-    + b·(∂f/∂v u)[i] for a field u of 3-vectors (what implicit Euler's linear solve needs)."""
+    + b·(∂f/∂v u)[i] for a field u of 3-vectors (what implicit Euler's linear solve needs),
+    and `jacobian_diagonal(self, state, out, a, b)`: out[i] += the diagonal of
+    a·∂f_i/∂x_i + b·∂f_i/∂v_i (its preconditioner)."""
 
     kind = "nary"
     writes = ("f",)
     Params = ParamsModel
     apply_jacobian = None
+    jacobian_diagonal = None
 
     @classmethod
     def from_scene(cls, scene, initial: dict, real, arena) -> "NaryForce | None":

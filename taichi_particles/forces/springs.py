@@ -131,3 +131,21 @@ class Springs(NaryForce):
                             kv = -self.kd[s] * along
                             total += a * kx + b * kv
                 out[i] += total
+
+    @ti.func
+    def jacobian_diagonal(self, state, out: ti.template(), a, b):
+        """out[i] += the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i (for a Jacobi preconditioner)."""
+        x = ti.static(state.x)
+        for i in range(state.n):
+            if state.is_alive(i):
+                total = ti.Vector.zero(state.real, 3)
+                for e in range(self.offsets[i], self.offsets[i + 1]):
+                    j, s = self.other[e], self.spring[e]
+                    if state.is_alive(j):
+                        l = x[i] - x[j]
+                        length = l.norm()
+                        if length > 0:
+                            d2 = (l / length) ** 2
+                            stretch = 1 - self.rest[s] / length
+                            total += -a * self.ks[s] * (d2 + stretch * (1 - d2)) - b * self.kd[s] * d2
+                out[i] += total

@@ -43,6 +43,8 @@ class SimulationSpec(Strict):
     seed: Int = Field(default=0, ge=0, le=MAX_SEED, description="random seed for box-drawn positions")
     arch: Literal["cpu", "gpu", "cuda", "vulkan"] = "cpu"
     position_limit: Real = Field(default=1e5, gt=0, description="watchdog bound on each |x_c| [m]")
+    cg_tolerance: Real = Field(default=1e-6, gt=0, lt=1, description="implicit_euler: CG stops at this relative residual")
+    cg_max_iterations: Int = Field(default=200, ge=1, le=100_000, description="implicit_euler: CG iteration cap per step")
 
     @field_validator("integrator")
     @classmethod
