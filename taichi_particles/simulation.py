@@ -98,7 +98,7 @@ class Simulation:
         """the scene's Springs (an n-ary force), or None"""
         self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
         self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
-        if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler)
+        if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
             self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
         self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch)
         arena.finalize()  # every field exists: allocate them as one SNode tree

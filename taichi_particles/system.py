@@ -41,6 +41,8 @@ HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial r
 class ParticleSystem:
     def __init__(self, model, state, integrator, arena, arch: str = "cpu"):
         self.model, self.state, self.integrator = model, state, integrator
+        if hasattr(integrator, "bind"):
+            integrator.bind(model)
         self.nonfinite_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with a NaN/inf in x or v"""
         self.bound_key = arena.scalar(ti.i64)
@@ -186,11 +188,12 @@ class ParticleSystem:
 
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
-        if self.integrator.fused:
+        launch = getattr(self.integrator, "launch", None)  # its own passes, launched from Python
+        if self.integrator.fused and launch is None:
             self.step_kernels[check](step, h)
         else:
             self.pre_step_kernel(step, h)
-            self.integrator.step(self, step, h, check)
+            (launch or self.integrator.step)(self, step, h, check)
             self.post_step_kernel(step, h)
 
     # -- copies off the device, only when a frame is asked for -----------------

@@ -16,8 +16,9 @@ from taichi_particles.simulation import Simulation
 # Kepler over one period: over ten, symplectic Euler's secular O(h²) phase error still
 # outweighs its bounded O(h) error at these steps, and its slope reads ≈ 1.9.
 RANGES = {
-    "oscillator": (1.0, {"rk4": range(5, 10), "explicit_euler": range(10, 14)}, range(7, 12)),
-    "damped": (1.0, {"rk4": range(5, 10)}, range(7, 12)),
+    "oscillator": (1.0, {"rk4": range(5, 10), "explicit_euler": range(10, 14), "implicit_euler": range(10, 14)},
+                   range(7, 12)),
+    "damped": (1.0, {"rk4": range(5, 10), "implicit_euler": range(9, 13)}, range(7, 12)),
     "projectile": (1.0, {"rk4": range(3, 8)}, range(5, 10)),
     "kepler": (0.1, {"rk4": range(7, 12), "explicit_euler": range(12, 16)}, range(9, 14)),
 }

@@ -40,7 +40,9 @@ class Integrator:
     """True: `step` is a @ti.func run inside the system's step kernels (so many small
     steps can run in one serial launch). False: `step(system, step, h, check)` is Python
     that launches its own kernels, between the system's pre- and post-step kernels; those
-    kernels take h as ti.f64 and read it as `system.step_length(h)` (the scene's precision)."""
+    kernels take h as ti.f64 and read it as `system.step_length(h)` (the scene's precision).
+    A fused method may also give a Python `launch(system, step, h, check)`: the parallel
+    path then uses it (global passes, one launch each) and the serial path the @ti.func."""
 
     def __init__(self, state, arena):
         for name in self.scratch:

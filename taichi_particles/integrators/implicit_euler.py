@@ -12,10 +12,12 @@ matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 slots are constraints: their Δv is held at 0 by zeroing their residual and
 search direction (Baraff & Witkin's filter).
 
-Each CG iteration is one kernel launch (three parallel loops and two
-reductions); Python reads the residual between launches to stop at
-`[simulation] cg_tolerance` (relative, preconditioned norm) or
-`cg_max_iterations`. For linear springs (zero rest length) one Newton step is
+Small scenes (the serial path) run the whole step, CG loop included, inside
+the system's serial kernel, many steps per launch. Large ones (`launch`, the
+parallel path) run each CG iteration as one kernel launch (three parallel
+loops and two reductions), and Python reads the residual between launches.
+Either way CG stops at `[simulation] cg_tolerance` (relative, preconditioned
+norm) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
 """
 import taichi as ti
@@ -26,7 +28,6 @@ from .base import Integrator, register_integrator
 @register_integrator("implicit_euler")
 class ImplicitEuler(Integrator):
     order, stages = 1, 1
-    fused = False
     scratch = ("f0", "dv", "r", "z", "p", "q", "diag")
 
     def __init__(self, state, arena):
@@ -37,17 +38,53 @@ class ImplicitEuler(Integrator):
         self.alpha = arena.scalar(state.real)
         self.tolerance, self.max_iterations = 1e-6, 200
         """CG stopping rule (set from [simulation] cg_tolerance, cg_max_iterations)"""
-        self.solves, self.iterations, self.most_iterations = 0, 0, 0
-        """steps solved, CG iterations in all, and the most any step took"""
+        self.counts = arena.scalar(ti.i64, 3)  # steps solved, CG iterations in all, the most in one step
 
     @ti.func
     def free(self, state, i):
         """Whether particle i takes part in the solve (alive and not pinned)."""
         return state.is_alive(i) and state.get("inv_mass", i) > 0
 
-    @ti.kernel
-    def setup(self, system: ti.template(), h_arg: ti.f64):
-        s, h = system.state, system.step_length(h_arg)
+    @property
+    def solves(self) -> int:
+        """steps solved"""
+        return int(self.counts[0])
+
+    @property
+    def iterations(self) -> int:
+        """CG iterations in all"""
+        return int(self.counts[1])
+
+    @property
+    def most_iterations(self) -> int:
+        """the most CG iterations one step took"""
+        return int(self.counts[2])
+
+    @ti.func
+    def step(self, system, step, h, check: ti.template()):
+        """The whole step inside one kernel (the serial path: its loops run in order)."""
+        self.prepare(system, h)
+        done = 0
+        while done < ti.static(self.max_iterations) and self.unconverged():
+            self.cg_iteration(system, h)
+            done += 1
+        self.count(done)
+        self.finish(system, step, h, check)
+
+    @ti.func
+    def unconverged(self):
+        return self.rz_start[None] > 0 and self.rz[None] > ti.static(self.tolerance**2) * self.rz_start[None]
+
+    @ti.func
+    def count(self, done):
+        self.counts[0] += 1
+        self.counts[1] += done
+        self.counts[2] = ti.max(self.counts[2], done)
+
+    @ti.func
+    def prepare(self, system, h):
+        """f0, b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner, z and p."""
+        s = system.state
         system.accumulate_forces()
         for i in range(s.n):
             self.f0[i] = system.total_force(i, s.x[i], s.v[i])
@@ -69,10 +106,10 @@ class ImplicitEuler(Integrator):
             self.rz[None] += r.dot(z)
         self.rz_start[None] = self.rz[None]
 
-    @ti.kernel
-    def iterate(self, system: ti.template(), h_arg: ti.f64):
+    @ti.func
+    def cg_iteration(self, system, h):
         """One CG iteration: q = A p; α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r; p = z + β p."""
-        s, h = system.state, system.step_length(h_arg)
+        s = system.state
         for i in range(s.n):
             self.q[i] = s.get("mass", i) * self.p[i]
         for force in ti.static(self.linear):
@@ -97,24 +134,39 @@ class ImplicitEuler(Integrator):
         for i in range(s.n):
             self.p[i] = self.z[i] + beta * self.p[i]
 
-    @ti.kernel
-    def update(self, system: ti.template(), step: ti.i64, h_arg: ti.f64, check: ti.template()):
-        s, h = system.state, system.step_length(h_arg)
+    @ti.func
+    def finish(self, system, step, h, check: ti.template()):
+        """v1 = v0 + Δv, x1 = x0 + h v1, then collisions, aging and the watchdog."""
+        s = system.state
         for i in range(s.n):
             if s.is_alive(i):
                 v = s.v[i] + self.dv[i]
                 x = s.x[i] + h * v
                 s.x[i], s.v[i] = system.after_step(i, x, v, h, step, check)
 
-    def step(self, system, step, h, check):
-        if not hasattr(self, "linear"):  # the n-ary forces that give a Jacobian (the rest stay explicit)
-            self.linear = [f for f in system.model.nary if f.apply_jacobian is not None]
-            self.diagonal = [f for f in system.model.nary if f.jacobian_diagonal is not None]
-        self.setup(system, h)
+    # -- the parallel path: one launch per pass, Python between CG iterations ------------
+    @ti.kernel
+    def setup_kernel(self, system: ti.template(), h: ti.f64):
+        self.prepare(system, system.step_length(h))
+
+    @ti.kernel
+    def iterate_kernel(self, system: ti.template(), h: ti.f64):
+        self.cg_iteration(system, system.step_length(h))
+
+    @ti.kernel
+    def finish_kernel(self, system: ti.template(), step: ti.i64, h: ti.f64, done: ti.i32, check: ti.template()):
+        self.count(done)
+        self.finish(system, step, system.step_length(h), check)
+
+    def bind(self, model) -> None:
+        """Note the n-ary forces that give a Jacobian (the others stay explicit); before compiling."""
+        self.linear = [f for f in model.nary if f.apply_jacobian is not None]
+        self.diagonal = [f for f in model.nary if f.jacobian_diagonal is not None]
+
+    def launch(self, system, step, h, check):
+        self.setup_kernel(system, h)
         start, done = self.rz_start[None], 0
         while done < self.max_iterations and start > 0 and self.rz[None] > self.tolerance**2 * start:
-            self.iterate(system, h)
+            self.iterate_kernel(system, h)
             done += 1
-        self.solves, self.iterations = self.solves + 1, self.iterations + done
-        self.most_iterations = max(self.most_iterations, done)
-        self.update(system, step, h, check)
+        self.finish_kernel(system, step, h, done, check)
