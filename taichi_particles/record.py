@@ -69,11 +69,14 @@ def numpy_dtype(real) -> type:
     return np.float64 if real == ti.f64 else np.float32
 
 
+def field_dtype(attribute: Attribute, real) -> type:
+    """The numpy dtype of this attribute's field."""
+    return {REAL: numpy_dtype(real), "f32": np.float32, "i8": np.int8}[attribute.dtype]
+
+
 def storage_dtype(attribute: Attribute, real) -> type:
     """The numpy dtype a frame or trajectory stores this attribute in (alive as bool)."""
-    if attribute.name == "alive":
-        return np.bool_
-    return {REAL: numpy_dtype(real), "f32": np.float32, "i8": np.int8}[attribute.dtype]
+    return np.bool_ if attribute.name == "alive" else field_dtype(attribute, real)
 
 
 def bytes_per_slot(real, names) -> int:

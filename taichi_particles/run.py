@@ -40,6 +40,12 @@ class RunPlan:
         wanted = [k for k in (self.record_every, self.movie_every) if k]
         return math.gcd(*wanted) if wanted else 0
 
+    @property
+    def stepping_every(self) -> int:
+        """The snapshot interval the system steps with: 0 when it exceeds the run (then only
+        the first and last frames are taken, and no interval reaches an i32 kernel argument)."""
+        return self.snapshot_every if self.snapshot_every <= self.steps else 0
+
     def wants(self, every: int, k: int, start: int) -> bool:
         """Whether an output taking a frame every `every` steps wants the frame at step count k."""
         return bool(every) and (k % every == 0 or k in (start, start + self.steps))
@@ -48,7 +54,7 @@ class RunPlan:
         """Steps per call into the system: a history buffer's worth of frames (serial), or
         every frame / every watchdog interval, whichever is longer (parallel), but never more
         frames than FRAMES_IN_FLIGHT_BYTES hold, so memory stays flat whatever the run."""
-        every = self.snapshot_every if self.snapshot_every <= self.steps else 0
+        every = self.stepping_every
         if system.serial:
             return every * system.history_frames if every else max(1, SERIAL_CHUNK_VALUES // max(system.state.n, 1))
         if not every:
@@ -66,9 +72,7 @@ def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:
 
     start = sim.step_count
     end = start + plan.steps
-    every = plan.snapshot_every
-    if every > plan.steps:
-        every = 0  # only the first and last frames: no multiple falls in between (and kernels take i32)
+    every = plan.stepping_every
 
     def emit(k: int, frame: dict) -> None:
         record, film = plan.wants(plan.record_every, k, start), plan.wants(plan.movie_every, k, start)

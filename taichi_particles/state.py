@@ -5,7 +5,7 @@ import numpy as np
 import taichi as ti
 
 from .constants import Frozen
-from .record import RECORD, numpy_dtype, storage_dtype, taichi_type
+from .record import RECORD, field_dtype, numpy_dtype, storage_dtype, taichi_type
 
 
 def _uniform(values: np.ndarray) -> bool:
@@ -73,9 +73,7 @@ class State:
         if self.n == 0:
             return  # an empty scene's fields are padded to one unused slot
         for name, field in self.fields.items():
-            attribute = RECORD[name]
-            dtype = np.int8 if attribute.dtype == "i8" else (np.float32 if attribute.dtype == "f32" else self.numpy_float)
-            field.from_numpy(np.ascontiguousarray(self.initial[name], dtype=dtype))
+            field.from_numpy(np.ascontiguousarray(self.initial[name], dtype=field_dtype(RECORD[name], self.real)))
 
     def values(self, name: str) -> np.ndarray:
         """Current values of one attribute as numpy, (n,) or (n, 3); copied off the device when a field."""
