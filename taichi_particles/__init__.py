@@ -4,6 +4,7 @@ Importing the package never calls `ti.init`; call `taichi_particles.init()`
 (or let `Simulation` do it on first use).
 """
 from .errors import SceneError, SimulationBlowUp
+from .film import film
 from .forces import ParamsModel, UnaryForce, register_force
 from .integrators import register_integrator
 from .runtime import init
@@ -11,5 +12,5 @@ from .scene import Scene, load_scene
 from .simulation import Simulation
 
 __all__ = ["init", "Scene", "load_scene", "Simulation", "SceneError", "SimulationBlowUp",
-           "register_force", "register_integrator", "UnaryForce", "ParamsModel"]
+           "register_force", "register_integrator", "UnaryForce", "ParamsModel", "film"]
 __version__ = "0.1.0"

@@ -102,23 +102,32 @@ def asked(option, scene_value, option_name: str, key: tuple):
 
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
               quiet=False) -> int:
-    """Simulate a scene file; write the trajectory, video and frames asked for.
+    """Simulate a scene file; write the trajectory, video and frames asked for (see run_loaded)."""
+    from .scene import load_scene
+
+    return run_loaded(load_scene(scene_path, overrides), str(scene_path), steps, dump, out, frames, renderer, quiet)
+
+
+def run_loaded(scene, where: str, steps=None, dump=None, out=None, frames=None, renderer=None, quiet=False,
+               each_frame=None) -> int:
+    """Simulate a validated Scene; write the trajectory, video and frames asked for (the
+    options, else the scene's [output] keys). Returns the exit status.
 
     Outputs are checked first, written while the run goes, and closed with every
-    frame so far on a watchdog stop or an interruption (Ctrl-C, SIGTERM)."""
+    frame so far on a watchdog stop or an interruption (Ctrl-C, SIGTERM). Without
+    `each_frame` nothing can tune the run, so every parameter is compiled in; with it,
+    `each_frame(sim)` is called after every movie frame, before the next frame's steps
+    (to change tunables during the run: `sim.set_param("forces.1.velocity", ...)`)."""
     from .movie import look_for_simulation, steps_per_frame
-    from .scene import load_scene
     from .simulation import Simulation
     from .stability import warning_line
 
-    where = str(scene_path)
-    scene = load_scene(scene_path, overrides)
     outputs = {"trajectory": asked(dump, scene.output.trajectory, "--dump", ("output", "trajectory")),
                "video": asked(out, scene.output.video, "--out", ("output", "video")),
                "frames": asked(frames, scene.output.frames, "--frames", ("output", "frames"))}
     check_outputs(where, outputs)
     dump, video, frames = (outputs[k][0] for k in ("trajectory", "video", "frames"))
-    sim = Simulation(scene, tunable=False)  # nothing tunes a command-line run: parameters compiled in
+    sim = Simulation(scene, tunable=each_frame is not None)
     warning = warning_line(sim, where)
     if warning:
         print(warning, file=sys.stderr)
@@ -126,11 +135,12 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
     outs = [p for p in (video, frames) if p]
     movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where) if outs else None
     plan = RunPlan(steps, record_every=scene.output.every if dump else 0,
-                   movie_every=steps_per_frame(scene.render, sim.dt) if movie else 0)
-    return simulate(sim, plan, where, dump, movie, outs, quiet)
+                   movie_every=steps_per_frame(scene.render, sim.dt) if movie else 0,
+                   return_each_frame=each_frame is not None)
+    return simulate(sim, plan, where, dump, movie, outs, quiet, each_frame)
 
 
-def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool) -> int:
+def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_frame=None) -> int:
     """Run the plan into the outputs; report what was written and how the run ended."""
     from .io import Interrupted, OutputError, interruptible, open_writer
     from .progress import RunProgress
@@ -148,6 +158,8 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool) -> int
                     writer.add(step * sim.dt, frame)
                 if film and movie is not None:
                     movie.add(frame)
+                if film and each_frame is not None:
+                    each_frame(sim)
 
             execute(sim, plan, on_frame=on_frame,
                     on_progress=lambda done: progress.update(done, movie.frames if movie else 0))

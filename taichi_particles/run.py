@@ -27,6 +27,8 @@ class RunPlan:
     """recorded frames at step counts that are multiples of this (and the first and last); 0: none"""
     movie_every: int = 0
     """movie frames likewise; 0: none"""
+    return_each_frame: bool = False
+    """return to Python after every frame (so a hook can tune parameters between frames)"""
 
     def __post_init__(self):
         for name in ("steps", "record_every", "movie_every"):
@@ -55,6 +57,8 @@ class RunPlan:
         every frame / every watchdog interval, whichever is longer (parallel), but never more
         frames than FRAMES_IN_FLIGHT_BYTES hold, so memory stays flat whatever the run."""
         every = self.stepping_every
+        if self.return_each_frame and every:
+            return every
         if system.serial:
             return every * system.history_frames if every else max(1, SERIAL_CHUNK_VALUES // max(system.state.n, 1))
         if not every:
