@@ -67,18 +67,26 @@ def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
 @ti.kernel
 def append_mesh(nv: ti.i32, voff: ti.i32, nt: ti.i32, toff: ti.i32,
                 verts: nd_any2, col: nd_any2, col_stride: ti.i32, tris: nd_any2,
-                mv: nd_vec3, mn: nd_vec3, mc: nd_vec3, mt: nd_ivec3):
-    """Copy a mesh into the frame's mesh buffers and accumulate area-weighted vertex normals."""
+                back: nd_any2, back_stride: ti.i32, has_back: ti.i32,
+                mv: nd_vec3, mn: nd_vec3, mc: nd_vec3, mt: nd_ivec3, mb: nd_vec3):
+    """Copy a mesh into the frame's mesh buffers and accumulate area-weighted vertex normals
+    n_v = Σ (x_b − x_a) × (x_c − x_a) over the faces at v (normalised when shading).
+
+    mb holds each triangle's back colour, or (−1, −1, −1) without one (``has_back`` 0):
+    the back then shows the front's colours."""
     for i in range(nv):
         mv[voff + i] = _xyz(verts, i)
         mc[voff + i] = _rgb(col, i, col_stride)
         mn[voff + i] = vec3(0.0)
     for t in range(nt):
         mt[toff + t] = ti.Vector([tris[t, 0], tris[t, 1], tris[t, 2]], ti.i32) + voff
+        mb[toff + t] = vec3(-1.0)
+        if has_back:
+            mb[toff + t] = _rgb(back, t, back_stride)
     for t in range(nt):
         ia, ib, ic = mt[toff + t][0], mt[toff + t][1], mt[toff + t][2]
         fn = (mv[ib] - mv[ia]).cross(mv[ic] - mv[ia])
-        mn[ia] += fn
+        mn[ia] += fn  # atomic adds: faces sharing a vertex run in parallel
         mn[ib] += fn
         mn[ic] += fn
 

@@ -65,7 +65,7 @@ def _lambert(c, n, l):
 @ti.kernel
 def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, bg: vec3, light: vec3,
             out: ti.types.ndarray(dtype=ti.u8, ndim=3), scr: nd_vec4, scol: nd_vec3, mv: nd_vec3, mn: nd_vec3,
-            mc: nd_vec3, mt: nd_ivec3, lcol: nd_vec3, ground_on: ti.template(), ground_h: ti.f32,
+            mc: nd_vec3, mt: nd_ivec3, mb: nd_vec3, lcol: nd_vec3, ground_on: ti.template(), ground_h: ti.f32,
             ground_c: vec3, ground_checker: ti.i32, ground_tile: ti.f32, trans_on: ti.template(),
             acc: ti.template(), add: ti.template(), logt: ti.template()):
     """Shade the visibility buffer, add the ground and the transparent layers and write
@@ -96,9 +96,12 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                 wc = 1.0 - wa - wb
                 nrm = (wa * mn[ia].normalized(1e-20) + wb * mn[ib].normalized(1e-20)
                        + wc * mn[ic].normalized(1e-20)).normalized(1e-20)
-                if nrm.dot(ray) > 0.0:  # two-sided: light the side facing the camera
+                col = wa * mc[ia] + wb * mc[ib] + wc * mc[ic]
+                if fn.dot(ray) > 0.0:  # the camera sees the back: its colour, lit by the flipped normal
                     nrm = -nrm
-                c = _lambert(wa * mc[ia] + wb * mc[ib] + wc * mc[ic], nrm, light)
+                    if mb[idx][0] >= 0.0:
+                        col = mb[idx]
+                c = _lambert(col, nrm, light)
             else:
                 c = lcol[idx]
         if ti.static(ground_on):

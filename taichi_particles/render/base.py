@@ -7,7 +7,7 @@ A frame is immediate-mode::
     r.particles(x, colors, radii)                      # opaque, lit spheres
     r.particles(sparks, colors, 0.01, blend="additive")
     r.lines(a, b, color=(1, 1, 1))
-    r.mesh(vertices, triangles, color=(0.8, 0.3, 0.3))
+    r.mesh(vertices, triangles, color=(0.8, 0.3, 0.3), back_color=(0.3, 0.3, 0.8))
     img = r.end_frame()                                # (H, W, 3) uint8, row 0 = top
 
 The public methods validate and normalise their inputs once, here, and hand
@@ -152,13 +152,24 @@ class Renderer(abc.ABC):
         if len(a):
             self._draw_lines(a, b, col, int(round(width_px)))
 
-    def mesh(self, vertices, triangles, color=(0.7, 0.7, 0.7)) -> None:
-        """Draw a lit, two-sided triangle mesh.
+    def mesh(self, vertices, triangles, color=(0.7, 0.7, 0.7), back_color=None) -> None:
+        """Draw a lit, smooth-shaded, two-sided triangle mesh (cloth, soft-body surfaces).
+
+        The front of triangle (a, b, c) is the side its face normal
+        n_f = (x_b − x_a) × (x_c − x_a) points to: seen from there its
+        vertices run counter-clockwise.  Shading is smooth (Phong: vertex normals
+        interpolated across each triangle): each vertex normal is the area-weighted
+        average n_v = normalise(Σ n_f) of the faces around it (|n_f| is twice
+        the face's area), computed once per draw.  The side the camera sees is
+        lit with its own normal (n on the front, −n on the back) by the shared
+        light: colour · (AMBIENT + DIFFUSE · max(0, n · l)).
 
         Args:
             vertices: positions [m], (V, 3).
             triangles: vertex indices, (T, 3) integers in [0, V).
-            color: RGB, (3,) or per vertex (V, 3).
+            color: the front side's RGB, (3,) or per vertex (V, 3) (interpolated).
+            back_color: the back side's RGB, (3,) or per triangle (T, 3);
+                None: the back shows the front's colours.
         """
         self._check_frame("mesh")
         v = as_points(vertices, "vertices")
@@ -168,8 +179,9 @@ class Renderer(abc.ABC):
         if t.size and (t.min() < 0 or t.max() >= len(v)):
             raise ValueError(f"triangle indices must be in [0, {len(v)}), got [{t.min()}, {t.max()}]")
         col = as_per_item(color, "color", len(v), 3)
+        back = None if back_color is None else as_per_item(back_color, "back_color", len(t), 3)
         if len(t):
-            self._draw_mesh(v, np.ascontiguousarray(t, dtype=np.int32), col)
+            self._draw_mesh(v, np.ascontiguousarray(t, dtype=np.int32), col, back)
 
     def ground(self, height: float = 0.0, color=(0.55, 0.55, 0.55), checker: bool = True, tile: float = 1.0) -> None:
         """Draw the ground plane y = ``height`` [m], depth-tested and lit (see :class:`Ground`)."""
@@ -215,8 +227,10 @@ class Renderer(abc.ABC):
         """a, b (M, 3) f32/f64; col (1|M, 3) f32."""
 
     @abc.abstractmethod
-    def _draw_mesh(self, vertices: np.ndarray, triangles: np.ndarray, col: np.ndarray) -> None:
-        """vertices (V, 3) f32/f64; triangles (T, 3) i32; col (1|V, 3) f32."""
+    def _draw_mesh(self, vertices: np.ndarray, triangles: np.ndarray, col: np.ndarray,
+                   back: np.ndarray | None) -> None:
+        """vertices (V, 3) f32/f64; triangles (T, 3) i32; col (1|V, 3) f32 (front);
+        back (1|T, 3) f32, or None for the front's colours on the back too."""
 
     @abc.abstractmethod
     def _draw_ground(self, ground: Ground) -> None:

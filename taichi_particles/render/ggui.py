@@ -18,7 +18,10 @@ Differences from the software renderer (taichi 1.7.4 GGUI):
 - the ground is a finite checkerboard mesh (64 tiles each way, or ≥ 30 camera
   distances) around the point looked at;
 - lighting: ambient + one distant point light placed like the software
-  renderer's key light, so colours are close but not identical.
+  renderer's key light, so colours are close but not identical;
+- meshes are sent as three vertices per triangle, oriented here towards the
+  side the camera sees (normals flipped and the back colour on back faces),
+  because GGUI's own two-sided mode lights |n · l| and has one colour per vertex.
 """
 
 import importlib
@@ -64,33 +67,56 @@ def _fill_lines(n: ti.i32, a: nd_any2, b: nd_any2, col: nd_any2, cs: ti.i32, vbo
 
 
 @ti.func
-def _vpos(vbo: ti.template(), i):
-    return ti.Vector([vbo[i, 0], vbo[i, 1], vbo[i, 2]])
+def _xyz(a: ti.template(), i):
+    return ti.Vector([ti.cast(a[i, 0], ti.f32), ti.cast(a[i, 1], ti.f32), ti.cast(a[i, 2], ti.f32)])
 
 
 @ti.kernel
 def _fill_mesh(nv: ti.i32, nt: ti.i32, verts: nd_any2, col: nd_any2, cs: ti.i32, tris: nd_any2,
+               back: nd_any2, bs: ti.i32, has_back: ti.i32, eye: ti.math.vec3, nrm: nd_vbo,
                vbo: nd_vbo, idx: nd_idx):
+    """Three vertices per triangle, each side lit like the software renderer.
+
+    Vertex normals are area-weighted, n_v = Σ (x_b − x_a) × (x_c − x_a) over the
+    faces at v (in ``nrm``, (V, 3)).  A triangle whose face normal points away from
+    the eye shows its back: the vertex normals are flipped and the colour is its
+    back colour (``has_back``) or the front's.  GGUI then lights the normals
+    given one-sided, max(0, n · l), as the software renderer does; per-triangle
+    vertices are what lets a side have its own colour (GGUI has no per-face
+    colour or facing test)."""
     for i in range(nv):
         for k in ti.static(range(3)):
-            vbo[i, k] = ti.cast(verts[i, k], ti.f32)
-            vbo[i, 3 + k] = 0.0
-            vbo[i, 8 + k] = ti.cast(col[i * cs, k], ti.f32)
-        vbo[i, 11] = 1.0
+            nrm[i, k] = 0.0
     for t in range(nt):
+        ia, ib, ic = ti.cast(tris[t, 0], ti.i32), ti.cast(tris[t, 1], ti.i32), ti.cast(tris[t, 2], ti.i32)
+        pa, pb, pc = _xyz(verts, ia), _xyz(verts, ib), _xyz(verts, ic)
+        fn = (pb - pa).cross(pc - pa)
         for k in ti.static(range(3)):
-            idx[3 * t + k] = ti.cast(tris[t, k], ti.i32)
-    for t in range(nt):  # area-weighted vertex normals
-        ia, ib, ic = idx[3 * t], idx[3 * t + 1], idx[3 * t + 2]
-        fn = (_vpos(vbo, ib) - _vpos(vbo, ia)).cross(_vpos(vbo, ic) - _vpos(vbo, ia))
-        for k in ti.static(range(3)):
-            vbo[ia, 3 + k] += fn[k]
-            vbo[ib, 3 + k] += fn[k]
-            vbo[ic, 3 + k] += fn[k]
-    for i in range(nv):
-        nrm = ti.Vector([vbo[i, 3], vbo[i, 4], vbo[i, 5]]).normalized(1e-20)
-        for k in ti.static(range(3)):
-            vbo[i, 3 + k] = nrm[k]
+            nrm[ia, k] += fn[k]  # atomic adds: faces sharing a vertex run in parallel
+            nrm[ib, k] += fn[k]
+            nrm[ic, k] += fn[k]
+    for t in range(nt):
+        ia, ib, ic = ti.cast(tris[t, 0], ti.i32), ti.cast(tris[t, 1], ti.i32), ti.cast(tris[t, 2], ti.i32)
+        pa = _xyz(verts, ia)
+        fn = (_xyz(verts, ib) - pa).cross(_xyz(verts, ic) - pa)
+        is_back = fn.dot(pa - eye) > 0.0
+        sign = -1.0 if is_back else 1.0
+        for j in ti.static(range(3)):
+            vi = ti.cast(tris[t, j], ti.i32)
+            row = 3 * t + j
+            n = sign * ti.Vector([nrm[vi, 0], nrm[vi, 1], nrm[vi, 2]]).normalized(1e-20)
+            c = ti.Vector([col[vi * cs, 0], col[vi * cs, 1], col[vi * cs, 2]], ti.f32)
+            if is_back and has_back:
+                c = ti.Vector([back[t * bs, 0], back[t * bs, 1], back[t * bs, 2]], ti.f32)
+            p = _xyz(verts, vi)
+            for k in ti.static(range(3)):
+                vbo[row, k] = p[k]
+                vbo[row, 3 + k] = n[k]
+                vbo[row, 8 + k] = c[k]
+            vbo[row, 6] = 0.0
+            vbo[row, 7] = 0.0
+            vbo[row, 11] = 1.0
+            idx[row] = row
 
 
 class _Slot:
@@ -107,14 +133,15 @@ class _Slot:
         self.per = verts_per_item
         self.with_indices = with_indices
         self.capacity = 0
-        self.vbo = self.idx = None
+        self.vbo = self.idx = self.nrm = None
 
     def ensure(self, n: int) -> "_Slot":
         if n > self.capacity:
             cap = max(1024, 1 << (n - 1).bit_length())
             self.vbo = np.zeros((cap * self.per, VBO_STRIDE), np.float32)
-            if self.with_indices:
-                self.idx = np.zeros(3 * cap, np.int32)
+            if self.with_indices:  # meshes: an index per vertex, and vertex normals (V, 3) as scratch
+                self.idx = np.zeros(cap * self.per, np.int32)
+                self.nrm = np.zeros((cap, 3), np.float32)
             self.capacity = cap
         return self
 
@@ -174,7 +201,7 @@ class GGUIRenderer(Renderer):
         self._used[kind] = k + 1
         pool = self._slots[kind]
         if k == len(pool):
-            pool.append(_Slot(2 if kind == "lines" else 1, kind == "mesh"))
+            pool.append(_Slot({"lines": 2, "mesh": 3}.get(kind, 1), kind == "mesh"))
         return pool[k].ensure(n)
 
     def _begin(self, camera: Camera, background: np.ndarray) -> None:
@@ -215,12 +242,18 @@ class GGUIRenderer(Renderer):
         self._scene.scene.lines(_field_info(sl.vbo), _field_info(None), True, (0.5, 0.5, 0.5), float(width_px),
                                 2 * n, 0, 2 * n, 0)
 
-    def _draw_mesh(self, vertices, triangles, col) -> None:
+    def _draw_mesh(self, vertices, triangles, col, back) -> None:
         nv, nt = len(vertices), len(triangles)
         sl = self._slot("mesh", max(nv, nt))
-        _fill_mesh(nv, nt, vertices, col, int(len(col) > 1), triangles, sl.vbo, sl.idx)
-        self._scene.scene.mesh(_field_info(sl.vbo), True, _field_info(sl.idx), (0.5, 0.5, 0.5), True,
-                               3 * nt, 0, nv, 0, False)
+        has_back = back is not None
+        back, bs = (back, int(len(back) > 1)) if has_back else (col, 0)  # placeholder, not read
+        eye = ti.Vector([float(c) for c in self.camera.position])
+        _fill_mesh(nv, nt, vertices, col, int(len(col) > 1), triangles, back, bs, int(has_back), eye, sl.nrm,
+                   sl.vbo, sl.idx)
+        # indexed (0, 1, 2, ...) like every mesh here: GGUI keeps a pooled renderable indexed once it was
+        # given indices; one-sided lighting of the normals oriented above (two_sided would light |n · l|)
+        self._scene.scene.mesh(_field_info(sl.vbo), True, _field_info(sl.idx), (0.5, 0.5, 0.5), False,
+                               3 * nt, 0, 3 * nt, 0, False)
 
     def _draw_ground(self, ground: Ground) -> None:
         cam = self.camera
@@ -229,7 +262,7 @@ class GGUIRenderer(Renderer):
             self._ground_data = _ground_mesh(ground, cam)
             self._ground_key = key
         v, t, c = self._ground_data
-        self._draw_mesh(v, t, c)
+        self._draw_mesh(v, t, c, None)
 
     @property
     def window(self):

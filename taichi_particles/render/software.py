@@ -9,8 +9,11 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
 - alpha particles: soft discs, order-independent *weighted average*
   compositing (exact total transmittance, mean colour of the layers; it does
   not reproduce the front-to-back order of overlapping smoke puffs);
-- lines (unlit, width in pixels), two-sided lit triangle meshes with smooth
-  vertex normals, an infinite ground plane (checker or flat).
+- lines (unlit, width in pixels); two-sided lit triangle meshes: depth from
+  1/z interpolation, per pixel the barycentric weights of the visible triangle
+  interpolate the area-weighted vertex normals (Phong shading) and the front
+  colours; the back side (face normal away from the camera) shows its own
+  colour, lit with the flipped normal; an infinite ground plane (checker or flat).
 
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
@@ -123,7 +126,7 @@ class SoftwareRenderer(Renderer):
         self._opaque = _Buffers(scr=C.vec4, col=C.vec3)
         self._trans = _Buffers(pos=C.vec3, col=C.vec4, rad=ti.f32, mode=ti.i32)
         self._verts = _Buffers(pos=C.vec3, nrm=C.vec3, col=C.vec3)
-        self._tris = _Buffers(idx=ti.math.ivec3)
+        self._tris = _Buffers(idx=ti.math.ivec3, back=C.vec3)
         self._lines = _Buffers(col=C.vec3)
         self._ground: Ground | None = None
         self._bg = np.zeros(3, np.float32)
@@ -186,13 +189,15 @@ class SoftwareRenderer(Renderer):
             R.raster_lines(*self._vargs(), self._cam, n, off, a, b, col, int(len(col) > 1),
                            np.full(1, width_px, np.float32), 0, self._lines.col)
 
-    def _draw_mesh(self, vertices, triangles, col) -> None:
+    def _draw_mesh(self, vertices, triangles, col, back) -> None:
         nv, nt = len(vertices), len(triangles)
         voff = self._verts.reserve(nv)
         toff = self._tris.reserve(nt)
-        v = self._verts
+        v, t = self._verts, self._tris
+        has_back = back is not None
+        back, back_stride = (back, int(len(back) > 1)) if has_back else (col, 0)  # placeholder, not read
         R.append_mesh(nv, voff, nt, toff, vertices, col, int(len(col) > 1), triangles,
-                      v.pos, v.nrm, v.col, self._tris.idx)
+                      back, back_stride, int(has_back), v.pos, v.nrm, v.col, t.idx, t.back)
         if not self._deferred:
             R.raster_triangles(*self._vargs(), self._cam, nt, toff, v.pos, self._tris.idx)
 
@@ -228,7 +233,8 @@ class SoftwareRenderer(Renderer):
         out = np.empty((self.height, self.width, 3), np.uint8)
         v = self._verts
         S.compose(*self._vargs(), self._cam, ti.Vector(self._bg.tolist()), self._light, out,
-                  self._opaque.scr, self._opaque.col, v.pos, v.nrm, v.col, self._tris.idx, self._lines.col,
+                  self._opaque.scr, self._opaque.col, v.pos, v.nrm, v.col, self._tris.idx, self._tris.back,
+                  self._lines.col,
                   self._ground is not None, g.height, ti.Vector(list(g.color)), int(g.checker), g.tile,
                   t.count > 0, *trans)
         self._dirty = False
