@@ -66,6 +66,31 @@ def test_back_colour_per_triangle_and_front_colour_on_both_sides_by_default(sr):
     assert np.abs(plain[quad_interior()].astype(int) - shade(FRONT, [0, 0, 1])).max() <= 1
 
 
+def grid(n=8, spacing=0.15):
+    """An n x n vertex grid in z = 0 centred on the origin, two triangles per cell (front +z)."""
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    verts = np.stack([(i - (n - 1) / 2) * spacing, ((n - 1) / 2 - j) * spacing, 0.0 * i], -1).reshape(-1, 3)
+    a = (i[:-1, :-1] * n + j[:-1, :-1]).ravel()
+    return verts, np.concatenate([np.stack([a, a + 1, a + n + 1], 1), np.stack([a, a + n + 1, a + n], 1)])
+
+
+def test_shared_edges_leave_no_cracks():
+    """Pixel centres exactly on the grid's diagonals (this symmetric view has many) belong to
+    one of the two triangles: every edge function is evaluated in one vertex order."""
+    verts, tris = grid()
+    r = SoftwareRenderer(120, 90)  # the size and view where the diagonals once showed the background
+    for z in (2.5, -2.5):
+        cam = Camera(position=(0.0, 0.0, z), lookat=(0.0, 0.0, 0.0), fov=45.0)
+        r.begin_frame(cam, background=BLACK)
+        r.mesh(verts, tris, color=FRONT, back_color=BACK)
+        img = r.end_frame()
+        xy, _ = cam.project(verts, 120, 90)
+        ys, xs = np.mgrid[0:90, 0:120] + 0.5
+        lo, hi = xy.min(axis=0) + 1, xy.max(axis=0) - 1
+        inside = (xs > lo[0]) & (xs < hi[0]) & (ys > lo[1]) & (ys < hi[1])
+        assert inside.sum() > 1500 and (img[inside].max(axis=1) > 60).all()
+
+
 def uv_sphere(n_lat=32, n_lon=64, radius=0.8):
     """Vertices (V, 3) and outward counter-clockwise triangles (T, 3) of a latitude-longitude sphere."""
     theta = np.linspace(0, np.pi, n_lat + 1)[1:-1]

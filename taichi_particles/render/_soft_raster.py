@@ -91,34 +91,58 @@ def append_mesh(nv: ti.i32, voff: ti.i32, nt: ti.i32, toff: ti.i32,
         mn[ic] += fn
 
 
+@ti.func
+def _edge(p, q, px, py):
+    """Edge function of the directed edge p -> q at pixel centre (px, py): twice the signed
+    area of (p, q, centre), > 0 where the centre lies to the left of p -> q."""
+    return (p[0] - px) * (q[1] - py) - (p[1] - py) * (q[0] - px)
+
+
+@ti.func
+def _shared_edge(i, j, pi, pj, px, py):
+    """Edge function of i -> j, evaluated from the lower vertex index to the higher one and
+    negated if needed, so the two triangles sharing an edge get exactly opposite values
+    (bit for bit, whatever the compiler contracts): no pixel centre on it is missed by both."""
+    e = 0.0
+    if i < j:
+        e = _edge(pi, pj, px, py)
+    else:
+        e = -_edge(pj, pi, px, py)
+    return e
+
+
 @ti.kernel
 def raster_triangles(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, nt: ti.i32,
                      toff: ti.i32, mv: nd_vec3, mt: nd_ivec3):
-    """Rasterise triangles toff .. toff + nt - 1 (screen-space edge functions, 1/z depth
-    interpolation).  Triangles with a vertex nearer than the near distance are skipped."""
+    """Rasterise triangles toff .. toff + nt - 1 (screen-space edge functions, watertight on
+    shared edges; 1/z depth interpolation).  Triangles with a vertex nearer than the near
+    distance are skipped."""
     w, h = vis.shape[1], vis.shape[0]
     near = cam[3, 3]
     for k in range(nt):
         t = toff + k
-        a = to_view(cam, mv[mt[t][0]])
-        b = to_view(cam, mv[mt[t][1]])
-        c = to_view(cam, mv[mt[t][2]])
+        ia, ib, ic = mt[t][0], mt[t][1], mt[t][2]
+        a = to_view(cam, mv[ia])
+        b = to_view(cam, mv[ib])
+        c = to_view(cam, mv[ic])
         if a[2] > near and b[2] > near and c[2] > near:
             pa, pb, pc = to_screen(cam, a), to_screen(cam, b), to_screen(cam, c)
             area = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0])
             if ti.abs(area) > 1e-12:
                 x0, x1 = pixel_span(ti.min(pa[0], pb[0], pc[0]), ti.max(pa[0], pb[0], pc[0]), w)
                 y0, y1 = pixel_span(ti.min(pa[1], pb[1], pc[1]), ti.max(pa[1], pb[1], pc[1]), h)
-                inv_area = 1.0 / area
+                orient = 1.0 if area > 0.0 else -1.0
                 for y in range(y0, y1 + 1):
                     py = y + 0.5
                     for x in range(x0, x1 + 1):
                         px = x + 0.5
-                        wa = ((pb[0] - px) * (pc[1] - py) - (pb[1] - py) * (pc[0] - px)) * inv_area
-                        wb = ((pc[0] - px) * (pa[1] - py) - (pc[1] - py) * (pa[0] - px)) * inv_area
-                        wc = 1.0 - wa - wb
-                        if wa >= 0.0 and wb >= 0.0 and wc >= 0.0:
-                            z = 1.0 / (wa / pa[2] + wb / pb[2] + wc / pc[2])
+                        # barycentric weights up to the common factor 1 / area: wa from edge b -> c, ...
+                        ea = orient * _shared_edge(ib, ic, pb, pc, px, py)
+                        eb = orient * _shared_edge(ic, ia, pc, pa, px, py)
+                        ec = orient * _shared_edge(ia, ib, pa, pb, px, py)
+                        total = ea + eb + ec
+                        if ea >= 0.0 and eb >= 0.0 and ec >= 0.0 and total > 0.0:
+                            z = total / (ea / pa[2] + eb / pb[2] + ec / pc[2])
                             vis_write(vmode, vis, zbuf, y, x, z, TAG_TRIANGLE, t)
 
 
