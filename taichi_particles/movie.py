@@ -28,6 +28,23 @@ class Look:
     radius: np.ndarray
     springs: np.ndarray
     ground: list = field(default_factory=list)
+    triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
+    """mesh surfaces (cloth, soft bodies), (T, 3) particle indices, front counter-clockwise"""
+    back_color: np.ndarray | None = None
+    """RGB of the triangles' back sides, (T, 3) or (3,); None: the front's (the particles') colours"""
+    shown: np.ndarray | None = field(init=False, default=None)
+    """particles drawn as balls, bool (N,); None: all ([render] mesh_particles draws mesh vertices too)"""
+    shown_springs: np.ndarray = field(init=False)
+    """springs drawn as lines, (S', 2): without those between two mesh vertices unless [render] mesh_springs"""
+
+    def __post_init__(self):
+        on_mesh = np.zeros(len(self.radius), bool)
+        on_mesh[self.triangles.ravel()] = True
+        if on_mesh.any() and not self.spec.mesh_particles:
+            self.shown = ~on_mesh
+        s = self.springs
+        between_mesh = on_mesh[s[:, 0]] & on_mesh[s[:, 1]] if len(s) else np.zeros(0, bool)
+        self.shown_springs = s[~between_mesh] if between_mesh.any() and not self.spec.mesh_springs else s
 
 
 def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
@@ -60,14 +77,43 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
     if look.spec.ground:
         for height in look.ground:
             renderer.ground(height=height, tile=ground_tile(look.camera))
-    if look.spec.springs and len(look.springs):
-        pairs = look.springs[alive[look.springs[:, 0]] & alive[look.springs[:, 1]]]
+    springs = look.shown_springs
+    if look.spec.springs and len(springs):
+        pairs = springs[alive[springs[:, 0]] & alive[springs[:, 1]]]
         renderer.lines(x[pairs[:, 0]], x[pairs[:, 1]], color=SPRING_COLOR)
-    if alive.all():
+    draw_mesh(renderer, look, x, alive, color)
+    shown = alive if look.shown is None else alive & look.shown
+    if shown.all():
         renderer.particles(x, color, radius)
-    elif alive.any():
-        renderer.particles(x[alive], color[alive], radius[alive])
+    elif shown.any():
+        renderer.particles(x[shown], color[shown], radius[shown])
     return renderer.present() if present else renderer.end_frame()
+
+
+def draw_mesh(renderer, look: Look, x: np.ndarray, alive: np.ndarray, color: np.ndarray) -> None:
+    """The look's surfaces over particle positions x [m] (N, 3), front coloured per vertex by
+    `color` (N, 3); triangles touching a dead slot are left out."""
+    tris, back = look.triangles, look.back_color
+    if len(tris) and not alive.all():
+        keep = alive[tris].all(axis=1)
+        tris = tris[keep]
+        back = back[keep] if back is not None and back.ndim == 2 else back
+    if len(tris):
+        renderer.mesh(x, tris, color, back_color=back)
+
+
+def mesh_of(static: dict, where: str = "") -> tuple[np.ndarray, np.ndarray | None]:
+    """Triangles (T, 3) int64 and back colours ((T, 3) or (3,) float32, or None) from a
+    trajectory's static data; files without meshes give (0, 3) and None."""
+    tris = np.asarray(static.get("triangles", np.zeros((0, 3), np.int64))).astype(np.int64).reshape(-1, 3)
+    back = static.get("back_color")
+    if back is None:
+        return tris, None
+    back = np.asarray(back)
+    if back.dtype.kind not in "fiu" or back.shape not in ((3,), (len(tris), 3)) or not np.isfinite(back).all():
+        raise SceneError((), f"not a readable trajectory (back_color has shape {back.shape} ({back.dtype}), "
+                             f"expected ({len(tris)}, 3) or (3,) finite colours)", file=where)
+    return tris, back.astype(np.float32)
 
 
 def ground_tile(camera: Camera) -> float:
@@ -138,8 +184,9 @@ def look_for_simulation(sim) -> Look:
     static = start_static(sim)
     ground = [float(h) for h in static["ground"]]
     spec = sim.scene.render
+    triangles, back_color = mesh_of(static)
     return Look(spec, camera_for(spec, sim.arrays["x"], ground), static["color"], static["radius"],
-                static["springs"], ground)
+                static["springs"], ground, triangles=triangles, back_color=back_color)
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
@@ -151,6 +198,7 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     except SceneError as err:
         err.file, err.path = where, ("render",) + err.path
         raise
+    triangles, back_color = mesh_of(data.static, where)
     corners = []  # each frame's bounding box: the camera sees all of them, memory stays flat
     for frame in data.frames():
         x = frame["x"][np.asarray(frame["alive"], bool)]
@@ -163,4 +211,4 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     radius = first.get("radius", data.static.get("radius"))
     points = np.array(corners) if corners else np.zeros((0, 3))
     return Look(spec, camera_for(spec, points, ground), color, radius, data.static.get("springs", np.zeros((0, 2), int)),
-                ground)
+                ground, triangles=triangles, back_color=back_color)

@@ -209,6 +209,8 @@ class RenderSpec(Strict):
     renderer: Literal["auto", "ggui", "software"] = "auto"
     ground: bool = Field(default=True, description="draw horizontal plane colliders as a checkered floor")
     springs: bool = Field(default=True, description="draw springs as lines")
+    mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
+    mesh_springs: bool = Field(default=False, description="also draw springs between two mesh vertices as lines")
 
 
 class Scene(Strict):
