@@ -60,6 +60,10 @@ class ImplicitEuler(Integrator):
         """the most CG iterations one step took"""
         return int(self.counts[2])
 
+    def reset_counts(self) -> None:
+        """Zero the counters behind solves, iterations and most_iterations."""
+        self.counts.fill(0)
+
     @ti.func
     def step(self, system, step, h, check: ti.template()):
         """The whole step inside one kernel (the serial path: its loops run in order)."""
