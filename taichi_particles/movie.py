@@ -14,8 +14,11 @@ from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
 from .errors import SceneError
 from .scene.schema import RenderSpec, validated
+from .scenery import colliders_from_json, framed, surfaces
 
 SPRING_COLOR = (0.75, 0.78, 0.85)
+COLLIDER_COLOR = (0.52, 0.58, 0.66)
+"""RGB of the colliders' surfaces (spheres, boxes, tilted planes): a neutral blue-grey"""
 
 
 @dataclass
@@ -28,6 +31,8 @@ class Look:
     radius: np.ndarray
     springs: np.ndarray
     ground: list = field(default_factory=list)
+    colliders: list = field(default_factory=list)
+    """collider surfaces to draw (scenery.surfaces): (vertices (V, 3) [m], triangles (T, 3)) each"""
     triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
     """mesh surfaces (cloth, soft bodies), (T, 3) particle indices, front counter-clockwise"""
     back_color: np.ndarray | None = None
@@ -47,12 +52,13 @@ class Look:
         self.shown_springs = s[~between_mesh] if between_mesh.any() and not self.spec.mesh_springs else s
 
 
-def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list) -> Camera:
-    """The [render] camera, or one framing the particles (and the floor under them)."""
+def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders: list = ()) -> Camera:
+    """The [render] camera, or one framing the particles (and the floor under them, and the
+    colliders near them: scenery.framed)."""
     if spec.camera is not None:
         c = spec.camera
         return Camera(position=c.position, lookat=c.lookat, up=c.up, fov=c.fov)
-    points = positions[np.isfinite(positions).all(axis=1)]
+    points = framed(positions[np.isfinite(positions).all(axis=1)], colliders)
     if len(points) and ground:
         floor = points.copy()
         floor[:, 1] = max(ground)
@@ -77,6 +83,7 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
     if look.spec.ground:
         for height in look.ground:
             renderer.ground(height=height, tile=ground_tile(look.camera))
+    draw_colliders(renderer, look)
     springs = look.shown_springs
     if look.spec.springs and len(springs):
         pairs = springs[alive[springs[:, 0]] & alive[springs[:, 1]]]
@@ -114,6 +121,18 @@ def mesh_of(static: dict, where: str = "") -> tuple[np.ndarray, np.ndarray | Non
         raise SceneError((), f"not a readable trajectory (back_color has shape {back.shape} ({back.dtype}), "
                              f"expected ({len(tris)}, 3) or (3,) finite colours)", file=where)
     return tris, back.astype(np.float32)
+
+
+def draw_colliders(renderer, look: Look) -> None:
+    """The colliders' surfaces (spheres, boxes, tilted planes), lit, in COLLIDER_COLOR, each
+    seen from its free side only (triangles facing away from the camera are left out), so a
+    wall or a container's near side never hides the particles."""
+    eye = np.asarray(look.camera.position, np.float64)
+    for vertices, triangles in look.colliders:
+        a, b, c = (vertices[triangles[:, k]] for k in range(3))
+        facing = np.einsum("ij,ij->i", np.cross(b - a, c - a), eye - a) > 0
+        if facing.any():
+            renderer.mesh(vertices, triangles[facing], color=COLLIDER_COLOR)
 
 
 def ground_tile(camera: Camera) -> float:
@@ -185,8 +204,11 @@ def look_for_simulation(sim) -> Look:
     ground = [float(h) for h in static["ground"]]
     spec = sim.scene.render
     triangles, back_color = mesh_of(static)
-    return Look(spec, camera_for(spec, sim.arrays["x"], ground), static["color"], static["radius"],
-                static["springs"], ground, triangles=triangles, back_color=back_color)
+    colliders = colliders_from_json(static["colliders"])
+    x = sim.arrays["x"]
+    return Look(spec, camera_for(spec, x, ground, colliders), static["color"], static["radius"],
+                static["springs"], ground, triangles=triangles, back_color=back_color,
+                colliders=surfaces(colliders, x))
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
@@ -210,5 +232,7 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     color = first.get("color", data.static.get("color"))
     radius = first.get("radius", data.static.get("radius"))
     points = np.array(corners) if corners else np.zeros((0, 3))
-    return Look(spec, camera_for(spec, points, ground), color, radius, data.static.get("springs", np.zeros((0, 2), int)),
-                ground, triangles=triangles, back_color=back_color)
+    colliders = colliders_from_json(data.static["colliders"], where) if "colliders" in data.static else []
+    return Look(spec, camera_for(spec, points, ground, colliders), color, radius,
+                data.static.get("springs", np.zeros((0, 2), int)), ground, triangles=triangles, back_color=back_color,
+                colliders=surfaces(colliders, points))

@@ -82,8 +82,13 @@ class ParticleSystem:
         for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
         for collider in ti.static(m.colliders):
-            f = collider.contact_force(x, v, f)
+            f = collider.contact_force(x, v, f, self.particle_radius(i))
         return f
+
+    @ti.func
+    def particle_radius(self, i):
+        """Particle i's radius [m] in the scene's precision (a constant when all radii are equal)."""
+        return ti.cast(self.state.get("radius", i), self.state.real)
 
     @ti.func
     def derivative(self, i, x, v):
@@ -100,7 +105,7 @@ class ParticleSystem:
     def after_step(self, i, x, v, h, step, check: ti.template()):
         """Collision response, after-step passes and the watchdog; returns the new (x, v)."""
         for collider in ti.static(self.model.colliders):
-            x, v = collider.respond(x, v)
+            x, v = collider.respond(x, v, self.particle_radius(i))
         for part in ti.static(self.model.after_step):
             x, v = part.after_step(self.state, i, x, v, h)
         if ti.static(check):

@@ -4,7 +4,8 @@ A frame is {name: array} for the record's frame keys (record.py: x, v, alive,
 and colour, radius or age when a pass changes them). `static` holds what is
 stored once: colour (N, 3) and radius (N,) at the start, topology index
 arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
-floors, and render (the scene's [render] table as JSON).
+floors, render (the scene's [render] table as JSON) and colliders (the scene's
+[[colliders]] as a JSON list, see scenery.py).
 """
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .scenery import colliders_json
 
 
 def start_static(sim) -> dict:
@@ -22,6 +25,7 @@ def start_static(sim) -> dict:
         static.update(force.topology())
     static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
     static["render"] = sim.scene.render.model_dump_json()
+    static["colliders"] = colliders_json(sim.scene)  # so `render TRAJ` redraws them (scenery.py)
     return static
 
 

@@ -103,12 +103,15 @@ def test_closed_forms_are_consistent():
     energy = kepler.energy(x, v)
     np.testing.assert_allclose(energy, -0.5, atol=1e-13)  # −GM/2a
     np.testing.assert_allclose(kepler.exact(np.array([kepler.period]))[0], x[:1], atol=1e-12)
-    # bouncing ball: the apex after bounce k is e^{2k} h0
+    # bouncing ball of radius r: the apex after bounce k is r + e^{2k} (h0 − r)
     ball = PROBLEMS["ball"]
     t = np.linspace(0, ball.duration, 200001)
     y = ball.exact(t)[0][:, 1]
     apex = y[1:-1][(y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])]
-    np.testing.assert_allclose(apex[:2], [0.8**2, 0.8**4], rtol=1e-6)
+    r = Simulation(ball.scene("rk4", "f64", 0.1)).arrays["radius"][0]
+    np.testing.assert_allclose(apex[:2], r + (1.0 - r) * np.array([0.8**2, 0.8**4]), rtol=1e-6)
+    first_impact = math.sqrt(2 * (1.0 - r) / 9.81)
+    assert ball.exact(np.array([first_impact]))[0][0, 1] == pytest.approx(r, abs=1e-12)  # centre meets the floor at r
     # projectile and damped oscillator: the closed forms start at the scene's initial state
     for name in ("projectile", "damped", "oscillator"):
         problem = PROBLEMS[name]

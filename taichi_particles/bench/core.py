@@ -18,11 +18,12 @@ from . import git_revision, machine_line, write_result
 
 G, KD, DT = -9.81, 0.1, 1e-3
 EPS, KR, KF = 1e-3, 0.5, 0.2
+RADIUS = 0.02  # the particles' radius [m] (the scene default): the plane meets their centres RADIUS above it
 
 
 def scene_for(case: str, n: int) -> Scene:
     scene = Scene.create(dt=DT, steps=0)
-    scene.add_particles(count=n, box=[[-1, 0, -1], [1, 2, 1]], velocity=[0.3, 0.0, 0.0])
+    scene.add_particles(count=n, box=[[-1, 0, -1], [1, 2, 1]], velocity=[0.3, 0.0, 0.0], radius=RADIUS)
     scene.add_force("gravity", g=[0, G, 0])
     if case == "gravity+drag+plane":
         scene.add_force("drag", kd=KD)
@@ -71,19 +72,21 @@ def hand_written(case: str, n: int, tunable: bool):
             gv, k, e, r, fr, nrm, p = params()
             xi, vi = x[i], v[i]
             f = gv - k * vi  # mass 1
-            d, vn, fn = nrm.dot(xi - p), nrm.dot(vi), nrm.dot(f)
+            d, vn, fn = nrm.dot(xi - p) - RADIUS, nrm.dot(vi), nrm.dot(f)
             if ti.abs(d) < e and ti.abs(vn) < e and fn < 0:  # resting contact and friction
                 f += -fn * nrm + fr * fn * (vi - vn * nrm)
             vi += f * dt
             xi += vi * dt
-            d, vn = nrm.dot(xi - p), nrm.dot(vi)
+            d, vn = nrm.dot(xi - p) - RADIUS, nrm.dot(vi)
+            snap = d < 0
             if d < e and vn < 0:  # bounce
                 rebound = -r * vn
                 if rebound < e:
                     rebound = 0.0
+                    snap = True
                 vi += (rebound - vn) * nrm
-                if d < 0 or rebound == 0:
-                    xi -= d * nrm
+            if snap:
+                xi -= d * nrm
             x[i], v[i] = xi, vi
 
     kernel = gravity if case == "gravity" else gravity_drag_plane

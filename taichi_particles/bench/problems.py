@@ -168,27 +168,30 @@ def _oscillator_energy(x, v):
 
 # -- bouncing ball: dropped from h0 onto a plane with restitution e -----------------------
 B_H0, B_E, B_G, B_VX, B_EPS = 1.0, 0.8, 9.81, 0.3, 1e-9
+B_R = 2.0**-5  # the ball's radius [m] (exact in float32): its centre bounces at y = B_R
 
 
 def _ball_scene(integrator, precision, dt):
     scene = _create(integrator, precision, dt)
-    scene.add_particles(position=[[0.0, B_H0, 0.0]], velocity=[B_VX, 0.0, 0.0])
+    scene.add_particles(position=[[0.0, B_H0, 0.0]], velocity=[B_VX, 0.0, 0.0], radius=B_R)
     scene.add_force("gravity", g=[0.0, -B_G, 0.0])
     scene.add_collider("plane", point=[0, 0, 0], normal=[0, 1, 0], restitution=B_E, friction=0.0, epsilon=B_EPS)
     return scene
 
 
 def _ball_exact(t):
-    # piecewise parabolas: impact k at t_k with rebound speed u_k = e^k √(2 g h0); apex e^{2k} h0
+    # piecewise parabolas: the centre falls h = h0 − r to the contact height r; impact k at t_k
+    # with rebound speed u_k = e^k √(2 g h); apex r + e^{2k} h
     t = np.asarray(t, dtype=np.float64)
+    fall = B_H0 - B_R
     y, vy = B_H0 - 0.5 * B_G * t**2, -B_G * t
-    t_k, u = math.sqrt(2 * B_H0 / B_G), math.sqrt(2 * B_G * B_H0)
+    t_k, u = math.sqrt(2 * fall / B_G), math.sqrt(2 * B_G * fall)
     end = t.max() if len(t) else -1.0
     while t_k <= end:
         u *= B_E
         after = t >= t_k
         s = t[after] - t_k
-        y[after], vy[after] = u * s - 0.5 * B_G * s**2, u - B_G * s
+        y[after], vy[after] = B_R + u * s - 0.5 * B_G * s**2, u - B_G * s
         t_k += 2 * u / B_G
     zero = np.zeros_like(t)
     return np.stack([B_VX * t, y, zero], axis=1), np.stack([np.full_like(t, B_VX), vy, zero], axis=1)

@@ -8,7 +8,8 @@ Stored once ("static"):
   color (N, 3) float32 in [0, 1] and radius (N,) [m] (unless per-frame),
   springs (S, 2) particle indices, triangles (T, 3) indices (optional),
   ground (K,) heights [m] of horizontal floors, render (the scene's [render]
-  table as a JSON string).
+  table as a JSON string), colliders (the scene's [[colliders]] as a JSON list
+  of tables, each with its type; optional: older files have none).
 """
 from __future__ import annotations
 
@@ -80,4 +81,11 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
             json.loads(str(static["render"]))
         except ValueError:
             return "render is not a JSON table"
+    if "colliders" in static:
+        try:
+            colliders = json.loads(str(static["colliders"]))
+        except ValueError:
+            colliders = None
+        if not isinstance(colliders, list) or not all(isinstance(c, dict) and "type" in c for c in colliders):
+            return "colliders is not a JSON list of collider tables (each with a type)"
     return None
