@@ -65,14 +65,16 @@ def slider_label(sim, path: str) -> str:
 
 def show(sim, look, steps_per_frame: int, max_frames: int | None = None) -> int:
     """Run `sim` in a window until it is closed (or `max_frames` frames). Returns frames shown."""
+    from .collisions.base import ContactParams
     from .movie import draw_frame
     from .render.ggui import GGUIRenderer
 
     renderer = GGUIRenderer(look.spec.width, look.spec.height, show_window=True)
     window, gui = renderer.window, renderer.window.get_gui()
     orbit = Orbit(look.camera)
+    contact = ContactParams.model_fields  # colliders: sliders for restitution, friction, epsilon, not their shape
     ranges = {path: slider_range(sim, path, value) for path, value in sim.tunables()
-              if path.startswith("forces") or path.count(".") == 2}  # no sliders for plane point/normal
+              if path.startswith("forces") or path.split(".")[2] in contact}
     labels = {path: slider_label(sim, path) for path in ranges}
     paused, status, frames, last_cursor = False, "", 0, None
     while window.running and (max_frames is None or frames < max_frames):
