@@ -57,7 +57,7 @@ declare("age", 1, REAL, 0.0, "changed", "time since birth [s]")
 declare("lifespan", 1, REAL, math.inf, "never", "age at which the particle dies [s]; inf: never")
 declare("alive", 1, "i8", 1, "always", "1 while the slot holds a living particle, 0 for a dead slot")
 declare("color", 3, "f32", (0.9, 0.9, 0.9), "changed", "RGB in [0, 1]")
-declare("radius", 1, "f32", 0.02, "changed", "drawing radius [m]")
+declare("radius", 1, "f32", 0.02, "changed", "radius [m]: drawn, and kept from collider surfaces")
 
 
 def taichi_type(attribute: Attribute, real):
@@ -87,8 +87,11 @@ def bytes_per_slot(real, names) -> int:
 
 def initial_values(scene) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
-    scene's particle groups concatenated in file order: x, v (n, 3), mass, inv_mass,
-    lifespan (n,), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    scene's particle groups concatenated in file order, then its cloths, ropes and soft
+    bodies (scene.meshes.mesh_parts): x, v (n, 3), mass, inv_mass, lifespan (n,),
+    alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    from .scene.meshes import mesh_parts
+
     rng = np.random.default_rng(scene.simulation.seed)
     parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius")}
     for g in scene.particles:
@@ -110,6 +113,18 @@ def initial_values(scene) -> dict[str, np.ndarray]:
         parts["alive"].append(np.full(n, getattr(g, "alive", True), dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, g.radius))
+    for mesh in mesh_parts(scene):
+        a, n = mesh.arrays, mesh.particle_count
+        v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()
+        v[a["pinned"]] = 0.0
+        parts["x"].append(a["positions"])
+        parts["v"].append(v)
+        parts["mass"].append(a["mass"])
+        parts["pinned"].append(a["pinned"])
+        parts["lifespan"].append(np.full(n, math.inf))
+        parts["alive"].append(np.ones(n, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, mesh.radius))
     out = {}
     for key, chunks in parts.items():
         width = RECORD[key].width if key in RECORD else 1

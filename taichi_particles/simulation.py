@@ -24,10 +24,13 @@ from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype
 from .run import RunPlan, execute
 from .scene.schema import Scene, validated
 from .stability import stable_dt_for, substeps_for
+from .strain_limit import StrainLimit
 from .state import State
 from .system import WATCH_EVERY, ParticleSystem
 from .trajectory import Trajectory
 
+SCENE_PASSES = [StrainLimit]
+"""post-step passes built from the scene (like forces.SCENE_FORCES): cloths' strain limiting"""
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
 HOST_BYTES_PER_SLOT = 8 * 16  # the float64 initial values kept on the host for reset()
 
@@ -87,12 +90,13 @@ class Simulation:
         self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
         self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
         scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
+        scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
         self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
                            nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
                            colliders=self.colliders,
                            after_step=[Aging()] if np.isfinite(initial["lifespan"]).any() else [],
                            pre_step=[p for p in passes if hasattr(p, "pre_step")],
-                           post_step=[p for p in passes if hasattr(p, "post_step")],
+                           post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
                            position_limit=sim.position_limit, dt=sim.dt)
         self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
         """the scene's Springs (an n-ary force), or None"""
@@ -111,6 +115,9 @@ class Simulation:
         if not tunable:
             for part in [*self.forces, *self.colliders]:
                 freeze(part, real)
+            for part in scene_forces:
+                if hasattr(part, "freeze"):
+                    part.freeze()  # springs: parameters the same for every spring are compiled in
             self.model.frozen_h = Frozen(sim.dt / self.model.substeps, real)
         self.closed = False
         self.stats = RunStats()

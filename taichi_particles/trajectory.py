@@ -4,8 +4,10 @@ A frame is {name: array} for the record's frame keys (record.py: x, v, alive,
 and colour, radius or age when a pass changes them). `static` holds what is
 stored once: colour (N, 3) and radius (N,) at the start, topology index
 arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
-floors, render (the scene's [render] table as JSON) and colliders (the scene's
-[[colliders]] as a JSON list, see scenery.py).
+floors, render (the scene's [render] table as JSON), colliders (the scene's
+[[colliders]] as a JSON list, see scenery.py) and, for scenes with cloths or
+soft bodies, triangles (T, 3) global particle indices (counter-clockwise about the
+front / outward normal) with back_color (T, 3), each triangle's back-side colour.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .scene.meshes import mesh_surfaces
 from .scenery import colliders_json
 
 
@@ -23,6 +26,9 @@ def start_static(sim) -> dict:
               "springs": np.zeros((0, 2), np.int64)}
     for force in sim.model.nary:
         static.update(force.topology())
+    surfaces = mesh_surfaces(sim.scene)
+    if surfaces is not None:  # cloths and soft bodies: triangles (T, 3), back_color (T, 3)
+        static["triangles"], static["back_color"] = surfaces
     static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
     static["render"] = sim.scene.render.model_dump_json()
     static["colliders"] = colliders_json(sim.scene)  # so `render TRAJ` redraws them (scenery.py)

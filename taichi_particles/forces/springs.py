@@ -26,8 +26,12 @@ from .base import NaryForce
 
 
 def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
-    """The scene's [[springs]] sets concatenated: pairs (S, 2) int64, ks [N/m], kd [N·s/m],
-    rest [m] (S,) float64; rest defaults to the distance at the initial positions x (n, 3)."""
+    """The scene's [[springs]] sets concatenated, then the springs of its cloths, ropes and
+    soft bodies (global indices, scene.meshes.mesh_parts order): pairs (S, 2) int64,
+    ks [N/m], kd [N·s/m], rest [m] (S,) float64; a [[springs]] rest length defaults to the
+    distance at the initial positions x (n, 3), a mesh's is its builder's."""
+    from ..scene.meshes import mesh_parts
+
     pairs, ks, kd, rest = [np.zeros((0, 2), np.int64)], [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
     for spec in scene.springs:
         p = np.asarray(spec.pairs, dtype=np.int64).reshape(-1, 2)
@@ -37,6 +41,12 @@ def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
         kd.append(per(spec.kd))
         initial = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1)
         rest.append(initial if spec.rest_length is None else per(spec.rest_length))
+    for mesh in mesh_parts(scene):
+        a = mesh.arrays
+        pairs.append(a["pairs"] + mesh.offset)
+        ks.append(a["ks"])
+        kd.append(a["kd"])
+        rest.append(a["rest"])
     return {"pairs": np.concatenate(pairs), "ks": np.concatenate(ks), "kd": np.concatenate(kd),
             "rest": np.concatenate(rest)}
 
@@ -62,9 +72,9 @@ class Springs(NaryForce):
 
     @classmethod
     def from_scene(cls, scene, initial: dict, real, arena) -> "Springs | None":
-        if not scene.springs:
+        a = spring_arrays(scene, initial["x"])  # [[springs]] and the meshes' springs
+        if not scene.springs and not len(a["pairs"]):
             return None
-        a = spring_arrays(scene, initial["x"])
         return cls(a["pairs"], a["ks"], a["kd"], a["rest"], len(initial["x"]), real, arena)
 
     def topology(self) -> dict:

@@ -6,7 +6,9 @@ F frames of N particles.  Per frame (leading axis F in the file):
   radius (F, N) [m], age (F, N) [s].
 Stored once ("static"):
   color (N, 3) float32 in [0, 1] and radius (N,) [m] (unless per-frame),
-  springs (S, 2) particle indices, triangles (T, 3) indices (optional),
+  springs (S, 2) particle indices, triangles (T, 3) indices (optional, counter-
+  clockwise about the front normal) with back_color (T, 3) in [0, 1], the back side's
+  colour of each triangle (or (3,) for all; only with triangles),
   ground (K,) heights [m] of horizontal floors, render (the scene's [render]
   table as a JSON string), colliders (the scene's [[colliders]] as a JSON list
   of tables, each with its type; optional: older files have none).
@@ -74,6 +76,12 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
         if a.size and (a.min() < 0 or a.max() >= n):
             bad = int(a.min()) if a.min() < 0 else int(a.max())
             return f"{k} refer to particle {bad}, but there are {n} particles (0 to {n - 1})"
+    if "back_color" in static:
+        if "triangles" not in static:
+            return "back_color without triangles (it is the back-side colour of each triangle)"
+        back, count = static["back_color"], len(static["triangles"])
+        if _shape(back) not in ((count, 3), (3,)) or back.dtype.kind != "f":
+            return f"back_color has shape {_shape(back)} ({back.dtype}), expected ({count}, 3) floats for {count} triangles"
     if "ground" in static and static["ground"].ndim != 1:
         return f"ground has shape {_shape(static['ground'])}, expected (count,) heights"
     if "render" in static:

@@ -89,12 +89,23 @@ def apply_override(data: dict, assignment: str) -> None:
             node = node[key]
 
 
+def resolve_mesh_paths(data: dict, folder: Path) -> None:
+    """Make each `[[soft_body]]` mesh path that names a file beside the scene file absolute
+    (others are looked up from the working directory, then the repository, on validation)."""
+    bodies = data.get("soft_body")
+    for body in bodies if isinstance(bodies, list) else ():
+        mesh = body.get("mesh") if isinstance(body, dict) else None
+        if isinstance(mesh, str) and mesh and not Path(mesh).is_absolute() and (folder / mesh).is_file():
+            body["mesh"] = str((folder / mesh).resolve())
+
+
 def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     """Load, override and validate a scene file. Errors name the file and key path."""
     data = read_raw(path)
     try:
         for assignment in overrides:
             apply_override(data, assignment)
+        resolve_mesh_paths(data, Path(path).resolve().parent)
         return validated(Scene, data)
     except SceneError as err:
         err.file = str(path)

@@ -17,6 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..errors import SceneError, SceneWarning, from_validation_error
 from ..types import (FLOAT_MAX, FLOAT_TINY, I32_MAX, Color, Int, OneOrListNonNegative, OneOrListReal,
                      OneOrListVec3, Real, Vec3, norm)
+from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
+from .strict import Strict
 
 __all__ = ["Scene", "Vec3", "validated"]  # Vec3 lives in ..types; re-exported for old imports
 
@@ -25,12 +27,6 @@ MAX_SUBSTEPS = 1_000_000
 MAX_STEPS = 2**40
 """steps per run (≈ 1.1e12; the step counter is a 64-bit integer)"""
 MAX_SEED = 2**63 - 1
-
-
-class Strict(BaseModel):
-    """Base of every scene model: unknown keys and non-finite numbers are errors."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
 
 
 class SimulationSpec(Strict):
@@ -116,7 +112,7 @@ class ParticleGroup(Strict):
     mass: OneOrListReal = Field(default=1.0, description="[kg], scalar or (n,)")
     pinned: list[Int] = Field(default_factory=list, description="indices within the group that never move")
     color: Color = (0.9, 0.9, 0.9)
-    radius: Real = Field(default=0.02, gt=0, description="drawing radius [m] (collisions treat particles as points)")
+    radius: Real = Field(default=0.02, gt=0, description="[m]: drawn at this size, and colliders keep the centre this far from their surface")
     lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
     alive: bool = Field(default=True, description="false: the group's slots start dead (room for particles born later)")
 
@@ -225,6 +221,9 @@ class Scene(Strict):
     forces: list[TypedSpec] = Field(default_factory=list)
     springs: list[SpringSet] = Field(default_factory=list)
     colliders: list[TypedSpec] = Field(default_factory=list)
+    cloth: list[ClothSpec] = Field(default_factory=list)
+    rope: list[RopeSpec] = Field(default_factory=list)
+    soft_body: list[SoftBodySpec] = Field(default_factory=list)
     output: OutputSpec = Field(default_factory=OutputSpec)
     render: RenderSpec = Field(default_factory=RenderSpec)
 
@@ -245,6 +244,18 @@ class Scene(Strict):
     def add_collider(self, type: str, **params) -> "Scene":
         return self._append("colliders", dict(type=type, **params))
 
+    def add_cloth(self, **spec) -> "Scene":
+        """A `[[cloth]]` entry: resolution = [nx, ny], spacing, origin, plane, stretch = {ks, kd}, ..."""
+        return self._append("cloth", spec)
+
+    def add_rope(self, **spec) -> "Scene":
+        """A `[[rope]]` entry: start, end, segments, length, stretch = {ks, kd}, pinned, ..."""
+        return self._append("rope", spec)
+
+    def add_soft_body(self, **spec) -> "Scene":
+        """A `[[soft_body]]` entry: shape = "box" | "sphere" (a lattice) or mesh = "file.obj", stiffness, ..."""
+        return self._append("soft_body", spec)
+
     def _append(self, key: str, entry: dict) -> "Scene":
         data = self.model_dump(exclude_none=True)
         data[key].append(entry)
@@ -256,7 +267,8 @@ class Scene(Strict):
     # -- derived facts --------------------------------------------------------
     @property
     def particle_count(self) -> int:
-        return sum(g.size for g in self.particles)
+        """Particle slots: the groups, then every cloth, rope and soft body (that order)."""
+        return sum(g.size for g in self.particles) + sum(spec.particle_count for _, _, spec in mesh_specs(self))
 
     def typed_params(self, key: str):
         """(class, validated Params) for each force or collider entry."""
@@ -304,6 +316,13 @@ class Scene(Strict):
                 key = "count" if group.count is not None else "position"
                 raise SceneError(("particles", g, key), f"{total} particles in all, more than 2**31 - 1 = {I32_MAX} "
                                                        "(particle indices are 32-bit integers)")
+        for key, k, spec in mesh_specs(self):
+            estimate = spec.size_estimate()  # counting a huge lattice would take as long as building it
+            total += spec.particle_count if estimate <= 2 * I32_MAX else estimate
+            if total > I32_MAX:
+                count = str(total) if isinstance(total, int) else f"about {total:.3g}"
+                raise SceneError((key, k, spec.size_key), f"{count} particles in all, more than 2**31 - 1 = {I32_MAX} "
+                                                          "(particle indices are 32-bit integers)")
 
     def _check_positions(self) -> None:
         """Initial positions and box corners must lie within position_limit (which fits the precision)."""
@@ -321,6 +340,17 @@ class Scene(Strict):
                     why = (f"beyond the {_float_name(sim.precision)} range (±{big:.3g})" if abs(value) > big else
                            f"beyond simulation.position_limit = {sim.position_limit:g} m")
                     raise SceneError(("particles", g, key, k), f"{'xyz'[c]} = {value:g} m is {why}")
+        for key, k, spec in mesh_specs(self):
+            corners = spec.corners()
+            outside = np.argwhere(np.abs(corners) > sim.position_limit)
+            if len(outside):
+                value = corners[tuple(outside[0])]
+                big = FLOAT_MAX[sim.precision]
+                why = (f"beyond the {_float_name(sim.precision)} range (±{big:.3g})" if abs(value) > big else
+                       f"beyond simulation.position_limit = {sim.position_limit:g} m")
+                where = {"cloth": "origin", "rope": "start", "soft_body": "center"}[key]
+                raise SceneError((key, k, where), f"the {key.replace('_', ' ')} reaches {'xyz'[outside[0][1]]} = "
+                                                  f"{value:g} m, {why}")
 
 
 def _registry(key: str) -> dict:

@@ -1,0 +1,48 @@
+"""Index arithmetic shared by the mesh builders: tetrahedron orientation, edges and
+boundary faces. Everything is vectorised numpy over (T, 4) or (F, 3) index arrays."""
+from __future__ import annotations
+
+import numpy as np
+
+TET_FACES = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+"""the four faces (p, q, r) of a positively oriented tetrahedron (a, b, c, d), each
+counter-clockwise seen from outside: (q − p)×(r − p) points away from the opposite vertex"""
+TET_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
+def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """(T,) signed volumes [m³] det[b−a, c−a, d−a]/6 of tetrahedra (T, 4) over points (n, 3)."""
+    a, b, c, d = (points[tets[:, k]] for k in range(4))
+    return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
+
+
+def orient_tets(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """The tetrahedra with vertices 2 and 3 swapped where needed, so every volume is > 0."""
+    tets = np.array(tets, dtype=np.int64, copy=True)
+    flip = signed_volumes(points, tets) < 0
+    tets[flip, 2], tets[flip, 3] = tets[flip, 3], tets[flip, 2].copy()
+    return tets
+
+
+def tet_edges(tets: np.ndarray) -> np.ndarray:
+    """(E, 2) unique edges (a < b) of tetrahedra (T, 4), sorted."""
+    edges = np.sort(tets[:, TET_EDGES].reshape(-1, 2), axis=1)
+    return np.unique(edges, axis=0) if len(edges) else np.zeros((0, 2), np.int64)
+
+
+def boundary_faces(tets: np.ndarray) -> np.ndarray:
+    """(F, 3) faces used by exactly one of the positively oriented tetrahedra (T, 4),
+    counter-clockwise seen from outside (normal (b−a)×(c−a) points outward)."""
+    if len(tets) == 0:
+        return np.zeros((0, 3), np.int64)
+    faces = tets[:, TET_FACES].reshape(-1, 3)
+    key = np.sort(faces, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return faces[counts[inverse.ravel()] == 1]
+
+
+def enclosed_volume(points: np.ndarray, triangles: np.ndarray) -> float:
+    """Volume [m³] a closed, outward-oriented surface encloses (divergence theorem):
+    Σ a·(b×c)/6 over its triangles (a, b, c)."""
+    a, b, c = (points[triangles[:, k]] for k in range(3))
+    return float(np.einsum("ij,ij->", a, np.cross(b, c)) / 6.0)
