@@ -62,6 +62,8 @@ class StrainLimit:
         """The pass for the scene's cloths with max_stretch, or None when none has one."""
         from .scene.meshes import mesh_parts
 
+        if all(cloth.max_stretch is None for cloth in scene.cloth):
+            return None
         pairs, limits = [], []
         for part in mesh_parts(scene):
             if part.key == "cloth" and part.spec.max_stretch is not None:

@@ -390,6 +390,26 @@ def test_strain_limiting_corrects_velocities_and_is_deterministic():
     assert np.array_equal(runs[0], runs[1])
 
 
+def test_strain_limiting_is_the_same_in_the_parallel_and_the_serial_path(monkeypatch):
+    from taichi_particles import system
+
+    def run():
+        scene = Scene.create(dt=2e-3, steps=60, precision="f64")
+        scene.add_force("gravity", g=[0, -9.81, 0])
+        springs = {"ks": 20.0, "kd": 0.05}
+        scene.add_cloth(resolution=[64, 64], spacing=0.1, mass=0.01, stretch=springs, shear=springs,
+                        pinned="top_edge", max_stretch=1.1)
+        sim = Simulation(scene)
+        return sim.system.serial, sim.run(every=60).x[-1]
+
+    parallel, x_parallel = run()
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", 10**6)
+    serial, x_serial = run()
+    assert (parallel, serial) == (False, True)
+    assert np.array_equal(x_parallel, x_serial)  # a gather per particle: no race, no order dependence
+    assert max_strain(x_parallel, 64, 64) <= 1.1 + 0.02
+
+
 # -- the trajectory records the topology --------------------------------------------------------
 @pytest.mark.parametrize("suffix", ["npz", "h5"])
 def test_trajectory_holds_triangles_and_back_colours(tmp_path, suffix):

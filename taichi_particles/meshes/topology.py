@@ -24,10 +24,26 @@ def orient_tets(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return tets
 
 
+def row_keys(rows: np.ndarray) -> np.ndarray:
+    """One int64 per row of small non-negative integers (k columns, values < 2**(63/k)),
+    equal exactly for equal rows: np.unique on them is far faster than on rows."""
+    k = rows.shape[1]
+    base = int(rows.max()) + 1 if rows.size else 1
+    if base ** k >= 2**63:
+        raise OverflowError("indices too large to pack into one int64 key")
+    keys = np.zeros(len(rows), dtype=np.int64)
+    for c in range(k):
+        keys = keys * base + rows[:, c]
+    return keys
+
+
 def tet_edges(tets: np.ndarray) -> np.ndarray:
     """(E, 2) unique edges (a < b) of tetrahedra (T, 4), sorted."""
     edges = np.sort(tets[:, TET_EDGES].reshape(-1, 2), axis=1)
-    return np.unique(edges, axis=0) if len(edges) else np.zeros((0, 2), np.int64)
+    if len(edges) == 0:
+        return np.zeros((0, 2), np.int64)
+    _, first = np.unique(row_keys(edges), return_index=True)
+    return edges[first]
 
 
 def boundary_faces(tets: np.ndarray) -> np.ndarray:
@@ -36,9 +52,8 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
     if len(tets) == 0:
         return np.zeros((0, 3), np.int64)
     faces = tets[:, TET_FACES].reshape(-1, 3)
-    key = np.sort(faces, axis=1)
-    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    return faces[counts[inverse.ravel()] == 1]
+    _, inverse, counts = np.unique(row_keys(np.sort(faces, axis=1)), return_inverse=True, return_counts=True)
+    return faces[counts[inverse] == 1]
 
 
 def enclosed_volume(points: np.ndarray, triangles: np.ndarray) -> float:

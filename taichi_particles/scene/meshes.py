@@ -12,6 +12,7 @@ every `[[cloth]]`, every `[[rope]]`, every `[[soft_body]]`, each in file order.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Annotated, ClassVar, Literal, Union
 
@@ -74,6 +75,10 @@ class MeshSpec(Strict):
     def corners(self) -> np.ndarray:
         """(k, 3) points [m] whose bounding box holds every particle."""
         raise NotImplementedError
+
+    def file_stamp(self) -> str:
+        """What identifies the version of the files the entry reads ("" when none)."""
+        return ""
 
 
 class ClothSpec(MeshSpec):
@@ -231,6 +236,9 @@ class SoftBodySpec(MeshSpec):
     def size_key(self) -> str:
         return "spacing" if self.shape is not None else "max_volume"
 
+    def file_stamp(self) -> str:
+        return "" if self.mesh is None else str(os.stat(obj.resolve_mesh_path(self.mesh)).st_mtime_ns)
+
     def _tets(self):
         return obj.mesh_tets(self.mesh, self.center, self.scale, self.max_volume)
 
@@ -308,14 +316,28 @@ def mesh_specs(scene):
 
 
 def mesh_parts(scene) -> list[MeshPart]:
-    """Every mesh entry of the scene built, with its global offset (after the particle groups)."""
-    offset = sum(g.size for g in scene.particles)
-    parts = []
-    for key, k, spec in mesh_specs(scene):
-        part = MeshPart(key, k, offset, spec, spec.build())
-        parts.append(part)
-        offset += part.particle_count
-    return parts
+    """Every mesh entry of the scene built, with its global offset (after the particle groups).
+    The record, the springs, strain limiting and the trajectory each ask while a Simulation is
+    built, so the last few results are kept (keyed by the entries and the first offset); their
+    arrays are read-only."""
+    first = sum(g.size for g in scene.particles)
+    key = (first, *(spec.model_dump_json() + spec.file_stamp() for _, _, spec in mesh_specs(scene)))
+    if key not in _BUILT:
+        offset, parts = first, []
+        for name, k, spec in mesh_specs(scene):
+            arrays = spec.build()
+            for a in arrays.values():
+                a.setflags(write=False)
+            part = MeshPart(name, k, offset, spec, arrays)
+            parts.append(part)
+            offset += part.particle_count
+        if len(_BUILT) >= 4:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = parts
+    return _BUILT[key]
+
+
+_BUILT: dict = {}
 
 
 
