@@ -88,6 +88,9 @@ class Simulation:
         reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
         self.arena = arena = FieldArena()
         self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
+        for k, force in enumerate(self.forces):
+            if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
+                force.attach(scene, initial, arena, ("forces", k))
         self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
         scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
         scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]

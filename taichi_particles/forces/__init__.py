@@ -3,6 +3,7 @@ unary force, springs.py for an n-ary one), decorate it with
 `@register_force("name")`, and import the module below."""
 from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
 from . import unary  # noqa: F401  (registers gravity, drag, wind)
+from . import aerodynamic  # noqa: F401  (registers aerodynamic)
 from .springs import Springs, spring_arrays
 
 SCENE_FORCES = [Springs]
