@@ -28,7 +28,7 @@ def film(scene, out=None, *, frames=None, dump=None, steps=None, each_frame=None
     from .cli import one_line_warnings
 
     where = where or (sys.argv[0] or "film")
-    out, frames, dump = (None if p is None else str(p) for p in (out, frames, dump))
+    out, frames, dump = (None if path is None else str(path) for path in (out, frames, dump))
     with warnings.catch_warnings():
         warnings.showwarning = one_line_warnings(where, warnings.showwarning)
         try:
@@ -38,3 +38,25 @@ def film(scene, out=None, *, frames=None, dump=None, steps=None, each_frame=None
                 err.file = where
             print(f"error: {err}", file=sys.stderr)
             return BAD_INPUT
+
+
+def demo_main(build, name: str, argv=None, each_frame=None) -> int:
+    """The command line every script in demos/ shares: `python demos/NAME.py [--out VIDEO]
+    [--small] [--renderer KIND] [--quiet]`. `build(small)` returns the Scene (`small`: a
+    tiny, short version for tests); the video goes to out/NAME.mp4 unless --out says."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog=f"{name}.py", description=(build.__doc__ or "").strip().split("\n")[0])
+    parser.add_argument("--out", default=f"out/{name}.mp4", help="video (.mp4 or .gif); default out/%(prog)s.mp4")
+    parser.add_argument("--dump", help="also write the trajectory (.npz or .h5)")
+    parser.add_argument("--small", action="store_true", help="a tiny, short run (what the tests use)")
+    parser.add_argument("--renderer", choices=["auto", "ggui", "software"])
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    args = parser.parse_args(argv)
+    try:
+        scene = build(small=args.small)
+    except SceneError as err:
+        print(f"error: {name}.py: {err}", file=sys.stderr)
+        return BAD_INPUT
+    return film(scene, args.out, dump=args.dump, each_frame=each_frame, renderer=args.renderer, quiet=args.quiet,
+                where=f"{name}.py")
