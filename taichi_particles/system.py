@@ -25,9 +25,28 @@ import taichi as ti
 from .record import RECORD
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
-# Below this many particles a step costs less than a kernel launch (~70 µs on
-# the CPU), so many steps run serially inside one launch instead.
-SERIAL_BELOW = {"cpu": 4096}
+# Serial or parallel, by the estimated cost of a substep on each path (not a particle
+# count). The serial path runs whole steps (every substep, many steps) inside one launch on
+# one thread and runs the watchdog once per step; the parallel path launches every substep
+# over both cores, pays a launch and a fork and join per pass, and checks every
+# WATCH_EVERY-th step. Costs [ns], float32, measured on this project's 2-core CPU machines by
+# forcing each path (bench core's scenes at 1k-100k particles, bench cloth's cloth at dim 48-256):
+STEP_COSTS_NS = {"particle": 1.2, "collider": 2.5, "spring": 5.5, "nary": 2.0, "check": 1.2, "pass": 10_000.0}
+"""per particle and stage (unary forces included); per collider and particle; per spring and
+stage (its walk and gather); per other n-ary force and particle (a guess); the watchdog per
+particle; a parallel pass's fork and join"""
+PARALLEL_SPEEDUP = 1.6
+"""the second core's speed-up on the work, measured with the machine otherwise idle (1.0
+while another process holds a core, as happens on these shared machines)"""
+COUPLED_SERIAL_BYTES = 2**22
+"""Springs gain nothing from the second core while their data (and the particles') fit in
+about this much cache: each pass hands its results to the next through the other core's
+cache (measured: no gain for the dim-128 cloth, ~3 MB; 1.6× for the dim-256 one, ~12 MB)"""
+SERIAL_BELOW = {"cpu": 25_000.0}
+"""[ns] a parallel substep's launch (22-25 µs measured): a scene whose substep the parallel
+path would shorten by less than this and its passes' fork and join runs serially (a
+gravity-only scene below ~21,000 particles; the benchmark cloth up to dim ~135, where its
+data outgrow COUPLED_SERIAL_BYTES). ±inf forces a path."""
 # A checked step costs about twice a gravity-only step (the check's bit
 # tests stop the loop from vectorising), so parallel runs check every
 # WATCH_EVERY-th step, every step before a recorded frame, and the last step
@@ -47,7 +66,7 @@ class ParticleSystem:
         """min over (step·n + particle) with a NaN/inf in x or v"""
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
-        self.serial = integrator.fused and state.n < SERIAL_BELOW.get(arch, 64)
+        self.serial = integrator.fused and serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0))
         self.step_kernels = self.parallel_kernels()
         self.history_frames = 0
         if self.serial:
@@ -68,17 +87,30 @@ class ParticleSystem:
     # -- the solver interface ---------------------------------------------------
     @ti.func
     def accumulate_forces(self):
-        """Every n-ary force adds into state.f (each with its own loop)."""
+        """Every n-ary force adds into state.f (each with its own loop), or precomputes what its
+        `gather` reads in the per-particle loop (springs)."""
         for force in ti.static(self.model.nary):
-            force.accumulate(self.state)
+            if ti.static(gathered(force)):
+                force.precompute(self.state)
+            else:
+                force.accumulate(self.state)
+
+    def uses_accumulator(self) -> bool:
+        """Whether some n-ary force adds into state.f (the others are gathered)."""
+        return self.state.is_field("f") and not all(gathered(force) for force in self.model.nary)
 
     @ti.func
     def total_force(self, i, x, v):
         """The force [N] on particle i at position x, velocity v: the n-ary forces
-        accumulated in state.f[i], the unary forces and the colliders' contact forces."""
+        accumulated in state.f[i] or gathered, the unary forces and the colliders' contact forces."""
         s, m = self.state, self.model
         mass = s.get("mass", i)
-        f = s.get("f", i)
+        f = ti.Vector.zero(s.real, 3)
+        if ti.static(self.uses_accumulator()):
+            f = s.f[i]
+        for force in ti.static(m.nary):
+            if ti.static(gathered(force)):
+                f += force.gather(s, i)
         for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
         for collider in ti.static(m.colliders):
@@ -98,7 +130,7 @@ class ParticleSystem:
     @ti.func
     def clear_force(self, i):
         """Empty particle i's accumulator after a stage has used it."""
-        if ti.static(self.state.is_field("f")):
+        if ti.static(self.uses_accumulator()):
             self.state.f[i] = ti.Vector.zero(self.state.real, 3)
 
     @ti.func
@@ -178,12 +210,15 @@ class ParticleSystem:
 
     @ti.kernel
     def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, h: ti.f64, substeps: ti.i32):
-        """`count` steps of `substeps` substeps of length h in one launch; copies the recorded
-        fields into the history buffer after every step whose number is a multiple of `every`."""
+        """`count` steps of `substeps` substeps of length h in one launch, the watchdog on each
+        step's last substep (as in the parallel path; on every substep it cost ~10% of a cloth
+        step); copies the recorded fields into the history buffer after every step whose
+        number is a multiple of `every`."""
         ti.loop_config(serialize=True)
         for k in range(count):
-            for _ in range(substeps):
-                self.one_step(first + k, self.step_length(h), True)
+            for _ in range(substeps - 1):
+                self.one_step(first + k, self.step_length(h), False)
+            self.one_step(first + k, self.step_length(h), True)
             if every > 0 and (first + k + 1) % every == 0:
                 slot = self.history_count[None]
                 for b in ti.static(range(len(self.history))):
@@ -271,6 +306,29 @@ class ParticleSystem:
         kind = "nonfinite" if nonfinite <= bound else "bound"
         n = max(self.state.n, 1)
         return key // n, key % n, kind
+
+
+def serial_is_cheaper(model, state, integrator, launch_ns: float) -> bool:
+    """Whether a substep is estimated to cost less on the serial path than on the parallel
+    one, whose launch costs launch_ns (see STEP_COSTS_NS): the serial path forgoes the second
+    core's share of the work and runs the watchdog; the parallel one pays its launch and passes."""
+    c, n = STEP_COSTS_NS, state.n
+    real = 8 if state.real == ti.f64 else 4  # bytes
+    springs = sum(f.spring_count for f in model.nary if hasattr(f, "spring_count"))
+    others = sum(1 for f in model.nary if not hasattr(f, "spring_count"))
+    independent = n * (c["particle"] + c["collider"] * len(model.colliders))
+    coupled = c["spring"] * springs + c["nary"] * n * others
+    coupled_bytes = n * 9 * real + springs * (4 * real + 8)  # x, v, sums; a spring's slot and share
+    if coupled_bytes < COUPLED_SERIAL_BYTES:
+        coupled = 0.0
+    gain = integrator.stages * (independent + coupled) * (1 - 1 / PARALLEL_SPEEDUP) + c["check"] * n
+    passes = integrator.stages * (1 + len(model.nary)) + len(model.pre_step) + len(model.post_step)
+    return gain < launch_ns + c["pass"] * passes
+
+
+def gathered(force) -> bool:
+    """Whether an n-ary force is split into `precompute` and a per-particle `gather` (forces/base.py)."""
+    return getattr(force, "gather", None) is not None
 
 
 def float_bits(value: float, real) -> int:

@@ -5,6 +5,9 @@ from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 
 INTEGRATORS = ["explicit_euler", "symplectic_euler", "midpoint", "rk4", "verlet"]
+PARALLEL_COUNT = 50_000
+"""particles of a gravity-only scene that take the parallel path (system.serial_is_cheaper
+picks it from ~21,000 on)"""
 
 
 def run(scene: Scene, every: int = 1):

@@ -8,7 +8,7 @@ from taichi_particles.scene import Scene, load_scene
 from taichi_particles.scene.schema import Vec3
 from taichi_particles.simulation import Simulation
 
-from helpers import run
+from helpers import PARALLEL_COUNT, run
 
 
 @register_force("spring_to_origin")
@@ -37,7 +37,7 @@ def compiled_kernels(sim) -> int:
     return sum(len(kernel._primal.compiled_kernels) for kernel in kernels)
 
 
-@pytest.mark.parametrize("count", [1, 5000])  # serial and parallel step kernels
+@pytest.mark.parametrize("count", [1, PARALLEL_COUNT])  # serial and parallel step kernels
 def test_changing_parameters_and_dt_does_not_recompile(count):
     scene = Scene.create(dt=1e-3, steps=100, precision="f64")
     scene.add_particles(position=[[0, 0, 0]] * count)

@@ -19,6 +19,7 @@ from taichi_particles.errors import ParameterError
 from taichi_particles.io import OutputError, read_trajectory
 from taichi_particles.scene import Scene, load_scene
 from taichi_particles.simulation import Simulation
+from helpers import PARALLEL_COUNT
 from test_watchdog import UNSTABLE  # explicit Euler on a stiff spring: blows up
 
 ROOT = Path(taichi_particles.__file__).resolve().parent.parent
@@ -79,7 +80,7 @@ def subprocess_env() -> dict:
 # -- 1. .h5 and .npz hold the same frames ---------------------------------------------------
 
 
-@pytest.mark.parametrize("count", [10, 5000])  # serial, parallel
+@pytest.mark.parametrize("count", [10, PARALLEL_COUNT])  # serial, parallel
 def test_h5_and_npz_dumps_are_bit_identical(tmp_path, count):
     steps, every, dt = 101, 7, 1e-3  # 101 is no multiple of 7: the last frame (step 101) is extra
     scene = write_scene(tmp_path, scene_text(count, steps, every, dt))
@@ -150,8 +151,8 @@ def wait_until_simulating(child, tmp_path: Path, video: bool, limit: float = 60.
 
 
 @pytest.mark.parametrize("sig, video, count", [
-    (signal.SIGINT, False, 20000), (signal.SIGTERM, False, 20000), (signal.SIGINT, True, 20000),
-    (signal.SIGTERM, True, 20000), (signal.SIGINT, False, 1000), (signal.SIGTERM, True, 1000),
+    (signal.SIGINT, False, PARALLEL_COUNT), (signal.SIGTERM, False, PARALLEL_COUNT), (signal.SIGINT, True, PARALLEL_COUNT),
+    (signal.SIGTERM, True, PARALLEL_COUNT), (signal.SIGINT, False, 1000), (signal.SIGTERM, True, 1000),
 ], ids=["SIGINT-parallel", "SIGTERM-parallel", "SIGINT-parallel-video", "SIGTERM-parallel-video",
         "SIGINT-serial", "SIGTERM-serial-video"])
 def test_interrupted_run_exits_128_plus_signal_and_leaves_whole_files(tmp_path, sig, video, count):

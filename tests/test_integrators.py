@@ -5,7 +5,7 @@ import pytest
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 
-from helpers import INTEGRATORS, convergence_order, oscillator, oscillator_error, run
+from helpers import INTEGRATORS, PARALLEL_COUNT, convergence_order, oscillator, oscillator_error, run
 
 G = np.array([0.0, -9.81, 0.0])
 
@@ -79,7 +79,7 @@ def test_precision_selects_field_type(precision, dtype):
     assert sim.positions().dtype == dtype
 
 
-@pytest.mark.parametrize("count", [1, 5000])  # serial and parallel step kernels
+@pytest.mark.parametrize("count", [1, PARALLEL_COUNT])  # serial and parallel step kernels
 def test_substeps_divide_the_step(count):
     scene = Scene.create(dt=1e-2, steps=100, integrator="explicit_euler", precision="f64", substeps=4)
     scene.add_particles(position=[[0, 0, 0]] * count)

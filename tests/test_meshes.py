@@ -402,8 +402,9 @@ def test_strain_limiting_is_the_same_in_the_parallel_and_the_serial_path(monkeyp
         sim = Simulation(scene)
         return sim.system.serial, sim.run(every=60).x[-1]
 
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -float("inf"))  # force each path
     parallel, x_parallel = run()
-    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", 10**6)
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", float("inf"))
     serial, x_serial = run()
     assert (parallel, serial) == (False, True)
     assert np.array_equal(x_parallel, x_serial)  # a gather per particle: no race, no order dependence

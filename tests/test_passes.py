@@ -9,7 +9,9 @@ from taichi_particles.integrators import Integrator, register_integrator
 from taichi_particles.run import RunPlan, execute
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
-from taichi_particles.system import SERIAL_BELOW, ParticleSystem
+from taichi_particles.system import ParticleSystem
+
+from helpers import PARALLEL_COUNT
 
 
 @register_force("test_pull_to_centre")
@@ -52,12 +54,12 @@ def pull_scene(n: int, k: float, steps: int, dt: float = 1e-3) -> tuple[Scene, n
     return scene, x0, v0
 
 
-@pytest.mark.parametrize("n", [8, SERIAL_BELOW["cpu"] + 100], ids=["serial", "parallel"])
+@pytest.mark.parametrize("n", [8, PARALLEL_COUNT], ids=["serial", "parallel"])
 def test_nary_force_from_outside_runs_in_both_paths(n):
     k, steps = 4.0, 500
     scene, x0, v0 = pull_scene(n, k, steps)
     sim = Simulation(scene)
-    assert sim.system.serial == (n < SERIAL_BELOW["cpu"])
+    assert sim.system.serial == (n == 8)
     traj = sim.run(every=100)
     omega, centre = np.sqrt(k), x0.mean(axis=0)
     t = np.asarray(traj.t)[:, None, None]
@@ -132,7 +134,7 @@ def test_dead_slot_is_untouched_by_every_pass():
     assert traj.x[-1, 3, 1] < 1.0  # and it did move
 
 
-@pytest.mark.parametrize("n", [10, SERIAL_BELOW["cpu"] + 10], ids=["serial", "parallel"])
+@pytest.mark.parametrize("n", [10, PARALLEL_COUNT], ids=["serial", "parallel"])
 def test_a_run_with_no_output_copies_nothing(monkeypatch, n):
     calls = []
     for name in ("snapshot", "read_history"):
@@ -252,7 +254,7 @@ def test_frames_in_flight_stay_within_the_budget():
     from taichi_particles.run import FRAMES_IN_FLIGHT_BYTES
 
     scene = Scene.create(dt=1e-3, steps=10)
-    scene.add_particles(count=SERIAL_BELOW["cpu"] * 20, box=[[0, 0, 0], [1, 1, 1]])
+    scene.add_particles(count=PARALLEL_COUNT * 10, box=[[0, 0, 0], [1, 1, 1]])
     sim = Simulation(scene)
     for every in (1, 3, 50):
         chunk = RunPlan(1000, record_every=every).chunk(sim.system)

@@ -9,6 +9,8 @@ from taichi_particles.forces import ParamsModel, UnaryForce, register_force
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 
+from helpers import PARALLEL_COUNT
+
 UNSTABLE = """
 [simulation]
 dt = 0.05
@@ -68,7 +70,7 @@ class PoisonAfter(UnaryForce):
         return f
 
 
-@pytest.mark.parametrize("count", [3, 5000])  # serial path and parallel path
+@pytest.mark.parametrize("count", [3, PARALLEL_COUNT])  # serial path and parallel path
 def test_nan_is_caught_not_propagated_silently(count):
     scene = Scene.create(dt=0.01, steps=500)
     scene.add_particles(position=[[0, 0, 0]] * count, velocity=[[0.0, 0, 0]] * (count - 1) + [[1.0, 0, 0]])

@@ -48,13 +48,20 @@ class NaryForce(Parametric):
     Optionally `apply_jacobian(self, state, u, out, a, b)`: out[i] += a·(∂f/∂x u)[i]
     + b·(∂f/∂v u)[i] for a field u of 3-vectors (what implicit Euler's linear solve needs),
     and `jacobian_diagonal(self, state, out, a, b)`: out[i] += the diagonal of
-    a·∂f_i/∂x_i + b·∂f_i/∂v_i (its preconditioner)."""
+    a·∂f_i/∂x_i + b·∂f_i/∂v_i (its preconditioner).
+
+    Optionally split in two (springs do): `precompute(self, state)`, a @ti.func with its own
+    loops that leaves per-particle results in the force's own fields, and `gather(self,
+    state, i)` returning particle i's force [N] from them. The system then calls `precompute`
+    where it would call `accumulate`, and adds `gather(i)` inside its per-particle loop,
+    so the force never goes through `state.f`."""
 
     kind = "nary"
     writes = ("f",)
     Params = ParamsModel
     apply_jacobian = None
     jacobian_diagonal = None
+    gather = None
 
     @classmethod
     def from_scene(cls, scene, initial: dict, real, arena) -> "NaryForce | None":

@@ -5,9 +5,13 @@ and rest length r:
 
     f_a = −[k_s (L − r) + k_d (Δv·d)] d,    f_b = −f_a.
 
-Each particle gathers the forces of its own springs from an adjacency list
-(CSR: `offsets`, `other`, `spring`), so there are no atomic adds; the formula
-is antisymmetric in a and b, so both ends compute exactly opposite forces.
+Two passes, no atomic adds. `precompute` walks the springs grouped by first end
+(an adjacency list, CSR, with each spring's parameters in its slot), computing
+each spring once: a's share is summed per particle, b's (−f_a) left in a slot
+of b's own list. `gather(i)` then sums particle i's shares inside the system's
+per-particle loop (the integrator's stage), so spring forces never go through
+the accumulator field; `accumulate` does both, for code that wants it filled.
+The Jacobian products take the same walk.
 
 Jacobians (Baraff & Witkin 1998), for implicit solvers, per spring and end a:
 
@@ -20,6 +24,7 @@ x is left out, as in Baraff & Witkin, which keeps the matrices symmetric.
 import numpy as np
 import taichi as ti
 
+from ..constants import Frozen
 from ..params import ParamsModel
 from ..record import numpy_dtype
 from .base import NaryForce
@@ -51,9 +56,34 @@ def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
             "rest": np.concatenate(rest)}
 
 
+class SpringValues:
+    """One spring parameter (ks, kd or rest) seen in the original spring order, (S,): what
+    `to_numpy`, `from_numpy` and `fill` read and write, whatever order the fields keep."""
+
+    def __init__(self, springs: "Springs", name: str):
+        self.springs, self.name = springs, name
+
+    def to_numpy(self) -> np.ndarray:
+        return self.springs.arrays()[self.name]
+
+    def from_numpy(self, values) -> None:
+        values = np.asarray(values)
+        if values.shape != (self.springs.count,):
+            raise ValueError(f"springs.{self.name}: expected shape ({self.springs.count},), got {values.shape}")
+        self.springs.set_springs(**{self.name: values})
+
+    def fill(self, value) -> None:
+        self.springs.set_springs(**{self.name: value})
+
+
 @ti.data_oriented
 class Springs(NaryForce):
-    """All of a scene's springs; per-spring ks, kd and rest length live in fields."""
+    """All of a scene's springs, stored by first end: slot k (out_offsets[i] ≤ k <
+    out_offsets[i+1]) is a spring whose first end is particle i (pairs[s, 0] = i), in
+    spring order, with its second end `other[k]` and its ks [N/m], kd [N·s/m] and rest
+    length [m] in the same slot, so a particle's walk over its springs reads memory in
+    order. Each spring also has a slot among its second end's springs (`incoming`,
+    in_offsets), where the walk leaves what the second end gets."""
 
     type_name = "springs"
 
@@ -63,12 +93,40 @@ class Springs(NaryForce):
         self.count, self.n, self.real = len(pairs), n, real
         self.pairs = pairs
         self.initial = {"ks": ks, "kd": kd, "rest": rest}
-        self.ks = arena.scalar(real, self.count)
-        self.kd = arena.scalar(real, self.count)
-        self.rest = arena.scalar(real, self.count)
-        self.offsets = arena.scalar(ti.i32, n + 1)
-        self.other = arena.scalar(ti.i32, 2 * self.count)
-        self.spring = arena.scalar(ti.i32, 2 * self.count)
+        by_first = np.argsort(pairs[:, 0], kind="stable")  # the spring in each slot
+        by_second = np.argsort(pairs[:, 1], kind="stable")
+        incoming_slot = np.empty(self.count, np.int64)
+        incoming_slot[by_second] = np.arange(self.count)
+        self.slot_spring = by_first
+        """the spring (index in `pairs`) in each slot, (S,)"""
+        self.spring_slot = np.empty(self.count, np.int64)
+        """the slot of each spring, (S,)"""
+        self.spring_slot[by_first] = np.arange(self.count)
+        self.adjacency = {
+            "out_offsets": np.searchsorted(pairs[by_first, 0], np.arange(n + 1)),
+            "other": pairs[by_first, 1],
+            "incoming_slot": incoming_slot[by_first],
+            "in_offsets": np.searchsorted(pairs[by_second, 1], np.arange(n + 1)),
+        }
+        self.slot_ks = arena.scalar(real, self.count)
+        """k_s [N/m] per slot (S,), in slot order"""
+        self.slot_kd = arena.scalar(real, self.count)
+        """k_d [N·s/m] per slot (S,)"""
+        self.slot_rest = arena.scalar(real, self.count)
+        """rest length [m] per slot (S,)"""
+        self.out_offsets = arena.scalar(ti.i32, n + 1)
+        self.other = arena.scalar(ti.i32, self.count)
+        self.incoming_slot = arena.scalar(ti.i32, self.count)
+        self.in_offsets = arena.scalar(ti.i32, n + 1)
+        self.own = arena.vector(3, real, n)
+        """per particle: the sum over the springs it is the first end of, from the last walk"""
+        self.incoming = arena.vector(3, real, self.count)
+        """per spring, at its second end's slot: what that end gets, from the last walk"""
+        self.ks, self.kd, self.rest = (SpringValues(self, name) for name in ("ks", "kd", "rest"))
+        """the parameters in the original spring order (S,): .to_numpy(), .from_numpy(values), .fill(value)"""
+        self.slots = {"ks": self.slot_ks, "kd": self.slot_kd, "rest": self.slot_rest}
+        self.constants = {}
+        """parameters compiled in by `freeze` (the same for every spring), by name"""
 
     @classmethod
     def from_scene(cls, scene, initial: dict, real, arena) -> "Springs | None":
@@ -77,85 +135,137 @@ class Springs(NaryForce):
             return None
         return cls(a["pairs"], a["ks"], a["kd"], a["rest"], len(initial["x"]), real, arena)
 
+    @property
+    def spring_count(self) -> int:
+        """S, for the system's cost estimate"""
+        return self.count
+
     def topology(self) -> dict:
         return {"springs": self.pairs}
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The live parameters as float64 numpy: pairs, ks, kd, rest (as `spring_arrays`)."""
-        out = {name: getattr(self, name).to_numpy().astype(np.float64) for name in ("ks", "kd", "rest")}
+        """The live parameters as float64 numpy in the original spring order: pairs, ks, kd,
+        rest (as `spring_arrays`)."""
+        out = {name: getattr(self, f"slot_{name}").to_numpy()[self.spring_slot].astype(np.float64)
+               for name in ("ks", "kd", "rest")}
         out["pairs"] = self.pairs
         return out
 
+    def set_springs(self, **values) -> None:
+        """Change ks, kd or rest (keywords) without recompiling: a scalar for every spring, or
+        one value per spring (S,) in the original spring order."""
+        dtype = numpy_dtype(self.real)
+        for name, value in values.items():
+            if name not in self.initial:
+                raise KeyError(f"springs have no parameter {name!r} (ks, kd, rest)")
+            if name in self.constants:
+                raise ValueError(f"springs.{name} is compiled in (this Simulation was built with tunable=False)")
+            per_spring = np.broadcast_to(np.asarray(value, dtype=np.float64), (self.count,))
+            getattr(self, f"slot_{name}").from_numpy(np.ascontiguousarray(per_spring[self.slot_spring], dtype=dtype))
+
     def upload(self) -> None:
         """Write parameters and the adjacency list (after the arena is finalised)."""
-        dtype = numpy_dtype(self.real)
+        if not self.count:
+            return  # every walk is empty (the offsets stay 0)
+        self.set_springs(**self.initial)
+        for name, values in self.adjacency.items():
+            getattr(self, name).from_numpy(values.astype(np.int32))
+
+    def freeze(self) -> None:
+        """For runs nothing tunes: compile in each parameter that is the same for every spring."""
         for name, values in self.initial.items():
-            getattr(self, name).from_numpy(values.astype(dtype))
-        pairs = self.pairs
-        ends = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        order = np.argsort(ends, kind="stable")
-        self.offsets.from_numpy(np.searchsorted(ends[order], np.arange(self.n + 1)).astype(np.int32))
-        self.other.from_numpy(np.concatenate([pairs[:, 1], pairs[:, 0]])[order].astype(np.int32))
-        self.spring.from_numpy(np.tile(np.arange(self.count), 2)[order].astype(np.int32))
+            if self.count and np.all(values == values[0]):
+                self.constants[name] = Frozen(float(values[0]), self.real)
 
     @ti.func
-    def accumulate(self, state):
+    def param(self, name: ti.template(), k):
+        """Parameter `name` of slot k's spring: its field, or the constant compiled in."""
+        if ti.static(name in self.constants):
+            return self.constants[name][None]
+        else:
+            return ti.static(self.slots[name])[k]
+
+    # -- one walk over the springs, each once; then each particle sums what it got -------
+    @ti.func
+    def walk(self, state, kind: ti.template(), u: ti.template(), a, b):
+        """One pass over the springs, each once, from its first end: c = the `kind` term
+        ("force", "jacobian" or "diagonal") of slot k's spring (zero where an end is dead);
+        the first end gets c (summed into own), the second end −c (+c for the diagonal),
+        left in incoming at its slot."""
         for i in range(state.n):
-            if state.is_alive(i):
-                state.f[i] += self.force_on(state, i)
+            total = ti.Vector.zero(state.real, 3)
+            for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+                j = self.other[k]
+                c = ti.Vector.zero(state.real, 3)
+                if state.is_alive(i) and state.is_alive(j):
+                    c = self.term(state, kind, k, i, j, u, a, b)
+                total += c
+                self.incoming[self.incoming_slot[k]] = c if ti.static(kind == "diagonal") else -c
+            self.own[i] = total
 
     @ti.func
-    def force_on(self, state, i):
-        """Total spring force [N] on particle i (springs to dead slots are inactive)."""
-        x, v = ti.static(state.x, state.v)
-        f = ti.Vector.zero(state.real, 3)
-        for e in range(self.offsets[i], self.offsets[i + 1]):
-            j, s = self.other[e], self.spring[e]
-            if state.is_alive(j):
-                l = x[i] - x[j]
-                dv = v[i] - v[j]
-                length = l.norm()
-                if length > 0:
+    def term(self, state, kind: ti.template(), k, i, j, u: ti.template(), a, b):
+        """Slot k's spring between i (first end) and j, l = x_i − x_j, L = |l|:
+        "force": f_i [N] = −[k_s (1 − r/L) + k_d (Δv·l)/L²] l  (= −[k_s (L − r) + k_d (Δv·d)] d);
+        "jacobian": a·∂f_i/∂x_i (u_i − u_j) + b·∂f_i/∂v_i (u_i − u_j);
+        "diagonal": the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i."""
+        l = state.x[i] - state.x[j]
+        c = ti.Vector.zero(state.real, 3)
+        if ti.static(kind == "force"):
+            l2 = l.dot(l)
+            if l2 > 0:
+                w = 1 / ti.sqrt(l2)
+                dv = state.v[i] - state.v[j]
+                c = -(self.param("ks", k) * (1 - self.param("rest", k) * w) + self.param("kd", k) * dv.dot(l) * w * w) * l
+        else:
+            length = l.norm()
+            if length > 0:
+                stretch = 1 - self.param("rest", k) / length
+                if ti.static(kind == "jacobian"):
                     d = l / length
-                    f -= (self.ks[s] * (length - self.rest[s]) + self.kd[s] * dv.dot(d)) * d
+                    du = u[i] - u[j]
+                    along = d.dot(du) * d
+                    c = -a * self.param("ks", k) * (along + stretch * (du - along)) - b * self.param("kd", k) * along
+                else:
+                    d2 = (l / length) ** 2
+                    c = -a * self.param("ks", k) * (d2 + stretch * (1 - d2)) - b * self.param("kd", k) * d2
+        return c
+
+    @ti.func
+    def gather(self, state, i):
+        """What particle i got from the last walk ([N] for the forces): the sum over the
+        springs it is the first end of, then its incoming ones, in spring order."""
+        f = self.own[i]
+        for k in range(self.in_offsets[i], self.in_offsets[i + 1]):
+            f += self.incoming[k]
         return f
 
     @ti.func
-    def apply_jacobian(self, state, u: ti.template(), out: ti.template(), a, b):
-        """out[i] += a·(∂f/∂x u)[i] + b·(∂f/∂v u)[i] for every living particle i."""
-        x = ti.static(state.x)
+    def precompute(self, state):
+        """The walk of the spring forces, read by `gather`."""
+        self.walk(state, "force", state.v, 0, 0)
+
+    @ti.func
+    def accumulate(self, state):
+        self.precompute(state)
         for i in range(state.n):
             if state.is_alive(i):
-                total = ti.Vector.zero(state.real, 3)
-                for e in range(self.offsets[i], self.offsets[i + 1]):
-                    j, s = self.other[e], self.spring[e]
-                    if state.is_alive(j):
-                        l = x[i] - x[j]
-                        length = l.norm()
-                        if length > 0:
-                            d = l / length
-                            du = u[i] - u[j]
-                            along = d.dot(du) * d
-                            stretch = 1 - self.rest[s] / length
-                            kx = -self.ks[s] * (along + stretch * (du - along))
-                            kv = -self.kd[s] * along
-                            total += a * kx + b * kv
-                out[i] += total
+                state.f[i] += self.gather(state, i)
+
+    @ti.func
+    def apply_jacobian(self, state, u: ti.template(), out: ti.template(), a, b):
+        """out[i] += a·(∂f/∂x u)[i] + b·(∂f/∂v u)[i] for every living particle i
+        (∂f_j/∂x_i = −∂f_i/∂x_i for a spring's two ends, likewise for v)."""
+        self.walk(state, "jacobian", u, a, b)
+        for i in range(state.n):
+            if state.is_alive(i):
+                out[i] += self.gather(state, i)
 
     @ti.func
     def jacobian_diagonal(self, state, out: ti.template(), a, b):
-        """out[i] += the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i (for a Jacobi preconditioner)."""
-        x = ti.static(state.x)
+        """out[i] += the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i (for a Jacobi preconditioner;
+        a spring's block is the same at both ends)."""
+        self.walk(state, "diagonal", state.v, a, b)
         for i in range(state.n):
             if state.is_alive(i):
-                total = ti.Vector.zero(state.real, 3)
-                for e in range(self.offsets[i], self.offsets[i + 1]):
-                    j, s = self.other[e], self.spring[e]
-                    if state.is_alive(j):
-                        l = x[i] - x[j]
-                        length = l.norm()
-                        if length > 0:
-                            d2 = (l / length) ** 2
-                            stretch = 1 - self.rest[s] / length
-                            total += -a * self.ks[s] * (d2 + stretch * (1 - d2)) - b * self.kd[s] * d2
-                out[i] += total
+                out[i] += self.gather(state, i)
