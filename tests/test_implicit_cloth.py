@@ -81,16 +81,19 @@ def spring_force(x, v, pairs, ks, kd, rest):
     return f
 
 
-def dense_jacobians(x, pairs, ks, kd, rest):
+def dense_jacobians(x, pairs, ks, kd, rest, clamp=True):
     """∂f/∂x (of the elastic term; the damping term's x-dependence left out, as in
-    Baraff & Witkin) and ∂f/∂v, each (3n, 3n), block by block from the spring formula."""
+    Baraff & Witkin) and ∂f/∂v, each (3n, 3n), block by block from the spring formula;
+    with `clamp`, the transverse factor 1 − r/L of compressed springs taken as 0 (what the
+    engine solves with); without, the exact derivative."""
     n = len(x)
     Jx, Jv = np.zeros((3 * n, 3 * n)), np.zeros((3 * n, 3 * n))
     for (a, b), k, c, r in zip(pairs, ks, kd, rest):
         l = x[a] - x[b]
         length = np.linalg.norm(l)
         dd = np.outer(l, l) / length**2
-        bx = -k * (dd + (1 - r / length) * (np.eye(3) - dd))  # ∂f_a/∂x_a
+        transverse = max(1 - r / length, 0.0) if clamp else 1 - r / length
+        bx = -k * (dd + transverse * (np.eye(3) - dd))  # ∂f_a/∂x_a
         bv = -c * dd  # ∂f_a/∂v_a
         for p, q, sign in ((a, a, 1), (b, b, 1), (a, b, -1), (b, a, -1)):
             Jx[3 * p:3 * p + 3, 3 * q:3 * q + 3] += sign * bx
@@ -104,7 +107,7 @@ def test_dense_jacobian_is_the_derivative_of_the_spring_force():
     c = cloth_grid(3, 3, 0.1, ks=50.0)
     x = c["positions"] * 1.05 + rng.normal(scale=0.01, size=c["positions"].shape)
     zero = np.zeros_like(x)
-    Jx, _ = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"])
+    Jx, _ = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"], clamp=False)
     eps, fd = 1e-6, np.zeros_like(Jx)
     for j in range(x.size):
         e = np.zeros(x.size)
@@ -197,9 +200,6 @@ def test_springs_conserve_momentum_under_implicit_euler_on_a_free_cloth():
     assert np.abs(traj.x[-1] - traj.x[0]).max() > 1.0  # it moved
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="springs.py: the unclamped transverse Jacobian term k_s(1 − r/L)(I − d dᵀ) of "
-                   "compressed springs makes the system indefinite and the Jacobi 'norm' r·P⁻¹r negative, so CG stops "
-                   "after one iteration with a 43 % residual; clamping it at 0 (as stability.SpringOperator does) fixes it")
 def test_springs_conserve_momentum_under_implicit_euler_on_a_crumpled_cloth():
     # jittered by 1 cm on a 10 cm grid: some springs compressed to 70 % of their rest length
     scene, c = free_cloth(stretch=1.0, jitter=0.01, spread=0.5)

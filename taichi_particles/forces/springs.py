@@ -18,7 +18,10 @@ Jacobians (Baraff & Witkin 1998), for implicit solvers, per spring and end a:
     ∂f_a/∂x_a = −k_s [d dᵀ + (1 − r/L)(I − d dᵀ)],    ∂f_a/∂v_a = −k_d d dᵀ,
 
 with ∂f_a/∂x_b = −∂f_a/∂x_a (likewise for v). The damping term's dependence on
-x is left out, as in Baraff & Witkin, which keeps the matrices symmetric.
+x is left out, as in Baraff & Witkin, which keeps the matrices symmetric. The
+transverse factor (1 − r/L) is clamped at 0 for compressed springs (L < r), as
+Choi & Ko (2002) do: unclamped, a crumpled cloth (a drape, a fold) makes
+M − h²∂f/∂x indefinite and CG breaks down; clamped, it stays positive definite.
 """
 
 import numpy as np
@@ -220,7 +223,7 @@ class Springs(NaryForce):
         else:
             length = l.norm()
             if length > 0:
-                stretch = 1 - self.param("rest", k) / length
+                stretch = ti.max(1 - self.param("rest", k) / length, 0.0)  # compressed: 0 (see the docstring)
                 if ti.static(kind == "jacobian"):
                     d = l / length
                     du = u[i] - u[j]
