@@ -79,8 +79,8 @@ def mean_height(side) -> float:
 
 
 def agree(a: float, b: float, digits: int = HEIGHT_DIGITS) -> bool:
-    """Whether a and b are equal to `digits` significant digits (relative difference below half a unit)."""
-    return abs(a - b) <= 0.5 * 10 ** (1 - digits) * max(abs(a), abs(b))
+    """Whether a and b agree to `digits` significant digits: |a − b| ≤ 10^−digits · max(|a|, |b|)."""
+    return abs(a - b) <= 10.0 ** -digits * max(abs(a), abs(b))
 
 
 def measure(dim: int, repeats: int) -> dict:
@@ -120,7 +120,7 @@ def measure(dim: int, repeats: int) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = ["| dim | particles | springs | ours ms/substep | Warp ms/substep | ours / Warp | ours M particle-substeps/s "
-             "| Warp M particle-substeps/s | mean height after 1 s, ours / Warp [m] | first call (JIT) ours / Warp s |",
+             "| Warp M particle-substeps/s | mean height after 1 s, ours / Warp [m] | build + first frame (JIT) ours / Warp s |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
     for r in rows:
         mark = "" if r["heights_agree"] else " **disagree**"
