@@ -147,8 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=cmd_check)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth"])
-    bench.add_argument("--quick", action="store_true", help="accuracy, stability: a reduced sweep")
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit"])
+    bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
                        help="core: particle count (default 1,000,000); memory: (default 100,000)")
     bench.add_argument("--steps", type=whole_number(1, MAX_STEPS),
@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sizes", type=particle_counts, default="10000,100000,1000000", help="render: particle counts")
     bench.add_argument("--width", type=whole_number(16, 8192), default=1280, help="render: image width")
     bench.add_argument("--height", type=whole_number(16, 8192), default=720, help="render: image height")
-    bench.add_argument("--dims", type=particle_counts, help="cloth: grid sizes (default 32,64,128,256)")
+    bench.add_argument("--dims", type=particle_counts, help="cloth: grid sizes (default 32,64,128,256); implicit: (default 16,32,64)")
     bench.add_argument("--out", default="bench_results", help="folder for the result files")
     bench.set_defaults(func=cmd_bench)
     return parser

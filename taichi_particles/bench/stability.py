@@ -4,9 +4,14 @@
    bisection, "unstable" meaning the energy ½v² + ½ω²x² exceeds 100× its start within N
    steps (or the watchdog fires), for two N; theory from `stability.theory_limit`.
 2. Spring cloths (meshes.cloth_grid: structural, shear and bend springs): a stiffness
-   sweep and a mass-ratio sweep at a fixed dt, and a dt bisection, each beside the
-   prediction of `stability.stable_dt_for` (power-iteration ω_max) and the Gershgorin-safe
-   step. A cloth run fails when the watchdog fires (non-finite, or |x| > 10 m) within N steps.
+   sweep at dt = 1 ms and at the frame step dt = 1/60 s, a mass-ratio sweep at 1 ms, and a
+   dt bisection, each beside the prediction of `stability.stable_dt_for` (power-iteration
+   ω_max) and the Gershgorin-safe step. A cloth run fails when the watchdog fires
+   (non-finite, or |x| > 10 m) within N steps. Implicit Euler's rows give its CG iterations
+   per step (mean / most).
+
+Bisections stop at h·ω = 64 (`TOP`): a method stable there (implicit Euler) is reported
+as "≥ 64", the largest step tried, not as a measured limit.
 
 Writes stability.md, stability_1d.csv and stability_cloth.csv to out_dir.
 """
@@ -30,12 +35,14 @@ ENERGY_FACTOR = 100.0
 FULL = dict(zetas=[0.0, 0.1, 1.0], spring_steps=[1000, 10000], cloth=16, cloth_steps=2000,
             ks=[1e1, 1e2, 1e3, 1e4, 1e5], ratios=[1, 3, 10, 30, 100, 300, 1000])
 QUICK = dict(zetas=[0.0, 0.1], spring_steps=[1000], cloth=8, cloth_steps=500, ks=[1e1, 1e3, 1e5], ratios=[1, 100, 1000])
-CLOTH = dict(spacing=1 / 15, mass=0.01, kd=0.01, dt=1e-3, ks=100.0, limit=10.0)
-"""cloth set-up: spacing [m], mean particle mass [kg], spring damping [N·s/m], fixed dt [s],
-base stiffness [N/m], watchdog position limit [m]"""
+CLOTH = dict(spacing=1 / 15, mass=0.01, kd=0.01, dt=1e-3, frame_dt=1 / 60, ks=100.0, limit=10.0)
+"""cloth set-up: spacing [m], mean particle mass [kg], spring damping [N·s/m], fixed dt and
+the frame step [s], base stiffness [N/m], watchdog position limit [m]"""
+TOP = 64.0
+"""bisections search h·ω (1-D spring: h [s] at ω = 1) up to this; stable there is reported as ≥ TOP"""
 
 
-def bisect(unstable, lo: float, hi: float, rel: float = 1e-3, top: float = 64.0) -> float:
+def bisect(unstable, lo: float, hi: float, rel: float = 1e-3, top: float = TOP) -> float:
     """Largest x in [lo, ∞) with unstable(x) False, assuming one stable → unstable change;
     geometric bisection to relative width `rel`. 0.0 if unstable at lo, inf if stable at `top`."""
     if unstable(lo):
@@ -123,6 +130,18 @@ def cloth_fails(sim, dt: float, steps: int):
     return None
 
 
+def cloth_run(sim, dt: float, steps: int) -> dict:
+    """failed_at (cloth_fails) and, for an iterative solver, cg_mean / cg_max: its CG
+    iterations per step over the run."""
+    solver = sim.integrator
+    if hasattr(solver, "reset_counts"):
+        solver.reset_counts()
+    out = dict(dt=dt, failed_at=cloth_fails(sim, dt, steps))
+    if hasattr(solver, "reset_counts") and solver.solves:
+        out.update(cg_mean=solver.iterations / solver.solves, cg_max=solver.most_iterations)
+    return out
+
+
 def _predicted(sim) -> dict:
     c = check(sim)
     return dict(omega_power=c["mode"]["omega"], omega_gershgorin=c["mode"]["gershgorin"], zeta=c["zeta"],
@@ -130,20 +149,22 @@ def _predicted(sim) -> dict:
 
 
 def cloth_sweeps(config: dict) -> list[dict]:
-    """Rows of the three sweeps: sweep ("stiffness", "mass_ratio", "dt_free", "dt_hanging"),
-    integrator, value (k [N/m] or ratio), omega_power / omega_gershgorin [rad/s], zeta,
-    dt_predicted / dt_safe [s], and either dt [s] with failed_at (step or None) or dt_measured [s]."""
+    """Rows of the sweeps: sweep ("stiffness", "stiffness_frame", "mass_ratio", "dt_free",
+    "dt_hanging"), integrator, value (k [N/m] or ratio), omega_power / omega_gershgorin [rad/s],
+    zeta, dt_predicted / dt_safe [s], and either dt [s] with failed_at (step or None) and, for
+    implicit Euler, cg_mean / cg_max, or dt_measured [s] (inf: stable up to h·ω = TOP)."""
     n, steps, rows = config["cloth"], config["cloth_steps"], []
     for name in integrator_names():
         sim = Simulation(cloth_scene(name, n))
-        for ks in config["ks"]:
-            sim.springs.ks.from_numpy(np.full(sim.springs.count, ks))  # k_s is a field: no recompile
-            rows.append(dict(sweep="stiffness", integrator=name, value=ks, **_predicted(sim), dt=CLOTH["dt"],
-                             failed_at=cloth_fails(sim, CLOTH["dt"], steps)))
+        for sweep, dt in (("stiffness", CLOTH["dt"]), ("stiffness_frame", CLOTH["frame_dt"])):
+            for ks in config["ks"]:
+                sim.springs.ks.from_numpy(np.full(sim.springs.count, ks))  # k_s is a field: no recompile
+                sim.set_dt(dt)
+                rows.append(dict(sweep=sweep, integrator=name, value=ks, **_predicted(sim), **cloth_run(sim, dt, steps)))
         for ratio in config["ratios"]:
             sim = Simulation(cloth_scene(name, n, ratio=ratio))
-            rows.append(dict(sweep="mass_ratio", integrator=name, value=ratio, **_predicted(sim), dt=CLOTH["dt"],
-                             failed_at=cloth_fails(sim, CLOTH["dt"], steps)))
+            rows.append(dict(sweep="mass_ratio", integrator=name, value=ratio, **_predicted(sim),
+                             **cloth_run(sim, CLOTH["dt"], steps)))
         for hanging in (False, True):
             sim = Simulation(cloth_scene(name, n, hanging=hanging, kd=CLOTH["kd"] if hanging else 0.0))
             p = _predicted(sim)
@@ -165,6 +186,11 @@ def _g(x, spec=".3g"):
     return format(x, spec)
 
 
+def _at_least(x, top: float) -> str:
+    """A measured limit; inf (stable up to the bisection's top) as "≥ top"."""
+    return f"≥ {top:.4g}" if isinstance(x, float) and math.isinf(x) else _g(x, ".4g")
+
+
 def _fixed_dt_table(rows, sweep: str, label: str) -> list[str]:
     mine = [r for r in rows if r["sweep"] == sweep]
     names = list(dict.fromkeys(r["integrator"] for r in mine))
@@ -179,7 +205,8 @@ def _fixed_dt_table(rows, sweep: str, label: str) -> list[str]:
             r = cells[name]
             predicted_ok = r["dt"] <= r["dt_predicted"]
             seen = "ok" if r["failed_at"] is None else f"fail@{r['failed_at']}"
-            out.append(f"{seen} (pred {'ok' if predicted_ok else 'fail'}, dt≤{_g(r['dt_predicted'])})")
+            cg = f", CG {r['cg_mean']:.0f}/{r['cg_max']}" if r.get("cg_mean") is not None else ""
+            out.append(f"{seen} (pred {'ok' if predicted_ok else 'fail'}, dt≤{_g(r['dt_predicted'])}{cg})")
         lines.append(f"| {_g(value)} | {first['omega_power']:.4g} / {first['omega_gershgorin']:.4g} | {_g(first['zeta'])} | "
                      + " | ".join(out) + " |")
     return lines
@@ -195,16 +222,20 @@ def markdown(spring_rows, cloth_rows, config, machine: str, seconds: float) -> s
              "| integrator | ζ | theory | " + " | ".join(f"measured, N = {k}" for k in ns) + " |",
              "|---|---:|---:|" + "---:|" * len(ns)]
     for r in spring_rows:
-        cells = [("not in engine" if r[f"measured_{k}"] is None else _g(r[f"measured_{k}"], ".4g")) for k in ns]
+        cells = [("not in engine" if r[f"measured_{k}"] is None else _at_least(r[f"measured_{k}"], TOP)) for k in ns]
         lines.append(f"| {r['integrator']} | {r['zeta']:g} | {_g(r['theory'], '.4g')} | " + " | ".join(cells) + " |")
     lines += ["\nWhere theory says 0 (explicit Euler, midpoint at ζ = 0), every step grows the energy, and the measured "
-              "value is only how long the growth takes to reach 100×: it shrinks as N grows.\n",
+              "value is only how long the growth takes to reach 100×: it shrinks as N grows. "
+              f"\"≥ {TOP:g}\": stable at every step tried, up to the bisection's top h·ω = {TOP:g}.\n",
               f"## Cloths ({n} × {n} particles, 1 m wide, structural + shear + bend springs, mean mass {CLOTH['mass']} kg, "
               f"k_d = {CLOTH['kd']} N·s/m, top row pinned, gravity; {steps} steps; fail = watchdog: non-finite or |x| > {CLOTH['limit']:g} m)\n",
               "Prediction: stability.stable_dt_for, i.e. the theory limit at the fastest mode's damping ratio over the "
               "power-iteration ω_max of the initial state; the safe step uses Gershgorin's bound instead.\n",
               f"### Stiffness sweep (dt = {CLOTH['dt']:g} s)\n"]
     lines += _fixed_dt_table(cloth_rows, "stiffness", "k [N/m]")
+    lines += ["\n### Stiffness sweep at the frame step (dt = 1/60 s, one step per frame)\n",
+              "Implicit Euler: CG iterations per step, mean/most, beside its verdict (cg_tolerance 1e-6).\n"]
+    lines += _fixed_dt_table(cloth_rows, "stiffness_frame", "k [N/m]")
     lines += [f"\n### Mass-ratio sweep (checkerboard heavy/light, k = {CLOTH['ks']:g} N/m, dt = {CLOTH['dt']:g} s)\n"]
     lines += _fixed_dt_table(cloth_rows, "mass_ratio", "ratio")
     lines += [f"\n### dt sweep: measured largest stable dt (bisection, 0.1 %), k = {CLOTH['ks']:g} N/m\n",
@@ -215,7 +246,8 @@ def markdown(spring_rows, cloth_rows, config, machine: str, seconds: float) -> s
     for r in (r for r in cloth_rows if r["sweep"].startswith("dt_")):
         ratio = r["dt_measured"] / r["dt_predicted"] if 0 < r["dt_predicted"] < math.inf else math.nan
         lines.append(f"| {r['sweep'][3:]} | {r['integrator']} | {r['omega_power']:.4g} / {r['omega_gershgorin']:.4g} | {_g(r['zeta'])} "
-                     f"| {_g(r['dt_predicted'], '.4g')} | {_g(r['dt_safe'], '.4g')} | {_g(r['dt_measured'], '.4g')} | {_g(ratio, '.3f')} |")
+                     f"| {_g(r['dt_predicted'], '.4g')} | {_g(r['dt_safe'], '.4g')} | {_at_least(r['dt_measured'], TOP / r['omega_power'])} "
+                     f"| {_g(ratio, '.3f')} |")
     return "\n".join(lines) + "\n"
 
 
