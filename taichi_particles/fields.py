@@ -9,6 +9,7 @@ Destroying a tree makes Taichi drop *every* compiled kernel, so trees of
 simulations that were garbage-collected are freed only at a safe moment: when
 a new simulation is built (`reap`), and only once many have piled up.
 """
+import contextlib
 import gc
 import weakref
 
@@ -46,6 +47,18 @@ class FieldArena:
         """Allocate the fields; after this they can be read, written and used in kernels."""
         if self.tree is None:
             self.tree = self.builder.finalize()
+
+    @contextlib.contextmanager
+    def building(self):
+        """Create the fields inside; on an error the builder is finalised (an unfinalised one
+        breaks every later field in the process) and its tree freed at the next `reap`."""
+        try:
+            yield self
+        except BaseException:
+            with contextlib.suppress(Exception):  # (nothing placed yet: nothing to free)
+                self.finalize()
+                _owned.append((lambda: None, self))
+            raise
 
     def destroy(self) -> None:
         if self.tree is not None:

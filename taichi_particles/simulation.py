@@ -87,28 +87,29 @@ class Simulation:
         self.arrays = initial = initial_values(scene)
         reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
         self.arena = arena = FieldArena()
-        self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
-        for k, force in enumerate(self.forces):
-            if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
-                force.attach(scene, initial, arena, ("forces", k))
-        self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
-        scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
-        scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
-        self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
-                           nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
-                           colliders=self.colliders,
-                           after_step=[Aging()] if np.isfinite(initial["lifespan"]).any() else [],
-                           pre_step=[p for p in passes if hasattr(p, "pre_step")],
-                           post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
-                           position_limit=sim.position_limit, dt=sim.dt)
-        self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
-        """the scene's Springs (an n-ary force), or None"""
-        self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
-        self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
-        if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
-            self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
-        self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch)
-        arena.finalize()  # every field exists: allocate them as one SNode tree
+        with arena.building():  # a SceneError while building leaves no half-built field tree behind
+            self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
+            for k, force in enumerate(self.forces):
+                if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
+                    force.attach(scene, initial, arena, ("forces", k))
+            self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
+            scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
+            scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
+            self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
+                               nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
+                               colliders=self.colliders,
+                               after_step=[Aging()] if np.isfinite(initial["lifespan"]).any() else [],
+                               pre_step=[p for p in passes if hasattr(p, "pre_step")],
+                               post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
+                               position_limit=sim.position_limit, dt=sim.dt)
+            self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
+            """the scene's Springs (an n-ary force), or None"""
+            self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
+            self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
+            if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
+                self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
+            self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch)
+            arena.finalize()  # every field exists: allocate them as one SNode tree
         adopt(self, arena)
         for part in self.model.parts():
             if hasattr(part, "upload"):

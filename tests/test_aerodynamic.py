@@ -68,3 +68,9 @@ def test_without_triangles_it_is_a_one_line_scene_error():
     scene.add_force("aerodynamic")
     with pytest.raises(SceneError, match=r"forces\.1.*triangles of a \[\[cloth\]\]"):
         Simulation(scene)
+    fine = Scene.create(dt=1e-3, steps=1)  # and the half-built simulation left nothing broken behind
+    fine.add_particles(position=[[0.0, 0.0, 0.0]])
+    fine.add_force("gravity")
+    sim = Simulation(fine)
+    sim.step(1)
+    assert sim.positions()[0, 1] < 0
