@@ -179,3 +179,17 @@ def test_the_path_is_chosen_by_estimated_cost_not_particle_count():
     assert not Simulation(gravity(PARALLEL_COUNT)).system.serial
     assert Simulation(cloth(64)).system.serial
     assert not Simulation(cloth(160)).system.serial
+
+
+@pytest.mark.parametrize("precision", ["f32", "f64"])
+def test_a_spring_between_coincident_particles_exerts_no_force(precision):
+    scene = Scene.create(dt=1e-3, steps=1, integrator="explicit_euler", precision=precision)
+    scene.add_particles(position=[[0.5, 1, 0], [0.5, 1, 0], [1.5, 1, 0]], velocity=[[0, 0, 0], [1, 0, 0], [0, 0, 0]])
+    scene.add_springs(pairs=[[0, 1], [1, 2]], ks=100.0, kd=2.0, rest_length=0.5)
+    sim = Simulation(scene)
+    sim.step(1)
+    v = sim.velocities()
+    assert np.isfinite(v).all() and np.array_equal(v[0], [0, 0, 0])  # only the coincident spring acts on 0
+    # particle 2: f = −[k_s (L − r) + k_d (Δv·d)] d with d = x̂ (from 1 to 2), L = 1, r = 0.5, Δv = v_2 − v_1 = −x̂
+    f2 = -(100.0 * (1.0 - 0.5) + 2.0 * -1.0) * np.array([1.0, 0, 0])
+    np.testing.assert_allclose(v[2], 1e-3 * f2, rtol=1e-6)
