@@ -64,3 +64,12 @@ def test_mean_height_is_the_mean_over_particles():
             return np.array([[0, -1.0, 0], [0, -2.0, 0], [0, -3.5, 0]], np.float32) * self.frames / cloth.FPS
 
     assert cloth.mean_height(Side()) == pytest.approx(-6.5 / 3)
+
+
+def test_a_grid_too_small_for_bend_springs_is_one_line_and_exit_2(capsys, tmp_path):
+    pytest.importorskip("warp")
+    from taichi_particles.cli import main
+
+    assert main(["bench", "cloth", "--dims", "2,8", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--dims" in err[0] and "at least 3" in err[0]

@@ -156,9 +156,15 @@ def plot(rows: list[dict], path) -> None:
 
 
 def parse_dims(text: str | None) -> tuple[int, ...]:
+    """--dims "32,64" as (32, 64); each at least 3 (bend springs span two cells)."""
     if not text:
         return DIMS
-    return tuple(int(part) for part in text.split(","))
+    dims = tuple(int(part) for part in text.split(","))
+    if min(dims) < 3:
+        from ..errors import SceneError
+
+        raise SceneError(("--dims",), f"each grid size must be at least 3, got {min(dims)}")
+    return dims
 
 
 def main(args) -> int:
@@ -169,8 +175,8 @@ def main(args) -> int:
         return 1
     from pathlib import Path
 
-    runtime.init("cpu")
     dims = parse_dims(getattr(args, "dims", None))
+    runtime.init("cpu")
     rows = [measure(dim, args.repeats) for dim in dims]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
