@@ -38,10 +38,11 @@ particle; a parallel pass's fork and join"""
 PARALLEL_SPEEDUP = 1.6
 """the second core's speed-up on the work, measured with the machine otherwise idle (1.0
 while another process holds a core, as happens on these shared machines)"""
-COUPLED_SERIAL_BYTES = 2**22
-"""Springs gain nothing from the second core while their data (and the particles') fit in
-about this much cache: each pass hands its results to the next through the other core's
-cache (measured: no gain for the dim-128 cloth, ~3 MB; 1.6× for the dim-256 one, ~12 MB)"""
+COUPLED_SERIAL_BYTES = 2**25
+"""Springs gain nothing from the second core while their data (and the particles') take
+less than this: each pass hands its results to the next through the other core's cache.
+Measured with `bench cloth` on the idle machine, ms per substep serial / parallel: dim 128
+(~3 MB) no gain; dim 256 (~12 MB) 2.30, 2.31 / 2.74, 3.22, in alternating runs"""
 SERIAL_BELOW = {"cpu": 25_000.0}
 """[ns] a parallel substep's launch (22-25 µs measured): a scene whose substep the parallel
 path would shorten by less than this and its passes' fork and join runs serially (a
@@ -319,9 +320,9 @@ def serial_is_cheaper(model, state, integrator, launch_ns: float) -> bool:
     independent = n * (c["particle"] + c["collider"] * len(model.colliders))
     coupled = c["spring"] * springs + c["nary"] * n * others
     coupled_bytes = n * 9 * real + springs * (4 * real + 8)  # x, v, sums; a spring's slot and share
-    if coupled_bytes < COUPLED_SERIAL_BYTES:
-        coupled = 0.0
     gain = integrator.stages * (independent + coupled) * (1 - 1 / PARALLEL_SPEEDUP) + c["check"] * n
+    if springs and coupled_bytes < COUPLED_SERIAL_BYTES:
+        gain = 0.0  # measured: the passes' hand-offs cost what the second core would give
     passes = integrator.stages * (1 + len(model.nary)) + len(model.pre_step) + len(model.post_step)
     return gain < launch_ns + c["pass"] * passes
 

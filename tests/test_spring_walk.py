@@ -173,12 +173,13 @@ def cloth(dim: int) -> Scene:
 
 def test_the_path_is_chosen_by_estimated_cost_not_particle_count():
     # a gravity-only step of 5,000 particles costs ~12 µs serially against ~29 µs launched
-    # in parallel (measured), and a 64 × 64 cloth (4,096 particles) runs serially too; the
-    # 160 × 160 cloth's data outgrow the cache, where the second core helps
+    # in parallel (measured), and cloths run serially up to dim 256 (65,536 particles, ~12 MB
+    # of coupled data); the 512 × 512 cloth's (~47 MB) outgrow COUPLED_SERIAL_BYTES
     assert Simulation(gravity(5_000)).system.serial
     assert not Simulation(gravity(PARALLEL_COUNT)).system.serial
     assert Simulation(cloth(64)).system.serial
-    assert not Simulation(cloth(160)).system.serial
+    assert Simulation(cloth(256)).system.serial
+    assert not Simulation(cloth(512)).system.serial
 
 
 @pytest.mark.parametrize("precision", ["f32", "f64"])
