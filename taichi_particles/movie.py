@@ -37,14 +37,19 @@ class Look:
     """mesh surfaces (cloth, soft bodies), (T, 3) particle indices, front counter-clockwise"""
     back_color: np.ndarray | None = None
     """RGB of the triangles' back sides, (T, 3) or (3,); None: the front's (the particles') colours"""
+    members: np.ndarray | None = None
+    """particles of cloths and soft bodies, bool (N,) (interior ones too); None: the triangles' vertices"""
     shown: np.ndarray | None = field(init=False, default=None)
     """particles drawn as balls, bool (N,); None: all ([render] mesh_particles draws mesh vertices too)"""
     shown_springs: np.ndarray = field(init=False)
-    """springs drawn as lines, (S', 2): without those between two mesh vertices unless [render] mesh_springs"""
+    """springs drawn as lines, (S', 2): without those between two mesh particles unless [render] mesh_springs"""
 
     def __post_init__(self):
-        on_mesh = np.zeros(len(self.radius), bool)
-        on_mesh[self.triangles.ravel()] = True
+        if self.members is not None:
+            on_mesh = np.asarray(self.members, bool)
+        else:
+            on_mesh = np.zeros(len(self.radius), bool)
+            on_mesh[self.triangles.ravel()] = True
         if on_mesh.any() and not self.spec.mesh_particles:
             self.shown = ~on_mesh
         s = self.springs
@@ -208,7 +213,7 @@ def look_for_simulation(sim) -> Look:
     x = sim.arrays["x"]
     return Look(spec, camera_for(spec, x, ground, colliders), static["color"], static["radius"],
                 static["springs"], ground, triangles=triangles, back_color=back_color,
-                colliders=surfaces(colliders, x))
+                colliders=surfaces(colliders, x), members=static.get("mesh_members"))
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
@@ -235,4 +240,4 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     colliders = colliders_from_json(data.static["colliders"], where) if "colliders" in data.static else []
     return Look(spec, camera_for(spec, points, ground, colliders), color, radius,
                 data.static.get("springs", np.zeros((0, 2), int)), ground, triangles=triangles, back_color=back_color,
-                colliders=surfaces(colliders, points))
+                colliders=surfaces(colliders, points), members=data.static.get("mesh_members"))

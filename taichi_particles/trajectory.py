@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene.meshes import mesh_surfaces
+from .scene.meshes import mesh_members, mesh_surfaces
 from .scenery import colliders_json
 
 
@@ -29,6 +29,7 @@ def start_static(sim) -> dict:
     surfaces = mesh_surfaces(sim.scene)
     if surfaces is not None:  # cloths and soft bodies: triangles (T, 3), back_color (T, 3)
         static["triangles"], static["back_color"] = surfaces
+        static["mesh_members"] = mesh_members(sim.scene)  # drawn as the surface, not as balls and lines
     static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
     static["render"] = sim.scene.render.model_dump_json()
     static["colliders"] = colliders_json(sim.scene)  # so `render TRAJ` redraws them (scenery.py)

@@ -177,3 +177,28 @@ def test_render_refuses_a_bad_back_colour_in_one_line(tmp_path, capsys, bad):
     assert main(["render", str(path), "--frames", str(tmp_path / "f"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "back_color" in err[0] and "bad.npz" in err[0]
+
+
+def test_a_soft_bodys_interior_particles_and_springs_are_not_drawn_but_a_rope_tied_to_it_is(tmp_path):
+    from taichi_particles import Scene, Simulation
+    from taichi_particles.io import read_trajectory
+    from taichi_particles.movie import look_for_simulation, look_for_trajectory
+
+    scene = Scene.create(dt=1e-3, steps=2)
+    scene.add_soft_body(shape="box", center=[0.0, 1.0, 0.0], size=[0.4, 0.4, 0.4], spacing=0.1,
+                        stiffness={"ks": 100.0})
+    scene.add_rope(start=[0.0, 1.2, 0.0], end=[0.0, 2.0, 0.0], segments=4, stretch={"ks": 100.0}, pinned="end")
+    rope, body = 0, 5  # ropes come before soft bodies: the rope is 0..4, the 5 × 5 × 5 lattice 5..129
+    centre = body + 62  # the lattice's centre: on no surface triangle
+    scene.add_springs(pairs=[[centre, rope]], ks=100.0)  # the body's centre to the rope's first particle
+    sim = Simulation(scene)
+    looks = [look_for_simulation(sim)]
+    sim.record(tmp_path / "t.npz")
+    with read_trajectory(tmp_path / "t.npz") as data:
+        looks.append(look_for_trajectory(data, {}))
+    for look in looks:
+        assert centre not in set(look.triangles.ravel().tolist())
+        assert look.shown[:body].all() and not look.shown[body:].any()
+        drawn = {tuple(sorted(p)) for p in look.shown_springs.tolist()}
+        assert (rope, centre) in drawn  # the tie between body and rope is a line
+        assert all(a < body or b < body for a, b in drawn)  # no spring inside the body is

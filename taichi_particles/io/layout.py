@@ -8,7 +8,8 @@ Stored once ("static"):
   color (N, 3) float32 in [0, 1] and radius (N,) [m] (unless per-frame),
   springs (S, 2) particle indices, triangles (T, 3) indices (optional, counter-
   clockwise about the front normal) with back_color (T, 3) in [0, 1], the back side's
-  colour of each triangle (or (3,) for all; only with triangles),
+  colour of each triangle (or (3,) for all; only with triangles), mesh_members (N,)
+  bool: the particles of cloths and soft bodies (optional),
   ground (K,) heights [m] of horizontal floors, render (the scene's [render]
   table as a JSON string), colliders (the scene's [[colliders]] as a JSON list
   of tables, each with its type; optional: older files have none).
@@ -82,6 +83,10 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
         back, count = static["back_color"], len(static["triangles"])
         if _shape(back) not in ((count, 3), (3,)) or back.dtype.kind != "f":
             return f"back_color has shape {_shape(back)} ({back.dtype}), expected ({count}, 3) floats for {count} triangles"
+    if "mesh_members" in static:
+        members = static["mesh_members"]
+        if _shape(members) != (n,) or members.dtype != bool:
+            return f"mesh_members has shape {_shape(members)} ({members.dtype}), expected ({n},) bool"
     if "ground" in static and static["ground"].ndim != 1:
         return f"ground has shape {_shape(static['ground'])}, expected (count,) heights"
     if "render" in static:

@@ -342,6 +342,18 @@ _BUILT: dict = {}
 
 
 
+def mesh_members(scene) -> np.ndarray | None:
+    """(N,) bool: the particles of the scene's cloths and soft bodies (what renders as a
+    surface, interior particles included), or None when it has neither."""
+    if not scene.cloth and not scene.soft_body:
+        return None
+    members = np.zeros(scene.particle_count, bool)
+    for part in mesh_parts(scene):
+        if part.key in ("cloth", "soft_body"):
+            members[part.offset:part.offset + part.particle_count] = True
+    return members
+
+
 def mesh_surfaces(scene) -> tuple[np.ndarray, np.ndarray] | None:
     """(triangles (T, 3) int64 global particle indices, counter-clockwise about the front /
     outward normal; back_color (T, 3) float32, the back side's colour of each triangle) of
