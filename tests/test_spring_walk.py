@@ -165,8 +165,11 @@ def gravity(n: int) -> Scene:
 
 
 def cloth(dim: int) -> Scene:
+    """The bench cloth as a [[cloth]] entry (no per-spring list through the schema: fast at any dim)."""
     scene = Scene.create(dt=1 / 60, steps=1, substeps=16)
-    add_cloth(scene, nx=dim, ny=dim, spacing=0.1, ks=1000.0, kd=10.0, mass=0.1)
+    family = {"ks": 1000.0, "kd": 10.0}
+    scene.add_cloth(resolution=[dim, dim], spacing=0.1, mass=0.1, stretch=family, shear=family, bend=family,
+                    pinned="top_corners")
     scene.add_force("gravity")
     return scene
 
