@@ -95,17 +95,10 @@ def _verlet(A, y, h):
 
 @one_step_map("implicit_euler")
 def _implicit_euler(A, y, h):
-    # y' = y + h A y'  ⇒  y' = (I − h A)⁻¹ y   (backward Euler: springs and their damping; the
-    # engine's one Newton step is exact on this linear system). Unary forces (drag) the engine
-    # takes explicitly: see EXPLICIT_UNARY.
+    # y' = y + h A y'  ⇒  y' = (I − h A)⁻¹ y   (backward Euler: springs, their damping and drag;
+    # the engine's one Newton step is exact on this linear system)
     lhs = np.eye(2)[None] - h[:, None, None] * A[None]
     return np.linalg.solve(lhs, y[:, :, None])[:, :, 0]
-
-
-EXPLICIT_UNARY = {"implicit_euler": "explicit_euler"}
-"""integrators that step unary forces (drag) with another method's rule -> that method: implicit
-Euler puts only the n-ary forces' Jacobians in its matrix, so drag f = −k_d v is explicit Euler
-in it (v' = (1 − h c) v), stable for h·c ≤ 2 only"""
 
 
 def amplification(name: str, h, omega: float = 1.0, c: float = 0.0) -> np.ndarray:
@@ -270,14 +263,13 @@ def power_iteration(apply, free: np.ndarray, iterations: int = POWER_ITERATIONS,
 def top_mode(obj) -> dict:
     """Fastest linearised mode of a Scene or Simulation: omega (power estimate) and
     gershgorin (bound) [rad/s], c_mode (damping rate of that mode [1/s]), c_max (largest
-    damping rate [1/s]), c_unary (largest damping rate of the unary drag alone [1/s]),
-    springs, free (counts)."""
+    damping rate [1/s]), springs, free (counts)."""
     data = spring_data(obj)
     op = SpringOperator(data)
     out = {"springs": len(data["pairs"]), "free": int(op.free.sum()), "omega": 0.0, "gershgorin": 0.0,
-           "c_mode": 0.0, "c_max": 0.0, "c_unary": 0.0}
+           "c_mode": 0.0, "c_max": 0.0}
     if out["free"] and data["drag"] > 0:
-        out["c_max"] = out["c_unary"] = data["drag"] / float(data["mass"][op.free].min())
+        out["c_max"] = data["drag"] / float(data["mass"][op.free].min())
     if not out["springs"] or not out["free"]:
         return out
     iterations = int(min(POWER_ITERATIONS, max(50, POWER_WORK // out["springs"])))
@@ -308,8 +300,6 @@ def _limits(name: str, mode: dict) -> dict:
         out["spring_safe"] = stable_step(name, mode["gershgorin"], 2 * zeta * mode["gershgorin"])
     if mode["c_max"] > 0:
         out["drag"] = stable_step(name, 0.0, mode["c_max"])
-    if name in EXPLICIT_UNARY and mode["c_unary"] > 0:
-        out["drag"] = min(out["drag"], stable_step(EXPLICIT_UNARY[name], 0.0, mode["c_unary"]))
     return out
 
 
@@ -329,8 +319,7 @@ def stable_dt_for(sim) -> float:
     linear-theory limit h·ω (at the fastest mode's damping ratio) over the power estimate of
     ω_max, or the pure-damping limit over the fastest damping rate if smaller.
 
-    math.inf: no springs and no drag, or a method stable at any step (implicit Euler, unless
-    the scene has drag, which it takes explicitly: then h·c_drag ≤ 2, see EXPLICIT_UNARY);
+    math.inf: no springs and no drag, or a method stable at any step (implicit Euler);
     0.0: unstable at every step (explicit Euler or midpoint on undamped springs): no number of
     substeps helps; math.nan: the integrator has no linear model in ONE_STEP."""
     name = sim.scene.simulation.integrator
@@ -391,9 +380,6 @@ def check_report(sim) -> str:
                        f"no dt or substep count is stable. Verdict: UNSTABLE AT ANY dt; {never_stable_advice(c)}.")
     why = (f"h·ω_max < {c['limit'] * m['omega']:.4g} at this ζ" if c["bound_by"] == "springs"
            else f"damping: h·c < {c['limit'] * m['c_max']:.4g}")
-    if c["bound_by"] == "drag" and name in EXPLICIT_UNARY and c["limit"] * m["c_unary"] <= 2 * (1 + 1e-9):
-        why = (f"{name} takes drag explicitly (only n-ary forces enter its matrix): h·c_drag < 2, "
-               f"c_drag = {m['c_unary']:.4g} 1/s")
     text += (f"Largest stable step ≈ {c['limit']:.4g} s (linear theory: {why}; {c['limit_safe']:.4g} s with the "
              f"Gershgorin bound); the step is {c['h'] / c['limit']:.2g}× that. ")
     if verdict == "ok":

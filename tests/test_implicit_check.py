@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from taichi_particles.cli import main
-from taichi_particles.errors import SimulationBlowUp
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 from taichi_particles.stability import check, stable_dt_for
@@ -40,25 +39,38 @@ def test_check_reports_no_limit_and_what_explicit_would_need(tmp_path, capsys):
     assert "warning" not in capsys.readouterr().err  # and run does not warn
 
 
-@pytest.mark.parametrize("hc,stable", [(1.8, True), (2.2, False)])
-def test_drag_is_explicit_in_implicit_euler_so_it_limits_the_step(hc, stable):
-    # implicit Euler's matrix holds only the n-ary forces' Jacobians: drag f = −k_d v enters f0, so
-    # v' = (1 − h c) v with c = k_d/m, stable for h·c ≤ 2 (explicit Euler's rule), and check says so
+@pytest.mark.parametrize("hc", [1.8, 2.2, 50.0])
+def test_drag_is_implicit_in_implicit_euler_so_it_limits_no_step(hc):
+    # drag f = −k_d v enters the matrix as M + h k_d (∂f/∂v = −k_d I): backward Euler's
+    # v' = v / (1 + h c), c = k_d/m, decays at any h·c; explicit Euler's (1 − h c) v would
+    # grow for h·c > 2
     c, m = 50.0, 2.0
     h = hc / c
-    scene = Scene.create(dt=h, steps=200, integrator="implicit_euler", precision="f64")
+    scene = Scene.create(dt=h, steps=20, integrator="implicit_euler", precision="f64")
     scene.add_particles(position=[[0, 0, 0]], velocity=[[1.0, 0, 0]], mass=m)
     scene.add_force("drag", kd=c * m)
     sim = Simulation(scene)
-    assert stable_dt_for(sim) == pytest.approx(2.0 / c, rel=1e-9)
-    facts = check(sim)
-    assert facts["bound_by"] == "drag" and facts["verdict"] == ("ok" if stable else "unstable")
-    if stable:
-        v = sim.run(steps=20, every=20).v[-1, 0, 0]
-        assert v == pytest.approx((1 - hc) ** 20, rel=1e-12)  # (−0.8)^20: decays
-    else:
-        with pytest.raises(SimulationBlowUp):
-            sim.run(every=200)  # (−1.2)^n: grows past the position limit
+    assert stable_dt_for(sim) == math.inf and check(sim)["verdict"] == "no_limit"
+    v = sim.run(every=20).v[-1, 0, 0]
+    assert v == pytest.approx((1 + hc) ** -20, rel=1e-12)
+
+
+def test_drag_and_springs_together_match_the_dense_backward_euler_step():
+    # one step of a pinned spring pendulum with drag against (M + h c − h² K) Δv = h (f + h K v)
+    # written out for one free particle on a spring along x (K = −k_s along x, −k_s(1 − r/L) across)
+    ks, kd, m, h, length, rest = 400.0, 3.0, 0.5, 0.05, 1.2, 1.0
+    v0 = np.array([0.3, -0.4, 0.2])
+    scene = Scene.create(dt=h, steps=1, integrator="implicit_euler", precision="f64", cg_tolerance=1e-12)
+    scene.add_particles(position=[[0, 0, 0], [length, 0, 0]], velocity=[[0, 0, 0], v0.tolist()], mass=m, pinned=[0])
+    scene.add_springs(pairs=[[0, 1]], ks=ks, rest_length=rest)
+    scene.add_force("drag", kd=kd)
+    sim = Simulation(scene)
+    K = -ks * np.diag([1.0, 1 - rest / length, 1 - rest / length])
+    f = np.array([-ks * (length - rest), 0.0, 0.0]) - kd * v0
+    A = (m + h * kd) * np.eye(3) - h * h * K
+    dv = np.linalg.solve(A, h * (f + h * K @ v0))
+    sim.step(1)
+    np.testing.assert_allclose(sim.velocities()[1], v0 + dv, rtol=1e-10, atol=1e-12)
 
 
 def test_without_drag_implicit_euler_has_no_step_limit():

@@ -39,6 +39,11 @@ class UnaryForce(Parametric):
     def force(self, i, x, v, m):
         raise NotImplementedError
 
+    @ti.func
+    def damping(self, i, m):
+        """c [N·s/m] in ∂f/∂v = −c I, for implicit solvers; 0: the force does not depend on v."""
+        return 0.0
+
 
 class NaryForce(Parametric):
     """A force that couples particles. Subclasses define `accumulate(self, state)`:

@@ -36,6 +36,10 @@ class Drag(UnaryForce):
     def force(self, i, x, v, m):
         return -self.kd[None] * v
 
+    @ti.func
+    def damping(self, i, m):
+        return self.kd[None]
+
 
 @register_force("wind")
 class Wind(UnaryForce):

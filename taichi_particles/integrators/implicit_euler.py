@@ -5,8 +5,9 @@ One Newton step per time step on v(t+h) = v + h M⁻¹ f(x + h v(t+h), v(t+h)):
     (M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f0 + h ∂f/∂x v0),    v1 = v0 + Δv,    x1 = x0 + h v1
 
 with f0 the force at the start of the step. ∂f/∂x and ∂f/∂v come from each
-n-ary force's `apply_jacobian` (springs); unary forces and contact forces
-enter f0 only (explicitly). The system is solved by conjugate gradients,
+n-ary force's `apply_jacobian` (springs) and from each unary force's `damping`
+(drag: ∂f/∂v = −k_d I, so drag is implicit too and limits no step); the other
+unary forces and the contact forces enter f0 only (explicitly). The system is solved by conjugate gradients,
 matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 (M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
 slots are constraints: their Δv is held at 0 by zeroing their residual and
@@ -86,6 +87,14 @@ class ImplicitEuler(Integrator):
         self.counts[2] = ti.max(self.counts[2], done)
 
     @ti.func
+    def damping(self, system, i):
+        """Σ c [N·s/m] of the unary forces' ∂f/∂v = −c I at particle i (drag): M + h c in the matrix."""
+        c = ti.cast(0, system.state.real)
+        for force in ti.static(system.model.unary):
+            c += force.damping(i, system.state.get("mass", i))
+        return c
+
+    @ti.func
     def prepare(self, system, h):
         """f0, b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner, z and p."""
         s = system.state
@@ -94,7 +103,7 @@ class ImplicitEuler(Integrator):
             self.f0[i] = system.total_force(i, s.x[i], s.v[i])
             system.clear_force(i)
             self.q[i] = ti.Vector.zero(s.real, 3)
-            self.diag[i] = ti.Vector.one(s.real, 3) * s.get("mass", i)
+            self.diag[i] = ti.Vector.one(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
         for force in ti.static(self.linear):
             force.apply_jacobian(s, s.v, self.q, 1.0, 0.0)  # q = ∂f/∂x v0
         for force in ti.static(self.diagonal):
@@ -115,7 +124,7 @@ class ImplicitEuler(Integrator):
         """One CG iteration: q = A p; α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r; p = z + β p."""
         s = system.state
         for i in range(s.n):
-            self.q[i] = s.get("mass", i) * self.p[i]
+            self.q[i] = (s.get("mass", i) + h * self.damping(system, i)) * self.p[i]
         for force in ti.static(self.linear):
             force.apply_jacobian(s, self.p, self.q, -h * h, -h)
         self.pq[None] = 0
