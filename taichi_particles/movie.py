@@ -209,7 +209,7 @@ def look_for_simulation(sim) -> Look:
     ground = [float(h) for h in static["ground"]]
     spec = sim.scene.render
     triangles, back_color = mesh_of(static)
-    colliders = colliders_from_json(static["colliders"])
+    colliders = sim.scene.typed_params("colliders")
     x = sim.arrays["x"]
     return Look(spec, camera_for(spec, x, ground, colliders), static["color"], static["radius"],
                 static["springs"], ground, triangles=triangles, back_color=back_color,

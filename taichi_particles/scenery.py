@@ -36,10 +36,10 @@ def colliders_json(scene) -> str:
 
 def colliders_from_json(text, where: str = "") -> list:
     """(class, validated Params) per collider of a trajectory's `colliders` entry; a bad
-    entry is a SceneError with the key path (colliders, k, ...) and the file."""
+    entry is a SceneError with the key path (colliders, k, ...) and the file, checked as
+    a scene's [[colliders]] entries are (schema.entry_params)."""
     from .collisions import COLLIDERS
-    from .errors import from_validation_error
-    from pydantic import ValidationError
+    from .scene.schema import TypedSpec, entry_params
 
     try:
         entries = json.loads(str(text))
@@ -49,18 +49,13 @@ def colliders_from_json(text, where: str = "") -> list:
         raise SceneError(("colliders",), "is not a JSON list of collider tables", file=where)
     rows = []
     for k, entry in enumerate(entries):
-        kind = entry.get("type") if isinstance(entry, dict) else None
-        if kind not in COLLIDERS:
-            raise SceneError(("colliders", k, "type"), f"unknown collider type {kind!r} "
-                                                       f"(choose from: {', '.join(sorted(COLLIDERS))})", file=where)
-        cls = COLLIDERS[kind]
+        if not isinstance(entry, dict) or not isinstance(entry.get("type"), str):
+            raise SceneError(("colliders", k, "type"), "missing: each collider table needs a type", file=where)
         try:
-            params = cls.Params.model_validate({key: v for key, v in entry.items() if key != "type"})
-        except ValidationError as err:
-            problem = from_validation_error(err, cls.Params, ("colliders", k))
-            problem.file = where
-            raise problem from None
-        rows.append((cls, params))
+            rows.append((COLLIDERS.get(entry["type"]), entry_params(COLLIDERS, TypedSpec(**entry), ("colliders", k))))
+        except SceneError as err:
+            err.file = where
+            raise
     return rows
 
 

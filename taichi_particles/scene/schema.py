@@ -275,7 +275,7 @@ class Scene(Strict):
         registry = _registry(key)
         rows = []
         for k, entry in enumerate(getattr(self, key)):
-            params = _params(registry, entry, (key, k))
+            params = entry_params(registry, entry, (key, k))
             rows.append((registry[entry.type], params))
         return rows
 
@@ -361,7 +361,8 @@ def _registry(key: str) -> dict:
     return COLLIDERS
 
 
-def _params(registry: dict, entry: TypedSpec, path: tuple):
+def entry_params(registry: dict, entry: TypedSpec, path: tuple):
+    """The validated Params of a force or collider entry at key `path` (SceneError if bad)."""
     what = "force" if path[0] == "forces" else "collider"
     if entry.type not in registry:
         raise SceneError(path + ("type",), f"unknown {what} type {entry.type!r} (choose from: {', '.join(sorted(registry))})")
