@@ -23,9 +23,7 @@ def build(small: bool = False) -> Scene:
     scene.add_force("drag", kd=0.002)
     scene.add_collider("sphere", center=[0.0, 0.6, 0.0], radius=0.6, restitution=0.0, friction=0.3)
     scene.add_collider("plane", restitution=0.0, friction=1.0)
-    r = scene.render
-    r.width, r.height, r.fps = (320, 180, 24) if small else (1280, 720, 30)
-    r.camera = {"position": [2.2, 1.7, 2.8], "lookat": [0.0, 0.45, 0.0], "fov": 40.0}
+    scene.render.camera = {"position": [2.2, 1.7, 2.8], "lookat": [0.0, 0.45, 0.0], "fov": 40.0}
     return scene
 
 

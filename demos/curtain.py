@@ -20,9 +20,7 @@ def build(small: bool = False) -> Scene:
     scene.add_force("aerodynamic", velocity=[0.0, 0.0, -3.0])  # the breeze through a window, towards −z
     scene.add_collider("sphere", center=[0.2, 0.9, -0.45], radius=0.3, restitution=0.0, friction=0.5)
     scene.add_collider("plane", point=[0.0, 0.0, 0.0], restitution=0.0, friction=1.0)
-    r = scene.render
-    r.width, r.height, r.fps = (320, 180, 24) if small else (1280, 720, 30)
-    r.camera = {"position": [2.6, 1.5, 1.6], "lookat": [0.0, 1.0, -0.25], "fov": 45.0}
+    scene.render.camera = {"position": [2.6, 1.5, 1.6], "lookat": [0.0, 1.0, -0.25], "fov": 45.0}
     return scene
 
 

@@ -31,9 +31,7 @@ def build(small: bool = False) -> Scene:
     scene.add_force("gravity")
     scene.add_force("aerodynamic", velocity=[6.0, 0.0, 0.0], density=1.2, drag=1.2)  # pressure on each triangle
     scene.add_collider("plane", restitution=0.0, friction=1.0)
-    r = scene.render
-    r.width, r.height, r.fps = (320, 180, 24) if small else (1280, 720, 30)
-    r.camera = {"position": [1.6, 1.7, 3.2], "lookat": [0.75, 1.45, 0.0], "fov": 40.0}
+    scene.render.camera = {"position": [1.6, 1.7, 3.2], "lookat": [0.75, 1.45, 0.0], "fov": 40.0}
     return scene
 
 

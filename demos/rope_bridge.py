@@ -43,9 +43,7 @@ def build(small: bool = False) -> Scene:
     scene.add_force("gravity")
     scene.add_force("drag", kd=0.01)
     scene.add_collider("plane", restitution=0.2, friction=0.5)  # the valley floor, far below
-    r = scene.render
-    r.width, r.height, r.fps = (320, 180, 24) if small else (1280, 720, 30)
-    r.camera = {"position": [1.7, 1.9, 2.9], "lookat": [0.0, 1.1, 0.0], "fov": 45.0}
+    scene.render.camera = {"position": [1.7, 1.9, 2.9], "lookat": [0.0, 1.1, 0.0], "fov": 45.0}
     return scene
 
 

@@ -17,9 +17,7 @@ def build(small: bool = False) -> Scene:
                         color=[0.3, 0.75, 0.4], particle_radius=0.015)
     scene.add_force("gravity")
     scene.add_collider("plane", restitution=0.3, friction=0.5)
-    r = scene.render
-    r.width, r.height, r.fps = (320, 180, 24) if small else (1280, 720, 30)
-    r.camera = {"position": [1.0, 1.4, 3.6], "lookat": [0.0, 0.6, 0.0], "fov": 45.0}
+    scene.render.camera = {"position": [1.0, 1.4, 3.6], "lookat": [0.0, 0.6, 0.0], "fov": 45.0}
     return scene
 
 

@@ -15,6 +15,8 @@ import warnings
 from .errors import SceneError
 
 BAD_INPUT = 2
+SMALL_VIDEO = (320, 180, 24)
+"""width, height [pixels] and fps of a demo's --small video (full size: the [render] defaults)"""
 
 
 def film(scene, out=None, *, frames=None, dump=None, steps=None, each_frame=None, renderer=None,
@@ -43,7 +45,8 @@ def film(scene, out=None, *, frames=None, dump=None, steps=None, each_frame=None
 def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     """The command line every script in demos/ shares: `python demos/NAME.py [--out VIDEO]
     [--small] [--renderer KIND] [--quiet]`. `build(small)` returns the Scene (`small`: a
-    tiny, short version for tests); the video goes to out/NAME.mp4 unless --out says."""
+    tiny, short version for tests, filmed at SMALL_VIDEO); the video goes to out/NAME.mp4
+    unless --out says."""
     import argparse
 
     parser = argparse.ArgumentParser(prog=f"{name}.py", description=(build.__doc__ or "").strip().split("\n")[0])
@@ -55,6 +58,8 @@ def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     args = parser.parse_args(argv)
     try:
         scene = build(small=args.small)
+        if args.small:
+            scene.render.width, scene.render.height, scene.render.fps = SMALL_VIDEO
     except SceneError as err:
         print(f"error: {name}.py: {err}", file=sys.stderr)
         return BAD_INPUT
