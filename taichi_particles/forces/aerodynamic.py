@@ -17,7 +17,7 @@ from pydantic import Field
 
 from ..errors import SceneError
 from ..types import Real, Vec3
-from .base import NaryForce, ParamsModel, register_force
+from .base import NaryForce, ParamsModel, grouped, register_force
 
 
 @register_force("aerodynamic")
@@ -48,9 +48,8 @@ class Aerodynamic(NaryForce):
         super().upload()
         t = self.triangles
         self.corners.from_numpy(t.astype(np.int32))
-        ends = t.ravel()
-        order = np.argsort(ends, kind="stable")
-        self.offsets.from_numpy(np.searchsorted(ends[order], np.arange(self.n + 1)).astype(np.int32))
+        order, offsets = grouped(t.ravel(), self.n)  # each particle's triangle corners
+        self.offsets.from_numpy(offsets.astype(np.int32))
         self.incident.from_numpy((order // 3).astype(np.int32))
 
     @ti.func

@@ -15,6 +15,7 @@ scene's topology rather than a `[[forces]]` entry (the `[[springs]]` sets)
 build themselves in `from_scene`, listed in `forces.SCENE_FORCES`.
 """
 
+import numpy as np
 import taichi as ti
 
 from ..params import Parametric, ParamsModel
@@ -80,6 +81,13 @@ class NaryForce(Parametric):
     @ti.func
     def accumulate(self, state):
         raise NotImplementedError
+
+
+def grouped(keys, n: int):
+    """The CSR grouping n-ary forces gather by: items with keys (K,) in [0, n) sorted stably
+    by key, `order` (K,), and `offsets` (n + 1,): key i's items are order[offsets[i]:offsets[i + 1]]."""
+    order = np.argsort(keys, kind="stable")
+    return order, np.searchsorted(keys[order], np.arange(n + 1))
 
 
 __all__ = ["FORCES", "register_force", "UnaryForce", "NaryForce", "ParamsModel"]

@@ -30,7 +30,7 @@ import taichi as ti
 from ..constants import Frozen
 from ..params import ParamsModel
 from ..record import numpy_dtype
-from .base import NaryForce
+from .base import NaryForce, grouped
 
 
 def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
@@ -96,8 +96,8 @@ class Springs(NaryForce):
         self.count, self.n, self.real = len(pairs), n, real
         self.pairs = pairs
         self.initial = {"ks": ks, "kd": kd, "rest": rest}
-        by_first = np.argsort(pairs[:, 0], kind="stable")  # the spring in each slot
-        by_second = np.argsort(pairs[:, 1], kind="stable")
+        by_first, out_offsets = grouped(pairs[:, 0], n)  # the spring in each slot
+        by_second, in_offsets = grouped(pairs[:, 1], n)
         incoming_slot = np.empty(self.count, np.int64)
         incoming_slot[by_second] = np.arange(self.count)
         self.slot_spring = by_first
@@ -106,10 +106,10 @@ class Springs(NaryForce):
         """the slot of each spring, (S,)"""
         self.spring_slot[by_first] = np.arange(self.count)
         self.adjacency = {
-            "out_offsets": np.searchsorted(pairs[by_first, 0], np.arange(n + 1)),
+            "out_offsets": out_offsets,
             "other": pairs[by_first, 1],
             "incoming_slot": incoming_slot[by_first],
-            "in_offsets": np.searchsorted(pairs[by_second, 1], np.arange(n + 1)),
+            "in_offsets": in_offsets,
         }
         self.slot_ks = arena.scalar(real, self.count)
         """k_s [N/m] per slot (S,), in slot order"""
