@@ -58,6 +58,8 @@ declare("lifespan", 1, REAL, math.inf, "never", "age at which the particle dies 
 declare("alive", 1, "i8", 1, "always", "1 while the slot holds a living particle, 0 for a dead slot")
 declare("color", 3, "f32", (0.9, 0.9, 0.9), "changed", "RGB in [0, 1]")
 declare("radius", 1, "f32", 0.02, "changed", "radius [m]: drawn, and kept from collider surfaces")
+declare("opacity", 1, "f32", 1.0, "changed", "opacity (alpha blending) or intensity (additive) in [0, 1]")
+declare("temperature", 1, REAL, 0.0, "changed", "temperature [K] (fire, smoke): buoyancy and colour read it")
 
 
 def taichi_type(attribute: Attribute, real):

@@ -12,6 +12,7 @@ import numpy as np
 from . import runtime
 from .aging import Aging
 from .collisions import COLLIDERS  # noqa: F401  (registers the colliders the schema names)
+from .clock import Clock
 from .constants import Frozen, freeze
 from pydantic import ValidationError
 
@@ -105,10 +106,17 @@ class Simulation:
             self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
             """the scene's Springs (an n-ary force), or None"""
             self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
+            self.clock = Clock(arena) if any(getattr(p, "uses_clock", False) for p in self.model.parts()) else None
+            """the device clock (clock.py), made when some pass or force reads the time"""
+            for part in self.model.parts():
+                if getattr(part, "uses_clock", False):
+                    part.clock = self.clock
+                if getattr(part, "reads", ()):  # a force that reads record attributes (buoyancy: temperature)
+                    part.state = self.state
             self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
             if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
                 self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
-            self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch)
+            self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch, self.clock)
             arena.finalize()  # every field exists: allocate them as one SNode tree
         adopt(self, arena)
         for part in self.model.parts():
@@ -163,6 +171,8 @@ class Simulation:
         if dt < eps * max(duration, self.dt):
             warnings.warn(f"dt = {dt:g} s is below the {spec.precision} resolution of this scene's time scale "
                           f"({duration:g} s × ε = {eps * duration:.3g} s): particles may not move", stacklevel=2)
+        if self.clock is not None:
+            self.clock.rebase(self.model.dt / self.model.substeps)
         spec.dt = float(dt)
         self.model.dt = float(dt)
 
@@ -170,6 +180,11 @@ class Simulation:
         """Back to the initial state (same compiled kernels)."""
         self._usable()
         self.state.load()
+        if self.clock is not None:
+            self.clock.reset()
+        for part in self.model.parts():
+            if hasattr(part, "reset"):  # device state of passes (emitters' counters)
+                part.reset()
         self.system.reset_watchdog()
         self.step_count = 0
 

@@ -59,8 +59,11 @@ HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial r
 
 @ti.data_oriented
 class ParticleSystem:
-    def __init__(self, model, state, integrator, arena, arch: str = "cpu"):
+    def __init__(self, model, state, integrator, arena, arch: str = "cpu", clock=None):
         self.model, self.state, self.integrator = model, state, integrator
+        self.clock = clock
+        self.timed = clock is not None
+        """the device clock (clock.py) when some pass or force reads the time, else None"""
         if hasattr(integrator, "bind"):
             integrator.bind(model)
         self.nonfinite_key = arena.scalar(ti.i64)
@@ -176,12 +179,27 @@ class ParticleSystem:
             return ti.cast(h, self.state.real)
 
     @ti.func
-    def one_step(self, step, h, check: ti.template()):
+    def begin_step(self, step, h64):
+        """The clock (if any) and the pre-step passes, before a substep of length h64 [s] (f64)."""
+        if ti.static(self.timed):
+            self.clock.begin(h64)
         for part in ti.static(self.model.pre_step):
-            part.pre_step(self, step, h)
-        self.integrator.step(self, step, h, check)
+            part.pre_step(self, step, self.step_length(h64))
+
+    @ti.func
+    def end_step(self, step, h64):
+        """The post-step passes and the clock's tick, after a substep."""
         for part in ti.static(self.model.post_step):
-            part.post_step(self, step, h)
+            part.post_step(self, step, self.step_length(h64))
+        if ti.static(self.timed):
+            self.clock.end()
+
+    @ti.func
+    def one_step(self, step, h64, check: ti.template()):
+        """One substep of length h64 [s] (f64; the integrator sees it in the scene's precision)."""
+        self.begin_step(step, h64)
+        self.integrator.step(self, step, self.step_length(h64), check)
+        self.end_step(step, h64)
 
     def parallel_kernels(self) -> dict:
         """One step over all particles, unchecked and checked: plain kernels that close over
@@ -191,23 +209,21 @@ class ParticleSystem:
 
         @ti.kernel
         def step_unchecked(step: ti.i64, h: ti.f64):
-            system.one_step(step, system.step_length(h), False)
+            system.one_step(step, h, False)
 
         @ti.kernel
         def step_checked(step: ti.i64, h: ti.f64):
-            system.one_step(step, system.step_length(h), True)
+            system.one_step(step, h, True)
 
         return {False: step_unchecked, True: step_checked}
 
     @ti.kernel
     def pre_step_kernel(self, step: ti.i64, h: ti.f64):
-        for part in ti.static(self.model.pre_step):
-            part.pre_step(self, step, self.step_length(h))
+        self.begin_step(step, h)
 
     @ti.kernel
     def post_step_kernel(self, step: ti.i64, h: ti.f64):
-        for part in ti.static(self.model.post_step):
-            part.post_step(self, step, self.step_length(h))
+        self.end_step(step, h)
 
     @ti.kernel
     def steps_serial(self, first: ti.i64, count: ti.i32, every: ti.i32, h: ti.f64, substeps: ti.i32):
@@ -218,8 +234,8 @@ class ParticleSystem:
         ti.loop_config(serialize=True)
         for k in range(count):
             for _ in range(substeps - 1):
-                self.one_step(first + k, self.step_length(h), False)
-            self.one_step(first + k, self.step_length(h), True)
+                self.one_step(first + k, h, False)
+            self.one_step(first + k, h, True)
             if every > 0 and (first + k + 1) % every == 0:
                 slot = self.history_count[None]
                 for b in ti.static(range(len(self.history))):
