@@ -22,11 +22,14 @@ class Gravity(UnaryForce):
 
 @register_force("drag")
 class Drag(UnaryForce):
-    """Viscous drag f = −k_d v."""
+    """Viscous drag f = −k_d (v − u_air): drag in a wind of velocity u_air (still air by
+    default, f = −k_d v); a particle under drag alone tends to u_air. ∂f/∂v = −k_d I either way."""
 
     class Params(ParamsModel):
         kd: Real = Field(default=0.1, ge=0)
         """drag coefficient [N·s/m], ≥ 0 (a negative one would pump energy in)"""
+        air_velocity: Vec3 = (0.0, 0.0, 0.0)
+        """u_air: velocity of the air [m/s]"""
 
     @classmethod
     def damping_rate(cls, params) -> float:
@@ -34,7 +37,7 @@ class Drag(UnaryForce):
 
     @ti.func
     def force(self, i, x, v, m):
-        return -self.kd[None] * v
+        return -self.kd[None] * (v - self.air_velocity[None])
 
     @ti.func
     def damping(self, i, m):
