@@ -4,6 +4,8 @@ unary force, springs.py for an n-ary one), decorate it with
 from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
 from . import unary  # noqa: F401  (registers gravity, drag, wind)
 from . import aerodynamic  # noqa: F401  (registers aerodynamic)
+from . import fields  # noqa: F401  (registers turbulence, vortex)
+from . import thermal  # noqa: F401  (registers buoyancy)
 from .springs import Springs, spring_arrays
 
 SCENE_FORCES = [Springs]
