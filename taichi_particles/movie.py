@@ -7,18 +7,71 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
 from .errors import SceneError
 from .scene.schema import RenderSpec, validated
 from .scenery import colliders_from_json, framed, surfaces
+from .types import NonNegative, check_number
 
 SPRING_COLOR = (0.75, 0.78, 0.85)
 COLLIDER_COLOR = (0.52, 0.58, 0.66)
 """RGB of the colliders' surfaces (spheres, boxes, tilted planes): a neutral blue-grey"""
+
+
+Count = Annotated[int, BeforeValidator(check_number), Field(ge=0)]
+
+
+class EmitterLook(BaseModel):
+    """How one emitter's particles are drawn: an entry of a trajectory's static
+    ``emitters`` (a JSON list, one per emitter in file order)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    offset: Count
+    """first global slot of the emitter's pool"""
+    capacity: Count
+    """slots offset … offset + capacity − 1"""
+    blend: Literal["opaque", "alpha", "additive"]
+    """"opaque": lit balls like every other particle; "alpha" / "additive": soft discs
+    (or streaks) with per-particle alpha = the frame's opacity"""
+    streak: NonNegative = 0.0
+    """[s]: > 0 draws each particle as a streak from x − v·streak to x (sparks), else a disc / ball"""
+
+
+def emitters_of(static: dict, n: int, where: str = "") -> list[EmitterLook]:
+    """The emitter table of a trajectory's static data, for `n` particles (slots); files
+    without emitters (older ones too) give []. A bad table is a SceneError naming the key."""
+    if "emitters" not in static:
+        return []
+    try:
+        entries = json.loads(str(static["emitters"]))
+    except ValueError:
+        raise SceneError(("emitters",), "is not JSON", file=where) from None
+    if not isinstance(entries, list):
+        raise SceneError(("emitters",), "is not a JSON list of emitter tables", file=where)
+    looks, end = [], 0
+    for k, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise SceneError(("emitters", k), f"is not a table (got {type(entry).__name__})", file=where)
+        try:
+            e = validated(EmitterLook, entry)
+        except SceneError as err:
+            err.file, err.path = where, ("emitters", k) + err.path
+            raise
+        if e.offset < end:
+            raise SceneError(("emitters", k, "offset"), f"{e.offset} overlaps the slots before it (they end at "
+                                                         f"{end - 1}; emitters come in file order)", file=where)
+        end = e.offset + e.capacity
+        if end > n:
+            raise SceneError(("emitters", k, "capacity"), f"slots {e.offset}..{end - 1} lie beyond the {n} "
+                                                           "particles recorded", file=where)
+        looks.append(e)
+    return looks
 
 
 @dataclass
@@ -39,6 +92,8 @@ class Look:
     """RGB of the triangles' back sides, (T, 3) or (3,); None: the front's (the particles') colours"""
     members: np.ndarray | None = None
     """particles of cloths and soft bodies, bool (N,) (interior ones too); None: the triangles' vertices"""
+    emitters: list = field(default_factory=list)
+    """EmitterLook per emitter (emitters_of): their slots are drawn by draw_emitters, not as plain balls"""
     shown: np.ndarray | None = field(init=False, default=None)
     """particles drawn as balls, bool (N,); None: all ([render] mesh_particles draws mesh vertices too)"""
     shown_springs: np.ndarray = field(init=False)
@@ -52,6 +107,11 @@ class Look:
             on_mesh[self.triangles.ravel()] = True
         if on_mesh.any() and not self.spec.mesh_particles:
             self.shown = ~on_mesh
+        if self.emitters:
+            plain = np.ones(len(self.radius), bool) if self.shown is None else self.shown.copy()
+            for e in self.emitters:
+                plain[e.offset:e.offset + e.capacity] = False
+            self.shown = plain
         s = self.springs
         between_mesh = on_mesh[s[:, 0]] & on_mesh[s[:, 1]] if len(s) else np.zeros(0, bool)
         self.shown_springs = s[~between_mesh] if between_mesh.any() and not self.spec.mesh_springs else s
@@ -80,8 +140,9 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders:
 
 def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
     """One picture, (H, W, 3) uint8, of a recorded frame ({"x": (N, 3), "alive": (N,), and
-    "color", "radius" when they change during the run, else the look's); with `present`,
-    shown in the renderer's window instead (returns None)."""
+    "color", "radius", "opacity" when they change during the run, else the look's); with
+    `present`, shown in the renderer's window instead (returns None). Emitters' particles
+    are drawn last (draw_emitters)."""
     x, alive = frame["x"], np.asarray(frame["alive"], bool)
     color, radius = frame.get("color", look.color), frame.get("radius", look.radius)
     renderer.begin_frame(look.camera, background=look.spec.background)
@@ -99,7 +160,30 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
         renderer.particles(x, color, radius)
     elif shown.any():
         renderer.particles(x[shown], color[shown], radius[shown])
+    draw_emitters(renderer, look, frame, alive, color, radius)
     return renderer.present() if present else renderer.end_frame()
+
+
+def draw_emitters(renderer, look: Look, frame: dict, alive: np.ndarray, color: np.ndarray,
+                  radius: np.ndarray) -> None:
+    """Each emitter's living slots with its blend mode and per-particle alpha = the frame's
+    "opacity" (N,) (1 without): discs (balls when opaque), or, when streak > 0 [s], streaks
+    from x − v·streak to x [m]. Dead slots are not drawn."""
+    x, opacity = frame["x"], frame.get("opacity")
+    for e in look.emitters:
+        live = alive[e.offset:e.offset + e.capacity]
+        if live.all():  # views, no copies
+            pick = slice(e.offset, e.offset + e.capacity)
+        elif live.any():
+            pick = np.flatnonzero(live) + e.offset
+        else:
+            continue
+        alpha = None if opacity is None else np.asarray(opacity)[pick]
+        col, rad, head = np.asarray(color)[pick], np.asarray(radius)[pick], x[pick]
+        if e.streak > 0:
+            renderer.streaks(head - frame["v"][pick] * e.streak, head, col, rad, blend=e.blend, alpha=alpha)
+        else:
+            renderer.particles(head, col, rad, blend=e.blend, alpha=alpha)
 
 
 def draw_mesh(renderer, look: Look, x: np.ndarray, alive: np.ndarray, color: np.ndarray) -> None:
@@ -213,7 +297,8 @@ def look_for_simulation(sim) -> Look:
     x = sim.arrays["x"]
     return Look(spec, camera_for(spec, x, ground, colliders), static["color"], static["radius"],
                 static["springs"], ground, triangles=triangles, back_color=back_color,
-                colliders=surfaces(colliders, x), members=static.get("mesh_members"))
+                colliders=surfaces(colliders, x), members=static.get("mesh_members"),
+                emitters=emitters_of(static, len(static["radius"])))
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
@@ -238,6 +323,7 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     radius = first.get("radius", data.static.get("radius"))
     points = np.array(corners) if corners else np.zeros((0, 3))
     colliders = colliders_from_json(data.static["colliders"], where) if "colliders" in data.static else []
+    emitters = emitters_of(data.static, len(radius), where)
     return Look(spec, camera_for(spec, points, ground, colliders), color, radius,
                 data.static.get("springs", np.zeros((0, 2), int)), ground, triangles=triangles, back_color=back_color,
-                colliders=surfaces(colliders, points), members=data.static.get("mesh_members"))
+                colliders=surfaces(colliders, points), members=data.static.get("mesh_members"), emitters=emitters)

@@ -150,3 +150,44 @@ def vis_reset(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, 
 def clear_vis(vmode: ti.template(), vis: ti.template(), zbuf: ti.template()):
     for y, x in vis:
         vis_reset(vmode, vis, zbuf, y, x)
+
+
+class Buffers:
+    """Named ti.ndarrays of a common length that grow by doubling (contents live for one frame).
+
+    Each spec is a Taichi dtype (one element per item) or ``(dtype, k)`` for k scalars per item.
+    """
+
+    def __init__(self, **specs):
+        self._specs = specs
+        self.capacity = 0
+        self.count = 0
+        self.arrays: dict[str, ti.Ndarray] = {}
+        self.reserve(1)
+        self.count = 0
+
+    def reserve(self, n: int) -> int:
+        """Make room for n more items; returns the offset where they go."""
+        need = self.count + n
+        if need > MAX_ITEMS:
+            raise ValueError(f"too many primitives in one frame ({need} > {MAX_ITEMS})")
+        if need > self.capacity:
+            cap = max(1024, 1 << (need - 1).bit_length())
+            old = self.arrays
+            self.arrays = {k: (ti.ndarray(s[0], shape=(cap, s[1])) if isinstance(s, tuple) else
+                               ti.ndarray(s, shape=cap)) for k, s in self._specs.items()}
+            if self.count:  # rare: outgrown in the middle of a frame, keep what is queued
+                for k, a in old.items():
+                    data = self.arrays[k].to_numpy()
+                    data[:self.count] = a.to_numpy()[:self.count]
+                    self.arrays[k].from_numpy(data)
+            self.capacity = cap
+        offset = self.count
+        self.count = need
+        return offset
+
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["arrays"][name]
+        except KeyError:
+            raise AttributeError(name) from None

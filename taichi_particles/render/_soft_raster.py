@@ -6,7 +6,7 @@ dtype; a per-item attribute given once uses stride 0.
 import taichi as ti
 
 from ._soft_common import (MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
-                           nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
+                           nd_f32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
                            vis_write)
 
 
@@ -196,18 +196,3 @@ def raster_lines(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
                         y = ti.cast(ti.floor(py + (o if major == 0 else 0.0)), ti.i32)
                         if 0 <= x < w and 0 <= y < h:
                             vis_write(vmode, vis, zbuf, y, x, z, TAG_LINE, offset + i)
-
-
-@ti.kernel
-def append_transparent(n: ti.i32, offset: ti.i32, mode: ti.i32,
-                       pos: nd_any2, col: nd_any2, col_stride: ti.i32, rad: nd_any1, rad_stride: ti.i32,
-                       alpha: nd_any1, alpha_stride: ti.i32,
-                       tpos: nd_vec3, tcol: nd_vec4, trad: nd_f32, tmode: nd_i32):
-    """Queue transparent particles (mode 0 additive, 1 alpha); drawn after all opaque geometry."""
-    for i in range(n):
-        j = offset + i
-        c = _rgb(col, i, col_stride)
-        tpos[j] = _xyz(pos, i)
-        tcol[j] = ti.Vector([c[0], c[1], c[2], ti.cast(alpha[i * alpha_stride], ti.f32)])
-        trad[j] = ti.cast(rad[i * rad_stride], ti.f32)
-        tmode[j] = mode

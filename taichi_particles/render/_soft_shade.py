@@ -1,60 +1,9 @@
-"""Shading kernels of the software renderer: transparent particles and the per-pixel
-compose pass that turns the visibility buffer into uint8 RGB."""
+"""Shading kernel of the software renderer: the per-pixel compose pass that turns the
+visibility buffer, and the transparent layer (``_trans_layer``), into uint8 RGB."""
 import taichi as ti
 
-from ._soft_common import (AMBIENT, DIFFUSE, MIN_SPLAT_PX, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span,
-                           ground_depth, nd_f32, nd_i32, nd_ivec3, nd_vec3, nd_vec4, pixel_ray, row, to_screen,
-                           to_view, vec3, vec4, vis_read, vis_reset)
-
-
-@ti.kernel
-def clear_trans(acc: ti.template(), add: ti.template(), logt: ti.template()):
-    for y, x in acc:
-        acc[y, x] = vec4(0.0)
-        add[y, x] = vec3(0.0)
-        logt[y, x] = 0.0
-
-
-@ti.kernel
-def splat_transparent(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, n: ti.i32,
-                      ground_on: ti.i32, ground_h: ti.f32, tpos: nd_vec3, tcol: nd_vec4, trad: nd_f32,
-                      tmode: nd_i32, acc: ti.template(), add: ti.template(), logt: ti.template()):
-    """Soft discs (weight a (1 - d^2), d = distance from the centre / radius), depth-tested
-    against opaque geometry and the ground, without depth write.
-
-    mode 0 (additive): add += rgb a.  mode 1 (alpha): weighted-average
-    order-independent transparency (Bavoil & Myers 2008): acc += (rgb a, a) and
-    log T += log(1 - a); compose uses the mean layer colour with the exact total
-    transmittance T = prod(1 - a), so overlapping puffs do not occlude each
-    other in depth order.
-    """
-    w, h = vis.shape[1], vis.shape[0]
-    for i in range(n):
-        v = to_view(cam, tpos[i])
-        r = trad[i]
-        if v[2] > cam[3, 3] and r > 0.0:
-            s = to_screen(cam, v)
-            rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
-            c = tcol[i]
-            inv = 1.0 / (rc * rc)
-            y0, y1 = centre_span(s[1], rc, h)
-            for y in range(y0, y1 + 1):
-                dy = y + 0.5 - s[1]
-                x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
-                for x in range(x0, x1 + 1):
-                    dx = x + 0.5 - s[0]
-                    d2 = ti.min((dx * dx + dy * dy) * inv, 1.0)
-                    _, zo, _, _ = vis_read(vmode, vis, zbuf, y, x)
-                    if ground_on:
-                        zo = ti.min(zo, ground_depth(cam, pixel_ray(cam, x, y), ground_h))
-                    if v[2] - r * ti.sqrt(1.0 - d2) < zo:
-                        a = c[3] * (1.0 - d2)
-                        if tmode[i] == 0:
-                            add[y, x] += c.xyz * a
-                        else:
-                            a = ti.min(a, 0.999)
-                            acc[y, x] += vec4(c.xyz * a, a)
-                            logt[y, x] += ti.log(1.0 - a)
+from ._soft_common import (AMBIENT, DIFFUSE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, ground_depth, nd_ivec3, nd_vec3,
+                           nd_vec4, pixel_ray, row, vec3, vec4, vis_read, vis_reset)
 
 
 @ti.func

@@ -6,6 +6,7 @@ A frame is immediate-mode::
     r.ground(height=0.0)
     r.particles(x, colors, radii)                      # opaque, lit spheres
     r.particles(sparks, colors, 0.01, blend="additive")
+    r.streaks(x - v * 0.02, x, colors, 0.005, blend="additive")   # motion streaks
     r.lines(a, b, color=(1, 1, 1))
     r.mesh(vertices, triangles, color=(0.8, 0.3, 0.3), back_color=(0.3, 0.3, 0.8))
     img = r.end_frame()                                # (H, W, 3) uint8, row 0 = top
@@ -140,6 +141,35 @@ class Renderer(abc.ABC):
         if n:
             self._draw_particles(pos, col, rad, blend, alp)
 
+    def streaks(self, start, end, colors=(1.0, 1.0, 1.0), radii=0.01, blend: str = "additive", alpha=None) -> None:
+        """Draw soft streaks (sparks' motion trails): capsules from ``start`` to ``end``.
+
+        Each is drawn like a transparent particle swept along the segment: at a
+        pixel d px from the projected segment, where the radius projects to ρ px,
+        the weight is alpha · (1 − d²/ρ²); a streak of length 0 is a disc.  Drawn
+        after opaque geometry, depth-tested against it, no depth write.
+
+        Args:
+            start, end: the ends [m], (N, 3) each (for a spark: x − v·Δt and x).
+            colors: RGB in [0, 1], (3,) or (N, 3).
+            radii: half-widths [m], scalar or (N,).
+            blend: "additive" (light adds up), "alpha" (composited like alpha
+                particles) or "opaque" ("alpha" at alpha 1: the streak's core hides
+                what is behind it, its edge is soft; unlit).
+            alpha: opacity / intensity in [0, 1], scalar or (N,); default 1.
+        """
+        self._check_frame("streaks")
+        if blend not in BLENDS:
+            raise ValueError(f"blend must be one of {BLENDS}, got {blend!r}")
+        a = as_points(start, "start")
+        n = len(a)
+        b = as_points(end, "end", n)
+        col = as_per_item(colors, "colors", n, 3)
+        rad = as_per_item(radii, "radii", n, None)
+        alp = as_per_item(1.0 if alpha is None or blend == "opaque" else alpha, "alpha", n, None)
+        if n:
+            self._draw_streaks(a, b, col, rad, "alpha" if blend == "opaque" else blend, alp)
+
     def lines(self, a, b, color=(1.0, 1.0, 1.0), width_px: float = 1) -> None:
         """Draw M unlit, depth-tested segments from ``a`` [m] (M, 3) to ``b`` [m] (M, 3),
         coloured ``color`` (3,) or (M, 3), ``width_px`` pixels wide."""
@@ -221,6 +251,11 @@ class Renderer(abc.ABC):
     def _draw_particles(self, pos: np.ndarray, col: np.ndarray, rad: np.ndarray, blend: str,
                         alpha: np.ndarray) -> None:
         """pos (N, 3) f32/f64; col (1|N, 3), rad (1|N,), alpha (1|N,) f32 (length 1 = shared)."""
+
+    def _draw_streaks(self, a: np.ndarray, b: np.ndarray, col: np.ndarray, rad: np.ndarray, blend: str,
+                      alpha: np.ndarray) -> None:
+        """a, b (N, 3) f32/f64; col (1|N, 3), rad (1|N,), alpha (1|N,) f32; blend "additive" | "alpha"."""
+        raise NotImplementedError(f"the {self.name} renderer cannot draw streaks")
 
     @abc.abstractmethod
     def _draw_lines(self, a: np.ndarray, b: np.ndarray, col: np.ndarray, width_px: int) -> None:

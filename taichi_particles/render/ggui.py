@@ -12,9 +12,21 @@ Differences from the software renderer (taichi 1.7.4 GGUI):
   (``per_vertex_radius`` is used).  GGUI sizes sprites with the image *width*
   where its projection uses the height, so radii are scaled by height / width
   here to match the camera model;
-- GGUI has one blend mode: "additive" and "alpha" particles are both drawn
-  alpha-blended (colour over background with opacity alpha), after the opaque
-  geometry; they are not order independent and additive ones do not add up;
+- GGUI has one blend mode (alpha blending, in draw order), so transparent
+  particles and streaks are not drawn by GGUI: they are the software
+  renderer's transparent layer (``_trans_layer``: soft unlit discs and
+  capsules; "additive" adds up, "alpha" is order-independent weighted-average
+  compositing), splatted by the same Taichi kernels and added onto GGUI's
+  picture.  So "additive" means additive here too, and both renderers draw
+  transparent things alike.  Opaque geometry hides them as in the software
+  renderer: GGUI's depth buffer is read back (reversed Z:
+  d = n (f − z) / (z (f − n))) and each pixel tested against it.  GGUI clears
+  a frame once either buffer is read back offscreen, so a frame with opaque
+  geometry *and* transparent items draws the opaque geometry twice (depth,
+  then colour); without transparent items a frame costs what it did;
+- in a shown window (``present``) the picture cannot be read back: there
+  transparent particles are GGUI sprites alpha-blended after the opaque
+  geometry (additive ones do not add up) and streaks are 2-px lines;
 - the ground is a finite checkerboard mesh (64 tiles each way, or ≥ 30 camera
   distances) around the point looked at;
 - lighting: ambient + one distant point light placed like the software
@@ -30,6 +42,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from . import _soft_common as C
+from ._trans_layer import TransparentLayer, compose_over, depth_from_ggui
 from .base import AMBIENT, DIFFUSE, Ground, Renderer, light_world
 from .camera import Camera
 
@@ -192,9 +206,14 @@ class GGUIRenderer(Renderer):
         self._ti_camera = ti.ui.Camera()
         self._slots: dict[str, list[_Slot]] = {"points": [], "lines": [], "mesh": []}
         self._used: dict[str, int] = {}
-        self._deferred: list = []
+        self._ops: list = []  # the frame's GGUI calls, replayable (see _pass)
+        self._opaque = False  # the frame has opaque geometry
+        self._deferred: list = []  # present(): transparent particles and streaks, drawn last by GGUI
         self._ground_key = None
         self._ground_data = None
+        # offscreen: transparent items are the shared transparent layer, composited on GGUI's picture
+        self._layer = None if show_window else TransparentLayer(self.height, self.width)
+        self._depth = self._vis = self._zbuf = None  # GGUI depth (W, H); opaque depth in the DEPTH/ID layout
 
     def _slot(self, kind: str, n: int) -> _Slot:
         k = self._used.get(kind, 0)
@@ -206,7 +225,17 @@ class GGUIRenderer(Renderer):
 
     def _begin(self, camera: Camera, background: np.ndarray) -> None:
         self._used = {}
+        self._ops = [self._setup]
+        self._opaque = False
         self._deferred = []
+        if self._layer is not None:
+            self._layer.begin()
+        self._cam = camera
+        self._bg = tuple(float(v) for v in background)
+
+    def _setup(self) -> None:
+        """Camera, background and lights: the first call of every pass."""
+        camera = self._cam
         c = self._ti_camera
         c.position(*camera.position)
         c.lookat(*camera.lookat)
@@ -215,7 +244,7 @@ class GGUIRenderer(Renderer):
         c.z_near(camera.near)
         c.z_far(camera.far)
         self._scene.set_camera(c)
-        self._canvas.set_background_color(tuple(float(v) for v in background))
+        self._canvas.set_background_color(self._bg)
         self._scene.ambient_light((AMBIENT,) * 3)
         dist = float(np.linalg.norm(np.subtract(camera.position, camera.lookat)))
         light_pos = np.asarray(camera.lookat) + light_world(camera) * 1e3 * max(dist, 1.0)
@@ -223,24 +252,35 @@ class GGUIRenderer(Renderer):
 
     def _draw_particles(self, pos, col, rad, blend, alpha) -> None:
         if blend == "opaque":
-            alpha = np.ones(1, np.float32)
-            self._points(pos, col, rad, alpha)
-        else:  # GGUI has no additive blending: draw blended, after opaque geometry
-            self._deferred.append((pos, col, rad, alpha))
+            self._opaque = True
+            self._points(pos, col, rad, np.ones(1, np.float32))
+        elif self._layer is not None:
+            self._layer.add_discs(pos, col, rad, blend, alpha)
+        else:  # a shown window: GGUI sprites, alpha-blended after the opaque geometry
+            self._deferred.append(("points", pos, col, rad, alpha))
+
+    def _draw_streaks(self, a, b, col, rad, blend, alpha) -> None:
+        if self._layer is not None:
+            self._layer.add_streaks(a, b, col, rad, blend, alpha)
+        else:
+            self._deferred.append(("lines", a, b, col, 2))
 
     def _points(self, pos, col, rad, alpha) -> None:
         n = len(pos)
         sl = self._slot("points", n)
         _fill_points(n, pos, col, int(len(col) > 1), rad, int(len(rad) > 1), alpha, int(len(alpha) > 1),
                      self.height / self.width, sl.vbo)
-        self._scene.scene.particles(_field_info(sl.vbo), True, True, (0.5, 0.5, 0.5), float(rad.mean()), n, 0)
+        info, mean = _field_info(sl.vbo), float(rad.mean())
+        self._ops.append(lambda: self._scene.scene.particles(info, True, True, (0.5, 0.5, 0.5), mean, n, 0))
 
     def _draw_lines(self, a, b, col, width_px) -> None:
         n = len(a)
         sl = self._slot("lines", n)
         _fill_lines(n, a, b, col, int(len(col) > 1), sl.vbo)
-        self._scene.scene.lines(_field_info(sl.vbo), _field_info(None), True, (0.5, 0.5, 0.5), float(width_px),
-                                2 * n, 0, 2 * n, 0)
+        self._opaque = True
+        info, none, width = _field_info(sl.vbo), _field_info(None), float(width_px)
+        self._ops.append(lambda: self._scene.scene.lines(info, none, True, (0.5, 0.5, 0.5), width,
+                                                         2 * n, 0, 2 * n, 0))
 
     def _draw_mesh(self, vertices, triangles, col, back) -> None:
         nv, nt = len(vertices), len(triangles)
@@ -252,8 +292,10 @@ class GGUIRenderer(Renderer):
                    sl.vbo, sl.idx)
         # indexed (0, 1, 2, ...) like every mesh here: GGUI keeps a pooled renderable indexed once it was
         # given indices; one-sided lighting of the normals oriented above (two_sided would light |n · l|)
-        self._scene.scene.mesh(_field_info(sl.vbo), True, _field_info(sl.idx), (0.5, 0.5, 0.5), False,
-                               3 * nt, 0, 3 * nt, 0, False)
+        self._opaque = True
+        info, idx = _field_info(sl.vbo), _field_info(sl.idx)
+        self._ops.append(lambda: self._scene.scene.mesh(info, True, idx, (0.5, 0.5, 0.5), False,
+                                                        3 * nt, 0, 3 * nt, 0, False))
 
     def _draw_ground(self, ground: Ground) -> None:
         cam = self.camera
@@ -269,11 +311,17 @@ class GGUIRenderer(Renderer):
         """The ti.ui.Window (for a visible window: its GUI, events and cursor)."""
         return self._window
 
-    def _flush(self) -> None:
-        for pos, col, rad, alpha in self._deferred:
-            self._points(pos, col, rad, alpha)
-        self._deferred = []
+    def _pass(self) -> None:
+        """Hand the frame's calls to GGUI (GGUI forgets them when a frame is read back offscreen)."""
+        for op in self._ops:
+            op()
         self._canvas.scene(self._scene)
+
+    def _flush(self) -> None:
+        for kind, *args in self._deferred:
+            (self._points if kind == "points" else self._draw_lines)(*args)
+        self._deferred = []
+        self._pass()
 
     def present(self) -> None:
         """Finish the frame on screen (a window made with show_window=True) instead of reading it back."""
@@ -283,8 +331,35 @@ class GGUIRenderer(Renderer):
         self._window.show()
 
     def _end(self) -> np.ndarray:
-        self._flush()
-        return to_rgb8(self._window.get_image_buffer_as_numpy(), self.width, self.height)
+        layer = self._layer
+        if layer is None or not layer.count:
+            self._flush()
+            return to_rgb8(self._window.get_image_buffer_as_numpy(), self.width, self.height)
+        if self._depth is None:
+            h, w = self.height, self.width
+            self._depth = ti.field(ti.f32, shape=(w, h))
+            self._vis, self._zbuf = ti.field(ti.i32, shape=(h, w)), ti.field(ti.f32, shape=(h, w))
+        if self._opaque:  # pass 1: the opaque geometry's depth
+            self._pass()
+            self._window.get_depth_buffer(self._depth)
+            depth_from_ggui(self._depth, self._cam.near, self._cam.far, self._vis, self._zbuf)
+        else:
+            C.clear_vis(C.ID, self._vis, self._zbuf)
+        self._pass()  # pass 2 (or the only one): the opaque picture
+        image = np.asarray(self._window.get_image_buffer_as_numpy())
+        if image.shape[:2] != (self.width, self.height):
+            raise RuntimeError(f"unexpected GGUI image buffer shape {image.shape} for a "
+                               f"{self.width}x{self.height} window")
+        if image.dtype == np.uint8:
+            image = image.astype(np.float32) / 255.0
+        fields = layer.splat(C.ID, self._vis, self._zbuf, self._kernel_cam(), 0, 0.0)
+        out = np.empty((self.height, self.width, 3), np.uint8)
+        compose_over(np.ascontiguousarray(image, np.float32), out, *fields)
+        layer.composed()
+        return out
+
+    def _kernel_cam(self):
+        return ti.Matrix(self._cam.kernel_params(self.width, self.height).tolist())
 
     def close(self) -> None:
         if self._window is not None:

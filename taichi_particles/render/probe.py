@@ -104,7 +104,7 @@ def make_renderer(kind: str = "auto", width: int = 1280, height: int = 720) -> t
     kind: "software", "ggui" (RuntimeError when the probe fails) or "auto":
     GGUI when the probe passes on a hardware Vulkan device, else the software
     renderer — on a CPU Vulkan (llvmpipe) GGUI is 8-17x slower than the
-    software renderer and lacks additive blending.
+    software renderer.
     """
     if kind not in ("auto", "ggui", "software"):
         raise ValueError(f"renderer kind must be 'auto', 'ggui' or 'software', got {kind!r}")

@@ -1,6 +1,6 @@
 """Software renderer: Taichi kernels only, runs on every Taichi arch, no display or GPU needed.
 
-What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``):
+What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``, ``_trans_layer``):
 
 - opaque particles: lit sphere impostors (Lambert + ambient) with per-pixel
   sphere depth, so spheres intersect each other and meshes correctly;
@@ -9,6 +9,7 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
 - alpha particles: soft discs, order-independent *weighted average*
   compositing (exact total transmittance, mean colour of the layers; it does
   not reproduce the front-to-back order of overlapping smoke puffs);
+- streaks (sparks): soft capsules from start to end, additive or alpha like the discs;
 - lines (unlit, width in pixels); two-sided lit triangle meshes: depth from
   1/z interpolation, per pixel the barycentric weights of the visible triangle
   interpolate the area-weighted vertex normals (Phong shading) and the front
@@ -18,7 +19,7 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
 rasterised twice at ``end_frame`` (depth pass, then id pass).  Transparent
-particles are always drawn at ``end_frame``, after all opaque geometry.
+particles and streaks are always drawn at ``end_frame``, after all opaque geometry.
 Image buffers are allocated once per renderer; per-frame primitive buffers
 (``ti.ndarray``) grow by doubling and are kernel arguments, so neither growth
 nor a new frame recompiles anything.
@@ -33,51 +34,10 @@ import taichi as ti
 from . import _soft_common as C
 from . import _soft_raster as R
 from . import _soft_shade as S
+from ._soft_common import Buffers as _Buffers
+from ._trans_layer import TransparentLayer
 from .base import Ground, Renderer, light_world
 from .camera import Camera
-
-_BLEND_MODE = {"additive": 0, "alpha": 1}
-
-
-class _Buffers:
-    """Named ti.ndarrays of a common length that grow by doubling (contents live for one frame).
-
-    Each spec is a Taichi dtype (one element per item) or ``(dtype, k)`` for k scalars per item.
-    """
-
-    def __init__(self, **specs):
-        self._specs = specs
-        self.capacity = 0
-        self.count = 0
-        self.arrays: dict[str, ti.Ndarray] = {}
-        self.reserve(1)
-        self.count = 0
-
-    def reserve(self, n: int) -> int:
-        """Make room for n more items; returns the offset where they go."""
-        need = self.count + n
-        if need > C.MAX_ITEMS:
-            raise ValueError(f"too many primitives in one frame ({need} > {C.MAX_ITEMS})")
-        if need > self.capacity:
-            cap = max(1024, 1 << (need - 1).bit_length())
-            old = self.arrays
-            self.arrays = {k: (ti.ndarray(s[0], shape=(cap, s[1])) if isinstance(s, tuple) else
-                               ti.ndarray(s, shape=cap)) for k, s in self._specs.items()}
-            if self.count:  # rare: outgrown in the middle of a frame, keep what is queued
-                for k, a in old.items():
-                    data = self.arrays[k].to_numpy()
-                    data[:self.count] = a.to_numpy()[:self.count]
-                    self.arrays[k].from_numpy(data)
-            self.capacity = cap
-        offset = self.count
-        self.count = need
-        return offset
-
-    def __getattr__(self, name):
-        try:
-            return self.__dict__["arrays"][name]
-        except KeyError:
-            raise AttributeError(name) from None
 
 
 def _has_int64_atomics() -> bool:
@@ -121,10 +81,9 @@ class SoftwareRenderer(Renderer):
             self._q_points = _Buffers(pos=(ti.f32, 3), col=(ti.f32, 3), rad=ti.f32)
             self._q_lines = _Buffers(a=(ti.f32, 3), b=(ti.f32, 3), col=(ti.f32, 3), width=ti.f32)
         C.clear_vis(self._vmode, self._vis, self._zbuf)
-        self._trans_fields = None  # (acc, add, logt), allocated on the first transparent draw
+        self._layer = TransparentLayer(h, w)  # transparent discs and streaks
         self._dirty = False
         self._opaque = _Buffers(scr=C.vec4, col=C.vec3)
-        self._trans = _Buffers(pos=C.vec3, col=C.vec4, rad=ti.f32, mode=ti.i32)
         self._verts = _Buffers(pos=C.vec3, nrm=C.vec3, col=C.vec3)
         self._tris = _Buffers(idx=ti.math.ivec3, back=C.vec3)
         self._lines = _Buffers(col=C.vec3)
@@ -144,11 +103,10 @@ class SoftwareRenderer(Renderer):
     def _begin(self, camera: Camera, background: np.ndarray) -> None:
         if self._dirty:  # the previous frame was abandoned before end_frame
             C.clear_vis(self._vmode, self._vis, self._zbuf)
-            if self._trans_fields:
-                S.clear_trans(*self._trans_fields)
+        self._layer.begin()
         self._dirty = True
         queues = (self._q_points, self._q_lines) if self._deferred else ()
-        for b in (self._opaque, self._trans, self._verts, self._tris, self._lines, *queues):
+        for b in (self._opaque, self._verts, self._tris, self._lines, *queues):
             b.count = 0
         self._ground = None
         self._bg = background
@@ -157,12 +115,9 @@ class SoftwareRenderer(Renderer):
 
     def _draw_particles(self, pos, col, rad, blend, alpha) -> None:
         n = len(pos)
-        cs, rs, as_ = int(len(col) > 1), int(len(rad) > 1), int(len(alpha) > 1)
+        cs, rs = int(len(col) > 1), int(len(rad) > 1)
         if blend != "opaque":
-            off = self._trans.reserve(n)
-            t = self._trans
-            R.append_transparent(n, off, _BLEND_MODE[blend], pos, col, cs, rad, rs, alpha, as_,
-                                 t.pos, t.col, t.rad, t.mode)
+            self._layer.add_discs(pos, col, rad, blend, alpha)
         elif self._deferred:
             q = self._q_points
             off = q.reserve(n)
@@ -174,6 +129,9 @@ class SoftwareRenderer(Renderer):
             off = self._opaque.reserve(n)
             R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs,
                            self._opaque.scr, self._opaque.col)
+
+    def _draw_streaks(self, a, b, col, rad, blend, alpha) -> None:
+        self._layer.add_streaks(a, b, col, rad, blend, alpha)
 
     def _draw_lines(self, a, b, col, width_px) -> None:
         n = len(a)
@@ -220,22 +178,18 @@ class SoftwareRenderer(Renderer):
         if self._deferred:
             self._raster_queued()
         g = self._ground or Ground()
-        t = self._trans
-        if t.count:
-            if self._trans_fields is None:
-                h, w = self.height, self.width
-                self._trans_fields = (ti.Vector.field(4, ti.f32, shape=(h, w)),
-                                      ti.Vector.field(3, ti.f32, shape=(h, w)), ti.field(ti.f32, shape=(h, w)))
-                S.clear_trans(*self._trans_fields)
-            S.splat_transparent(*self._vargs(), self._cam, t.count, int(self._ground is not None), g.height,
-                                t.pos, t.col, t.rad, t.mode, *self._trans_fields)
-        trans = self._trans_fields if t.count else (self._vis,) * 3  # placeholders, not compiled in
+        layered = self._layer.count > 0
+        if layered:
+            trans = self._layer.splat(*self._vargs(), self._cam, int(self._ground is not None), g.height)
+        else:
+            trans = (self._vis,) * 3  # placeholders, not compiled in
         out = np.empty((self.height, self.width, 3), np.uint8)
         v = self._verts
         S.compose(*self._vargs(), self._cam, ti.Vector(self._bg.tolist()), self._light, out,
                   self._opaque.scr, self._opaque.col, v.pos, v.nrm, v.col, self._tris.idx, self._tris.back,
                   self._lines.col,
                   self._ground is not None, g.height, ti.Vector(list(g.color)), int(g.checker), g.tile,
-                  t.count > 0, *trans)
+                  layered, *trans)
+        self._layer.composed()
         self._dirty = False
         return out
