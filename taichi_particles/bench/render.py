@@ -1,5 +1,6 @@
-"""`taichi-particles bench render`: ms per frame per renderer and particle count,
-and the share of the demo's run time spent rendering."""
+"""`taichi-particles bench render`: ms per frame per renderer and particle count (opaque
+balls), the cost of 100k additive particles (discs, and streaks as sparks draw them), and
+the share of the demo's run time spent rendering."""
 import contextlib
 import io
 import tempfile
@@ -8,6 +9,9 @@ from pathlib import Path
 
 from .. import runtime
 from . import git_revision, machine_line, write_result
+
+ADDITIVE_N = 100_000
+"""particles of the additive cases (issue 9: the render cost of 100k additive particles)"""
 
 
 def demo_share() -> dict:
@@ -30,17 +34,19 @@ def demo_share() -> dict:
         wall = time.perf_counter() - t0
     return {"frames": movie.frames, "wall_s": wall, "render_s": movie.render_s, "write_s": movie.write_s,
             "compile_s": sim.stats.compile_s,
-            "step_s": sim.stats.step_s, "particles": sim.model.n, "steps": sim.step_count}
+            "step_s": sim.stats.step_s, "particles": sim.state.n, "steps": sim.step_count}
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| renderer | particles | size | ms/frame (median) | first frame (JIT) ms |", "|---|---:|---|---:|---:|"]
+    lines = ["| renderer | drawn as | particles | size | ms/frame (median) | first frame (JIT) ms |",
+             "|---|---|---:|---|---:|---:|"]
     for r in rows:
         size = f"{r['width']}×{r['height']}"
+        head = f"| {r['renderer']} | {r.get('drawn', 'opaque')} | {r['n']:,} | {size}"
         if r["status"] != "ok":
-            lines.append(f"| {r['renderer']} | {r['n']:,} | {size} | skipped: {r['note']} | |")
+            lines.append(f"{head} | skipped: {r['note']} | |")
         else:
-            lines.append(f"| {r['renderer']} | {r['n']:,} | {size} | {r['median_ms']:.1f} | {r['first_ms']:.0f} |")
+            lines.append(f"{head} | {r['median_ms']:.1f} | {r['first_ms']:.0f} |")
     return "\n".join(lines)
 
 
@@ -50,8 +56,12 @@ def main(args) -> int:
     runtime.init("cpu")
     sizes = tuple(int(s) for s in args.sizes.split(","))
     rows = bench_render(sizes=sizes, width=args.width, height=args.height, repeats=args.repeats)
+    for streaks in (False, True):  # 100k additive particles: soft discs (fire), streaks (sparks)
+        rows += bench_render(sizes=(ADDITIVE_N,), width=args.width, height=args.height, repeats=args.repeats,
+                             blend="additive", streaks=streaks)
     share = demo_share()
-    text = (f"Rendering, median of up to {args.repeats} warm frames (git {git_revision()}; {machine_line()}):\n\n"
+    text = (f"Rendering, median of up to {args.repeats} warm frames (git {git_revision()}; {machine_line()}); "
+            f"additive: alpha 0.3, streaks 5 cm long:\n\n"
             f"{table(rows)}\n\nDemo `bouncing_balls` ({share['particles']} particles, {share['steps']} steps, "
             f"{share['frames']} frames of 1280×720 to MP4, software renderer): {share['wall_s']:.2f} s in all; "
             f"drawing {share['render_s']:.2f} s ({100 * share['render_s'] / share['wall_s']:.0f}%, first frame's JIT "

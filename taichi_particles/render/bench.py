@@ -1,4 +1,5 @@
-"""Rendering benchmark: milliseconds per frame against particle count, per renderer."""
+"""Rendering benchmark: milliseconds per frame against particle count, per renderer and
+way of drawing (opaque lit balls; additive discs; additive streaks)."""
 from __future__ import annotations
 
 import statistics
@@ -22,18 +23,40 @@ def bench_scene(n: int, seed: int = 0):
     return pos, col, rad
 
 
-def _frame(renderer, camera, pos, col, rad, ground: bool):
+TRANSPARENT_ALPHA = 0.3
+"""alpha of the transparent particles timed (a fire's sparks' intensity)"""
+STREAK_SPEED, STREAK_S = 1.0, 0.05
+"""the streaks' speed [m/s] and streak time [s]: each 5 cm long, about 4 radii at 100k particles"""
+
+
+def _frame(renderer, camera, pos, col, rad, ground: bool, blend: str = "opaque", tails=None):
     renderer.begin_frame(camera)
     if ground:
         renderer.ground(height=-1.0, tile=0.5)
-    renderer.particles(pos, col, rad)
+    if tails is not None:
+        renderer.streaks(tails, pos, col, rad, blend=blend, alpha=TRANSPARENT_ALPHA)
+    elif blend == "opaque":
+        renderer.particles(pos, col, rad)
+    else:
+        renderer.particles(pos, col, rad, blend=blend, alpha=TRANSPARENT_ALPHA)
     return renderer.end_frame()
+
+
+def streak_tails(pos: np.ndarray, seed: int = 1) -> np.ndarray:
+    """Tails x − v·STREAK_S [m] (n, 3) f32 of streaks ending at pos, v random of STREAK_SPEED [m/s]."""
+    v = np.random.default_rng(seed).normal(size=pos.shape)
+    v *= STREAK_SPEED / np.linalg.norm(v, axis=1, keepdims=True)
+    return (pos - v * STREAK_S).astype(np.float32)
 
 
 def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: int = 720,
                  renderers=("software", "ggui"), repeats: int = 5, ground: bool = False,
-                 max_seconds_per_case: float = 30.0) -> list[dict]:
+                 max_seconds_per_case: float = 30.0, blend: str = "opaque", streaks: bool = False) -> list[dict]:
     """Time full frames (begin_frame … end_frame, numpy image out) of :func:`bench_scene`.
+
+    The particles are drawn with ``blend`` ("opaque": lit balls; "additive" or "alpha":
+    soft discs at alpha TRANSPARENT_ALPHA), as streaks (:func:`streak_tails` → x) when
+    ``streaks``.
 
     Each renderer is created once at ``width`` x ``height``; for every size the
     first frame (JIT compilation, buffer growth) is reported apart, then the
@@ -42,33 +65,36 @@ def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: 
     Vulkan) gives rows with ``status`` "skipped" and the reason.
 
     Returns:
-        one dict per (renderer, n): renderer, n, width, height, first_ms,
-        median_ms, min_ms, frames (warm frames timed), status ("ok" | "skipped"), note.
+        one dict per (renderer, n): renderer, n, drawn ("opaque", "additive",
+        "additive streaks", ...), width, height, first_ms, median_ms, min_ms,
+        frames (warm frames timed), status ("ok" | "skipped"), note.
     """
     from .probe import make_renderer
 
+    drawn = blend + (" streaks" if streaks else "")
     rows = []
     for name in renderers:
         try:
             renderer, _ = make_renderer(name, width, height)
         except (RuntimeError, ValueError) as e:
-            rows += [dict(renderer=name, n=int(n), width=width, height=height, first_ms=None, median_ms=None,
-                          min_ms=None, frames=0, status="skipped", note=str(e)) for n in sizes]
+            rows += [dict(renderer=name, n=int(n), drawn=drawn, width=width, height=height, first_ms=None,
+                          median_ms=None, min_ms=None, frames=0, status="skipped", note=str(e)) for n in sizes]
             continue
         with renderer:
             for n in sizes:
                 pos, col, rad = bench_scene(int(n))
                 camera = auto_frame(pos, width / height)
+                how = dict(blend=blend, tails=streak_tails(pos) if streaks else None)
                 t0 = time.perf_counter()
-                _frame(renderer, camera, pos, col, rad, ground)
+                _frame(renderer, camera, pos, col, rad, ground, **how)
                 first = time.perf_counter() - t0
                 times = []
                 budget = time.perf_counter() + max_seconds_per_case
                 while len(times) < max(1, repeats) and (not times or time.perf_counter() < budget):
                     t0 = time.perf_counter()
-                    _frame(renderer, camera, pos, col, rad, ground)
+                    _frame(renderer, camera, pos, col, rad, ground, **how)
                     times.append(time.perf_counter() - t0)
-                rows.append(dict(renderer=name, n=int(n), width=width, height=height, first_ms=1e3 * first,
+                rows.append(dict(renderer=name, n=int(n), drawn=drawn, width=width, height=height, first_ms=1e3 * first,
                                  median_ms=1e3 * statistics.median(times), min_ms=1e3 * min(times),
                                  frames=len(times), status="ok", note=""))
     return rows
@@ -76,12 +102,13 @@ def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: 
 
 def format_rows(rows: list[dict]) -> str:
     """Plain-text table of :func:`bench_render` rows."""
-    lines = [f"{'renderer':<9} {'N':>9} {'size':>10} {'first ms':>9} {'median ms':>10} {'min ms':>8} {'frames':>6}"]
+    lines = [f"{'renderer':<9} {'drawn':<16} {'N':>9} {'size':>10} {'first ms':>9} {'median ms':>10} "
+             f"{'min ms':>8} {'frames':>6}"]
     for r in rows:
         size = f"{r['width']}x{r['height']}"
+        head = f"{r['renderer']:<9} {r.get('drawn', 'opaque'):<16} {r['n']:>9} {size:>10}"
         if r["status"] != "ok":
-            lines.append(f"{r['renderer']:<9} {r['n']:>9} {size:>10}  skipped: {r['note']}")
+            lines.append(f"{head}  skipped: {r['note']}")
             continue
-        lines.append(f"{r['renderer']:<9} {r['n']:>9} {size:>10} {r['first_ms']:>9.1f} {r['median_ms']:>10.1f} "
-                     f"{r['min_ms']:>8.1f} {r['frames']:>6}")
+        lines.append(f"{head} {r['first_ms']:>9.1f} {r['median_ms']:>10.1f} {r['min_ms']:>8.1f} {r['frames']:>6}")
     return "\n".join(lines)
