@@ -21,6 +21,8 @@ class Model:
     """global passes before a step (emitters give birth): pre_step(system, step, h)"""
     post_step: list = field(default_factory=list)
     """global passes after a step: post_step(system, step, h)"""
+    hit_listeners: list = field(default_factory=list)
+    """told of collisions (emitters' on_collision rules): has_rule(k) -> bool, on_hit(state, i, k) @ti.func"""
     position_limit: float = 1e5
     """watchdog bound on |x| [m], compiled in"""
     dt: float = 1e-3
@@ -36,7 +38,9 @@ class Model:
 
     def parts(self) -> list:
         """Every object with parameters or data to upload."""
-        return [*self.unary, *self.nary, *self.colliders, *self.after_step, *self.pre_step, *self.post_step]
+        parts = [*self.unary, *self.nary, *self.colliders, *self.after_step, *self.pre_step, *self.post_step,
+                 *self.hit_listeners]
+        return list({id(p): p for p in parts}.values())  # an emitter is in several lists: once each
 
     def writes(self) -> set[str]:
         """Record attributes the passes change during a run (x and v by the integrator)."""

@@ -295,10 +295,11 @@ def look_for_simulation(sim) -> Look:
     triangles, back_color = mesh_of(static)
     colliders = sim.scene.typed_params("colliders")
     x = sim.arrays["x"]
-    return Look(spec, camera_for(spec, x, ground, colliders), static["color"], static["radius"],
+    color, radius = sim.arrays["color"].astype(np.float32), sim.arrays["radius"].astype(np.float32)
+    return Look(spec, camera_for(spec, x, ground, colliders), color, radius,
                 static["springs"], ground, triangles=triangles, back_color=back_color,
                 colliders=surfaces(colliders, x), members=static.get("mesh_members"),
-                emitters=emitters_of(static, len(static["radius"])))
+                emitters=emitters_of(static, len(radius)))
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:

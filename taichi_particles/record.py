@@ -90,8 +90,9 @@ def bytes_per_slot(real, names) -> int:
 def initial_values(scene) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
     scene's particle groups concatenated in file order, then its cloths, ropes and soft
-    bodies (scene.meshes.mesh_parts): x, v (n, 3), mass, inv_mass, lifespan (n,),
+    bodies (scene.meshes.mesh_parts), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
     alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    from .scene.emitters import as_range
     from .scene.meshes import mesh_parts
 
     rng = np.random.default_rng(scene.simulation.seed)
@@ -127,6 +128,17 @@ def initial_values(scene) -> dict[str, np.ndarray]:
         parts["alive"].append(np.ones(n, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, mesh.radius))
+    for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass
+        n = spec.capacity
+        lo = lambda value: as_range(value)[0]  # noqa: E731
+        parts["x"].append(np.broadcast_to(np.asarray(spec.position, dtype=np.float64), (n, 3)))
+        parts["v"].append(np.zeros((n, 3)))
+        parts["mass"].append(np.full(n, lo(spec.mass)))
+        parts["pinned"].append(np.zeros(n, dtype=bool))
+        parts["lifespan"].append(np.full(n, math.inf))
+        parts["alive"].append(np.zeros(n, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(lo(spec.color), dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, lo(spec.size)))
     out = {}
     for key, chunks in parts.items():
         width = RECORD[key].width if key in RECORD else 1

@@ -14,15 +14,17 @@ from .aging import Aging
 from .collisions import COLLIDERS  # noqa: F401  (registers the colliders the schema names)
 from .clock import Clock
 from .constants import Frozen, freeze
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
-from .errors import ParameterError, SceneError, SimulationBlowUp, from_validation_error
+from .emitters.emitter import Emitter, PoolOverflow
+from .errors import ParameterError, SceneError, SceneWarning, SimulationBlowUp, from_validation_error
 from .fields import FieldArena, adopt, reap
 from .forces import SCENE_FORCES
 from .integrators import INTEGRATORS
 from .model import Model
 from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype
 from .run import RunPlan, execute
+from .scene.emitters import emitter_offsets
 from .scene.schema import Scene, validated
 from .stability import stable_dt_for, substeps_for
 from .strain_limit import StrainLimit
@@ -94,13 +96,17 @@ class Simulation:
                 if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
                     force.attach(scene, initial, arena, ("forces", k))
             self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
+            self.emitters = [Emitter(k, spec, offset, sim.seed, arena)
+                             for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
             scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
             scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
             self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
                                nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
                                colliders=self.colliders,
-                               after_step=[Aging()] if np.isfinite(initial["lifespan"]).any() else [],
-                               pre_step=[p for p in passes if hasattr(p, "pre_step")],
+                               after_step=([Aging()] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
+                               + [e for e in self.emitters if e.over_life],
+                               pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
+                               hit_listeners=[e for e in self.emitters if e.rules],
                                post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
                                position_limit=sim.position_limit, dt=sim.dt)
             self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
@@ -187,6 +193,7 @@ class Simulation:
                 part.reset()
         self.system.reset_watchdog()
         self.step_count = 0
+        self._pools_full = set()
 
     def resolve_substeps(self, substeps) -> int:
         """An integer substep count; "auto" asks the stable-step estimate."""
@@ -197,10 +204,10 @@ class Simulation:
     def owner(self, path: str):
         """The force or collider object a parameter path ("forces.1.kd") names."""
         key, index, *_ = path.split(".") + [""]
-        parts = {"forces": self.forces, "colliders": self.colliders}.get(key)
+        parts = {"forces": self.forces, "colliders": self.colliders, "emitters": self.emitters}.get(key)
         if parts is None or not index.lstrip("-").isdigit() or not -len(parts) <= int(index) < len(parts):
-            raise ParameterError(tuple(path.split(".")), "no such force or collider (paths look like forces.0.g "
-                                                         "or colliders.0.restitution)")
+            raise ParameterError(tuple(path.split(".")), "no such force, collider or emitter (paths look like "
+                                                         "forces.0.g, colliders.0.restitution or emitters.0.rate)")
         return parts[int(index)]
 
     def set_param(self, path: str, value) -> None:
@@ -219,15 +226,21 @@ class Simulation:
             raise ParameterError(keys, f"{owner.type_name} has no parameter {'.'.join(keys[2:])!r} (parameters: {names})")
         name = keys[2]
         if len(keys) == 4:
-            vector = list(getattr(owner.params, name)) if isinstance(getattr(owner.params, name), tuple) else None
-            if vector is None or not keys[3].isdigit() or int(keys[3]) >= len(vector):
-                raise ParameterError(keys, f"{name} has no component {keys[3]!r}")
-            vector[int(keys[3])] = value
-            value = vector
+            current = getattr(owner.params, name)
+            if isinstance(current, BaseModel) and keys[3] in type(current).model_fields:  # emitters.0.shape.radius
+                value = {**current.model_dump(), keys[3]: value}
+            else:
+                vector = list(current) if isinstance(current, tuple) else None
+                if vector is None or not keys[3].isdigit() or int(keys[3]) >= len(vector):
+                    raise ParameterError(keys, f"{name} has no component {keys[3]!r}")
+                vector[int(keys[3])] = value
+                value = vector
         try:
             owner.set(name, value)
         except ValidationError as err:
             raise ParameterError(keys, from_validation_error(err, type(owner.params)).message) from None
+        except ParameterError as err:  # an emitter's refusal names the key within the emitter
+            raise ParameterError(keys, err.message) from None
 
     def tunables(self) -> list[tuple[str, float]]:
         """(path, value) for every force/collider parameter (vector components as
@@ -240,6 +253,8 @@ class Simulation:
                         rows += [(f"{key}.{k}.{name}.{c}", float(x)) for c, x in enumerate(value)]
                     else:
                         rows.append((f"{key}.{k}.{name}", float(value)))
+        for k, emitter in enumerate(self.emitters):
+            rows += emitter.tunable_rows(f"emitters.{k}")
         return rows
 
     # -- running ------------------------------------------------------------------
@@ -288,7 +303,38 @@ class Simulation:
             err = SimulationBlowUp(step + 1, particle, what, HINT)
             err.frames = [(k, f) for k, f in frames if k <= step]
             raise err
+        self._check_pools(frames)
         return frames
+
+    def _check_pools(self, frames) -> None:
+        """Warn once when an emitter's pool first overflows; stop the run if its policy is "error"."""
+        for k, emitter in enumerate(self.emitters):
+            tick = emitter.first_full[None]
+            if tick < 0 or k in self._pools_full:
+                continue
+            self._pools_full.add(k)
+            step = tick // self.model.substeps
+            spec = emitter.params
+            if spec.overflow == "error":
+                err = PoolOverflow(step + 1, f"emitters.{k}", spec.capacity, (step + 1) * self.dt)
+                err.frames = [(s, f) for s, f in frames if s <= step]
+                raise err
+            what = "births are dropped" if spec.overflow == "drop_new" else "the oldest particles are killed to make room"
+            warnings.warn(SceneWarning(("emitters", k), f"the pool of {spec.capacity:,} slots is full at t = "
+                                                        f"{(step + 1) * self.dt:.4g} s: {what} (overflow = "
+                                                        f"\"{spec.overflow}\"; raise capacity to keep them)"),
+                          stacklevel=3)
+
+    def emitter_report(self) -> list[str]:
+        """One line per emitter: particles born, dropped (or killed early) and alive now."""
+        lines = []
+        for k, emitter in enumerate(self.emitters):
+            c = emitter.counts()
+            alive = int(self.state.values("alive")[emitter.offset: emitter.offset + emitter.capacity].sum())
+            lost = "killed early to make room" if emitter.params.overflow == "kill_oldest" else "dropped (pool full)"
+            lines.append(f"emitters.{k}: {c['born']:,} born, {c['dropped']:,} {lost}, {alive:,} of "
+                         f"{emitter.capacity:,} slots alive at the end")
+        return lines
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """The recorded frame now, copied off the device: x, v, alive and what record.py adds."""

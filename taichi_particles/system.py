@@ -140,13 +140,25 @@ class ParticleSystem:
     @ti.func
     def after_step(self, i, x, v, h, step, check: ti.template()):
         """Collision response, after-step passes and the watchdog; returns the new (x, v)."""
-        for collider in ti.static(self.model.colliders):
-            x, v = collider.respond(x, v, self.particle_radius(i))
+        for k in ti.static(range(len(self.model.colliders))):
+            collider = self.model.colliders[k]
+            if ti.static(self.listens(k)):  # some emitter counts hits on this collider
+                hit = collider.hit(x, v, self.particle_radius(i))
+                x, v = collider.respond(x, v, self.particle_radius(i))
+                if hit:
+                    for part in ti.static(self.model.hit_listeners):
+                        part.on_hit(self.state, i, k)
+            else:
+                x, v = collider.respond(x, v, self.particle_radius(i))
         for part in ti.static(self.model.after_step):
             x, v = part.after_step(self.state, i, x, v, h)
         if ti.static(check):
             self.watch(i, x, v, step)
         return x, v
+
+    def listens(self, k: int) -> bool:
+        """Whether a hit listener has a rule for collider k."""
+        return any(part.has_rule(k) for part in self.model.hit_listeners)
 
     @ti.func
     def watch(self, i, x, v, step):

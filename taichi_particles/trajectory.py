@@ -2,7 +2,7 @@
 
 A frame is {name: array} for the record's frame keys (record.py: x, v, alive,
 and colour, radius or age when a pass changes them). `static` holds what is
-stored once: colour (N, 3) and radius (N,) at the start, topology index
+stored once: colour (N, 3) and radius (N,) when no pass changes them, topology index
 arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
 floors, render (the scene's [render] table as JSON), colliders (the scene's
 [[colliders]] as a JSON list, see scenery.py) and, for scenes with cloths or
@@ -17,13 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from .scene.meshes import mesh_members, mesh_surfaces
+from .emitters.emitter import emitters_json
 from .scenery import colliders_json
 
 
 def start_static(sim) -> dict:
     """What a trajectory of `sim` stores once, besides its frames."""
-    static = {"color": sim.arrays["color"].astype(np.float32), "radius": sim.arrays["radius"].astype(np.float32),
-              "springs": np.zeros((0, 2), np.int64)}
+    static = {"springs": np.zeros((0, 2), np.int64)}
+    for name in ("color", "radius"):  # stored once unless a pass changes them (then every frame has them)
+        if name not in sim.state.frame_keys:
+            static[name] = sim.arrays[name].astype(np.float32)
     for force in sim.model.nary:
         static.update(force.topology())
     surfaces = mesh_surfaces(sim.scene)
@@ -33,6 +36,8 @@ def start_static(sim) -> dict:
     static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
     static["render"] = sim.scene.render.model_dump_json()
     static["colliders"] = colliders_json(sim.scene)  # so `render TRAJ` redraws them (scenery.py)
+    if sim.emitters:  # how to draw each pool's slots: offset, capacity, blend, streak (JSON)
+        static["emitters"] = emitters_json(sim)
     return static
 
 
@@ -66,11 +71,13 @@ class Trajectory:
 
     @property
     def color(self) -> np.ndarray:
-        return self.static["color"]
+        """Colours at the start (N, 3)."""
+        return self.static["color"] if "color" in self.static else self.frames[0]["color"]
 
     @property
     def radius(self) -> np.ndarray:
-        return self.static["radius"]
+        """Radii at the start (N,)."""
+        return self.static["radius"] if "radius" in self.static else self.frames[0]["radius"]
 
     @property
     def springs(self) -> np.ndarray:

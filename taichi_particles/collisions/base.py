@@ -63,6 +63,11 @@ class Collider(Parametric):
     def respond(self, x, v, r):
         return x, v
 
+    @ti.func
+    def hit(self, x, v, r):
+        """Whether `respond` will reflect this particle's normal velocity (a collision)."""
+        return False
+
 
 class ContactParams(ParamsModel):
     """The parameters of the point-plane rules, shared by every surface collider."""
@@ -93,6 +98,11 @@ class SurfaceCollider(Collider):
             v_t = v - vn * n
             f += -fn * n - self.friction[None] * (-fn) * v_t
         return f
+
+    @ti.func
+    def hit(self, x, v, r):
+        big_d, n = self.nearest(x)
+        return big_d - r < self.epsilon[None] and n.dot(v) < 0
 
     @ti.func
     def respond(self, x, v, r):

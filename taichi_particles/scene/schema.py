@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..errors import SceneError, SceneWarning, from_validation_error
 from ..types import (FLOAT_MAX, FLOAT_TINY, I32_MAX, Color, Int, OneOrListNonNegative, OneOrListReal,
                      OneOrListVec3, Real, Vec3, norm)
+from .emitters import EmitterSpec
 from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
 from .strict import Strict
 
@@ -224,6 +225,7 @@ class Scene(Strict):
     cloth: list[ClothSpec] = Field(default_factory=list)
     rope: list[RopeSpec] = Field(default_factory=list)
     soft_body: list[SoftBodySpec] = Field(default_factory=list)
+    emitters: list[EmitterSpec] = Field(default_factory=list)
     output: OutputSpec = Field(default_factory=OutputSpec)
     render: RenderSpec = Field(default_factory=RenderSpec)
 
@@ -256,6 +258,10 @@ class Scene(Strict):
         """A `[[soft_body]]` entry: shape = "box" | "sphere" (a lattice) or mesh = "file.obj", stiffness, ..."""
         return self._append("soft_body", spec)
 
+    def add_emitter(self, **spec) -> "Scene":
+        """An `[[emitters]]` entry: capacity, rate, bursts, position, direction, shape, lifespan, speed, ..."""
+        return self._append("emitters", spec)
+
     def _append(self, key: str, entry: dict) -> "Scene":
         data = self.model_dump(exclude_none=True)
         data[key].append(entry)
@@ -267,8 +273,9 @@ class Scene(Strict):
     # -- derived facts --------------------------------------------------------
     @property
     def particle_count(self) -> int:
-        """Particle slots: the groups, then every cloth, rope and soft body (that order)."""
-        return sum(g.size for g in self.particles) + sum(spec.particle_count for _, _, spec in mesh_specs(self))
+        """Particle slots: the groups, then every cloth, rope and soft body, then every emitter's pool (that order)."""
+        return (sum(g.size for g in self.particles) + sum(spec.particle_count for _, _, spec in mesh_specs(self))
+                + sum(e.capacity for e in self.emitters))
 
     def typed_params(self, key: str):
         """(class, validated Params) for each force or collider entry."""
@@ -285,6 +292,7 @@ class Scene(Strict):
         self.typed_params("colliders")
         self._check_sizes()
         self._check_positions()
+        self._check_emitters()
         n = self.particle_count
         first_seen, repeats = {}, []
         for s, springs in enumerate(self.springs):
@@ -309,7 +317,10 @@ class Scene(Strict):
 
     def _check_sizes(self) -> None:
         """Global particle indices are 32-bit: at most 2**31 − 1 particles in all."""
-        total = 0
+        total = sum(e.capacity for e in self.emitters)
+        if total > I32_MAX:
+            raise SceneError(("emitters",), f"{total} slots in all, more than 2**31 - 1 = {I32_MAX} "
+                                            "(particle indices are 32-bit integers)")
         for g, group in enumerate(self.particles):
             total += group.size
             if total > I32_MAX:
@@ -323,6 +334,19 @@ class Scene(Strict):
                 count = str(total) if isinstance(total, int) else f"about {total:.3g}"
                 raise SceneError((key, k, spec.size_key), f"{count} particles in all, more than 2**31 - 1 = {I32_MAX} "
                                                           "(particle indices are 32-bit integers)")
+
+    def _check_emitters(self) -> None:
+        """Collision rules name existing colliders; emitters start within position_limit."""
+        limit = self.simulation.position_limit
+        for k, spec in enumerate(self.emitters):
+            for r, rule in enumerate(spec.on_collision):
+                if rule.collider is not None and rule.collider >= len(self.colliders):
+                    raise SceneError(("emitters", k, "on_collision", r, "collider"),
+                                     f"no collider {rule.collider} (the scene has {len(self.colliders)})")
+            points = [spec.position] + [row[1:] for row in spec.keyframes]
+            if np.abs(np.asarray(points, dtype=np.float64)).max() > limit:
+                key = "keyframes" if spec.keyframes else "position"
+                raise SceneError(("emitters", k, key), f"beyond simulation.position_limit = {limit:g} m")
 
     def _check_positions(self) -> None:
         """Initial positions and box corners must lie within position_limit (which fits the precision)."""

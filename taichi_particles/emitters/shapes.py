@@ -1,0 +1,68 @@
+"""Where on its shape an emitter places a particle, and the direction it leaves along.
+
+An emitter's frame is (a, e1, e2): a = its unit `direction`, e1 and e2 complete a
+right-handed orthonormal basis. Each shape maps three uniform numbers u1..u3 to an
+offset from the emitter's position [m] and a base direction (unit); the emitter
+then tilts that direction at random within `spread` (a cone about it).
+
+- point: offset 0; direction a.
+- sphere (radius R): a uniform direction s (z = 1 − 2u1, φ = 2π u2); offset R s
+  on the surface, R u3^(1/3) s in the volume (uniform in volume); direction a.
+- disk (radius R, perpendicular to a): offset R √u1 (cos φ e1 + sin φ e2), uniform
+  in area; direction a.
+- box (half extents, world axes): offset (2u − 1) ∘ half_extents; direction a.
+- cone (half-angle α, base radius R): a point on the base disk at fraction ρ = √u1
+  of R, leaving along the cone's ray through it, tilted ρα outwards (Unity's cone);
+  with R = 0, a direction uniform in the solid angle of the cone.
+"""
+import math
+
+import taichi as ti
+
+
+@ti.func
+def basis(a):
+    """Unit vectors e1, e2 with (a, e1, e2) orthonormal, for a unit vector a (f64)."""
+    helper = ti.Vector([1.0, 0.0, 0.0], dt=ti.f64)
+    if ti.abs(a[0]) > 0.9:
+        helper = ti.Vector([0.0, 1.0, 0.0], dt=ti.f64)
+    e1 = a.cross(helper).normalized()
+    return e1, a.cross(e1)
+
+
+@ti.func
+def in_cone(a, e1, e2, half_angle, u1, u2):
+    """A direction uniform in the solid angle of the cone of `half_angle` [rad] about a:
+    cos θ = 1 − u1 (1 − cos α), φ = 2π u2."""
+    cos_t = 1.0 - u1 * (1.0 - ti.cos(half_angle))
+    sin_t = ti.sqrt(ti.max(0.0, 1.0 - cos_t * cos_t))
+    phi = 2.0 * math.pi * u2
+    return cos_t * a + sin_t * (ti.cos(phi) * e1 + ti.sin(phi) * e2)
+
+
+@ti.func
+def sample(kind: ti.template(), surface: ti.template(), radius, half_extents, angle, a, e1, e2, u1, u2, u3):
+    """(offset [m], unit direction) for a particle of a `kind` shape (see the module docstring)."""
+    offset = ti.Vector.zero(ti.f64, 3)
+    direction = a
+    phi = 2.0 * math.pi * u2
+    if ti.static(kind == "sphere"):
+        z = 1.0 - 2.0 * u1
+        s = ti.sqrt(ti.max(0.0, 1.0 - z * z))
+        unit = ti.Vector([s * ti.cos(phi), s * ti.sin(phi), z], dt=ti.f64)
+        r = radius if ti.static(surface) else radius * ti.pow(u3, 1.0 / 3.0)
+        offset = r * unit
+    elif ti.static(kind == "disk"):
+        offset = radius * ti.sqrt(u1) * (ti.cos(phi) * e1 + ti.sin(phi) * e2)
+    elif ti.static(kind == "box"):
+        offset = (2.0 * ti.Vector([u1, u2, u3], dt=ti.f64) - 1.0) * half_extents
+    elif ti.static(kind == "cone"):
+        if radius > 0:
+            rho = ti.sqrt(u1)
+            radial = ti.cos(phi) * e1 + ti.sin(phi) * e2
+            offset = radius * rho * radial
+            tilt = rho * angle
+            direction = ti.cos(tilt) * a + ti.sin(tilt) * radial
+        else:
+            direction = in_cone(a, e1, e2, angle, u1, u2)
+    return offset, direction

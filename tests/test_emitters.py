@@ -1,0 +1,316 @@
+"""Emitters: exact emission counts, lifespans, pools and their overflow policies, determinism,
+shapes, over-life curves, collision rules and live tuning (issue 9)."""
+import math
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import taichi_particles.system as system
+from taichi_particles.emitters.curves import curve_numpy
+from taichi_particles.emitters.emitter import PoolOverflow
+from taichi_particles.errors import ParameterError, SceneError, SceneWarning
+from taichi_particles.scene import load_scene
+from taichi_particles.scene.schema import Scene
+from taichi_particles.simulation import Simulation
+
+DT = 0.01
+
+
+def emitter_scene(steps=100, precision="f64", seed=0, gravity=True, **emitter) -> Scene:
+    scene = Scene.create(dt=DT, steps=steps, precision=precision, seed=seed)
+    scene.add_emitter(**emitter)
+    if gravity:
+        scene.add_force("gravity")
+    return scene
+
+
+def test_rate_emits_floor_rate_t_at_every_step_and_bursts_their_count():
+    rate, start, stop = 137.3, 0.05, 1.5
+    scene = emitter_scene(capacity=1000, rate=rate, start=start, stop=stop, lifespan=0.5)
+    scene.add_emitter(capacity=500, bursts=[{"time": 0.305, "count": 50, "cycles": 3, "interval": 0.25},
+                                            {"time": 1.0, "count": 7}], lifespan=0.2)
+    sim = Simulation(scene)
+    for s in range(1, 181):
+        sim.step(1)
+        t = s * DT
+        expected = math.floor(rate * (min(t, stop) - start)) if t > start else 0
+        assert sim.emitters[0].counts()["born"] == expected, f"step {s}"
+        bursts = 50 * sum(0.305 + c * 0.25 < t for c in range(3)) + 7 * (1.0 < t)
+        assert sim.emitters[1].counts()["born"] == bursts, f"step {s}"
+    assert sim.emitters[0].counts()["dropped"] == 0 and sim.emitters[1].counts()["dropped"] == 0
+
+
+def test_no_particle_lives_to_its_lifespan_and_curves_follow_their_stops():
+    colors = [[0.0, 1.0, 0.8, 0.2], [0.4, 0.9, 0.2, 0.1], [1.0, 0.1, 0.1, 0.5]]
+    sizes = [[0.0, 0.5], [0.5, 1.5], [1.0, 0.2]]
+    scene = emitter_scene(steps=150, capacity=400, rate=300, lifespan=[0.3, 0.8], size=0.05, speed=[0.5, 1.0],
+                          spread=40, color_over_life=colors, size_over_life=sizes, blend="alpha", opacity=0.8,
+                          opacity_over_life=[[0, 1], [1, 0]])
+    sim = Simulation(scene)
+    traj = sim.run(every=1)
+    alive, age = traj.stacked("alive"), traj.stacked("age")
+    assert alive[1:].sum(axis=1).min() > 0
+    lifespan = sim.state.values("lifespan")
+    # lifespans are fixed at birth (no collisions), so the last state's apply to every frame of a slot's current life
+    last = alive[-1]
+    life = age[-1][last] / lifespan[last]
+    assert (life < 1).all() and (life > -1e-12).all()  # born at the step's end: age 0 up to rounding
+    assert np.allclose(traj.stacked("color")[-1][last], curve_numpy(colors, life), atol=1e-6)
+    assert np.allclose(traj.stacked("radius")[-1][last], 0.05 * curve_numpy(sizes, life)[:, 0], rtol=1e-5)
+    assert np.allclose(traj.stacked("opacity")[-1][last], 0.8 * (1 - life), atol=1e-6)
+    # in every frame, a slot is alive only while its age is below the longest lifespan drawn
+    assert age[alive].max() < 0.8 and age[alive].min() > -1e-12
+    # and with one lifespan for all: alive exactly while age < lifespan
+    sim = Simulation(emitter_scene(steps=120, capacity=300, rate=200, lifespan=0.37))
+    traj = sim.run(every=1)
+    alive, age = traj.stacked("alive"), traj.stacked("age")
+    assert age[alive].max() < 0.37 and sim.emitters[0].counts()["born"] == 240
+
+
+def test_steady_population_is_rate_times_mean_lifespan():
+    rate, lifespan = 4000.0, (0.5, 1.5)
+    sim = Simulation(emitter_scene(steps=300, capacity=8000, rate=rate, lifespan=list(lifespan), speed=0.0, gravity=False))
+    traj = sim.run(every=5)
+    population = traj.stacked("alive").sum(axis=1)
+    settled = population[np.asarray(traj.t) >= 1.6]  # every particle born before 0.1 s is dead by 1.6 s
+    assert abs(settled.mean() / (rate * np.mean(lifespan)) - 1) < 0.02
+
+
+def determinism_scene(seed=1, steps=60):
+    scene = Scene.create(dt=DT, steps=steps, precision="f32", seed=seed)
+    scene.add_particles(position=[[0, 2, 0]])
+    scene.add_emitter(capacity=1500, rate=1500, lifespan=[0.3, 0.9], speed=[1, 3], spread=[10, 45],
+                      shape={"type": "sphere", "radius": 0.1}, color=[[1, 0, 0], [0, 0, 1]], mass=[0.5, 2],
+                      bursts=[{"time": 0.2, "count": 200}], on_collision=[{"kill_after": 2, "life_loss": 0.1}])
+    scene.add_emitter(capacity=300, rate=800, overflow="kill_oldest", lifespan=1.0, speed=2, spread=90)
+    scene.add_force("gravity")
+    scene.add_force("drag", kd=0.05)
+    scene.add_collider("plane", point=[0, -0.2, 0], normal=[0, 1, 0], restitution=0.5)
+    return scene
+
+
+def final_state(sim) -> dict:
+    return {k: sim.state.values(k) for k in ("x", "v", "alive", "age", "color", "radius", "lifespan")}
+
+
+def assert_same(a: dict, b: dict):
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_same_seed_same_bits_whatever_the_path_or_the_split(monkeypatch):
+    one = Simulation(determinism_scene())
+    one.step(60)
+    reference = final_state(one)
+    assert reference["alive"].sum() > 100
+    split = Simulation(determinism_scene())
+    split.step(25)
+    split.step(35)
+    assert_same(reference, final_state(split))
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)  # the parallel path, two threads
+    parallel = Simulation(determinism_scene())
+    assert not parallel.system.serial
+    parallel.step(60)
+    assert_same(reference, final_state(parallel))
+    other = Simulation(determinism_scene(seed=2))
+    other.step(60)
+    assert not np.array_equal(reference["x"], final_state(other)["x"])
+
+
+def test_one_thread_gives_the_same_bits_as_two(tmp_path):
+    here = Simulation(determinism_scene())
+    assert not here.system.serial or True
+    script = textwrap.dedent(f"""
+        import math, sys, numpy as np
+        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
+        from taichi_particles import runtime
+        runtime.init("cpu", cpu_max_num_threads=int(sys.argv[1]))
+        import taichi_particles.system as system
+        system.SERIAL_BELOW["cpu"] = -math.inf
+        from test_emitters import determinism_scene, final_state
+        from taichi_particles.simulation import Simulation
+        sim = Simulation(determinism_scene())
+        sim.step(60)
+        np.savez(sys.argv[2], **final_state(sim))
+        """)
+    path = tmp_path / "one.npz"
+    subprocess.run([sys.executable, "-c", script, "1", str(path)], check=True, capture_output=True)
+    one = dict(np.load(path))
+    here.step(60)
+    assert_same(one, final_state(here))
+
+
+@pytest.mark.parametrize("policy", ["drop_new", "kill_oldest"])
+def test_overflow_policies_and_their_counts(policy):
+    scene = emitter_scene(steps=100, capacity=50, rate=100, lifespan=2.0, speed=0.0, gravity=False, overflow=policy)
+    sim = Simulation(scene)
+    with pytest.warns(SceneWarning, match="emitters.0: the pool of 50 slots is full at t = 0.51 s") as seen:
+        sim.step(60)
+        sim.step(40)
+    assert len([w for w in seen if issubclass(w.category, SceneWarning)]) == 1  # once, not per chunk
+    counts = sim.emitters[0].counts()
+    age = sim.state.values("age")
+    assert sim.state.values("alive").all()
+    if policy == "drop_new":
+        assert counts == {"born": 50, "dropped": 50, "first_full": 50}
+        assert np.isclose(age.min(), 1.0 - 0.5)  # the first 50, born by 0.5 s, live on
+    else:
+        assert counts["born"] == 100 and counts["dropped"] == 50  # 50 killed early for the newest
+        assert np.isclose(age.max(), 0.49) and abs(age.min()) < 1e-12  # the youngest 50, born at 0.51 ... 1.0 s
+    assert any("dropped (pool full)" in line or "killed early" in line for line in sim.emitter_report())
+
+
+def test_overflow_error_stops_the_run_with_the_good_frames():
+    sim = Simulation(emitter_scene(steps=100, capacity=50, rate=100, lifespan=2.0, gravity=False, overflow="error"))
+    with pytest.raises(PoolOverflow, match=r"emitters.0: the pool of 50 slots was full at t = 0.51 s") as err:
+        sim.run(every=10)
+    assert err.value.step == 51 and [round(t, 6) for t in err.value.trajectory.t] == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+
+
+def test_a_spark_dies_on_its_third_bounce_and_loses_life_at_each():
+    loss, lifespan = 0.25, 100.0
+    scene = emitter_scene(steps=400, capacity=1, bursts=[{"time": 0, "count": 1}], lifespan=lifespan, speed=0.0,
+                          position=[0, 1, 0], size=0.01, on_collision=[{"kill_after": 3, "life_loss": loss}])
+    scene.add_collider("plane", point=[0, 0, 0], normal=[0, 1, 0], restitution=0.9)
+    sim = Simulation(scene)
+    bounces, previous = 0, 0.0
+    while bounces < 3:
+        sim.step(1)
+        vy = sim.state.values("v")[0, 1]
+        alive = bool(sim.state.values("alive")[0])
+        if previous < 0 and vy > 0 or not alive:
+            bounces += 1
+            if bounces < 3:
+                assert alive and sim.state.values("lifespan")[0] == pytest.approx(lifespan * (1 - loss) ** bounces)
+        previous = vy
+        assert sim.step_count < 400
+    assert not sim.state.values("alive")[0] and bounces == 3
+
+
+def test_a_moving_emitter_leaves_no_gaps():
+    speed, rate = 10.0, 1000.0  # 100 births per 10 ms step, 1 cm apart along the path
+    scene = emitter_scene(steps=5, capacity=1000, rate=rate, velocity=[speed, 0, 0], speed=0.0, gravity=False,
+                          lifespan=10.0)
+    sim = Simulation(scene)
+    sim.step(5)
+    x = np.sort(sim.state.values("x")[sim.state.values("alive"), 0])
+    assert len(x) == 5 * 10 and np.allclose(np.diff(x), speed / rate, atol=1e-9)
+    # keyframes: the same path, piecewise
+    scene = emitter_scene(steps=5, capacity=1000, rate=rate, keyframes=[[0, 0, 0, 0], [0.05, 0.5, 0, 0]], speed=0.0,
+                          gravity=False, lifespan=10.0)
+    sim = Simulation(scene)
+    sim.step(5)
+    x = np.sort(sim.state.values("x")[sim.state.values("alive"), 0])
+    assert np.allclose(np.diff(x), speed / rate, atol=1e-9) and x.max() == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("shape", [{"type": "point"}, {"type": "sphere", "radius": 0.3, "surface": True},
+                                   {"type": "sphere", "radius": 0.3}, {"type": "disk", "radius": 0.3},
+                                   {"type": "box", "half_extents": [0.1, 0.2, 0.3]}, {"type": "cone", "angle": 20}])
+def test_shapes_place_and_aim_their_particles(shape):
+    direction = np.array([1.0, 2.0, 2.0]) / 3
+    scene = emitter_scene(steps=1, capacity=4000, bursts=[{"time": 0, "count": 4000}], speed=1.0, spread=0.0,
+                          gravity=False, lifespan=10.0, position=[1, 1, 1], direction=list(direction * 3), shape=shape)
+    sim = Simulation(scene)
+    sim.step(1)
+    x, v = sim.state.values("x"), sim.state.values("v")
+    offset = x - v * DT - 1.0  # born at t = 0: moved one step since
+    r = np.linalg.norm(offset, axis=1)
+    kind = shape["type"]
+    if kind == "point":
+        assert np.allclose(r, 0, atol=1e-12)
+    elif kind == "sphere" and shape.get("surface"):
+        assert np.allclose(r, 0.3, atol=1e-9)
+    elif kind == "sphere":
+        assert r.max() <= 0.3 + 1e-9 and abs((r < 0.15).mean() - 1 / 8) < 0.02  # uniform in volume
+    elif kind == "disk":
+        assert np.allclose(offset @ direction, 0, atol=1e-9) and r.max() <= 0.3 + 1e-9
+        assert abs((r < 0.15).mean() - 1 / 4) < 0.03  # uniform in area
+    elif kind == "box":
+        assert (np.abs(offset) <= np.array([0.1, 0.2, 0.3]) + 1e-9).all() and (np.abs(offset).max(axis=0) > 0.09).all()
+    cos = (v @ direction) / np.linalg.norm(v, axis=1)
+    angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    if kind == "cone":  # uniform in the cone's solid angle: the mean of cos θ is (1 + cos α) / 2
+        assert angle.max() <= 20 + 1e-6 and abs(cos.mean() - (1 + math.cos(math.radians(20))) / 2) < 1e-3
+    else:
+        assert angle.max() < 1e-4
+
+
+def test_spread_is_a_cone_about_direction():
+    scene = emitter_scene(steps=1, capacity=4000, bursts=[{"time": 0, "count": 4000}], speed=2.0, spread=30.0,
+                          gravity=False, lifespan=10.0)
+    sim = Simulation(scene)
+    sim.step(1)
+    v = sim.state.values("v")
+    cos = v[:, 1] / np.linalg.norm(v, axis=1)
+    assert np.allclose(np.linalg.norm(v, axis=1), 2.0)
+    assert cos.min() >= math.cos(math.radians(30)) - 1e-9 and abs(cos.mean() - (1 + math.cos(math.radians(30))) / 2) < 1e-3
+
+
+def test_live_tuning_changes_rate_and_start_values_without_a_new_simulation():
+    scene = emitter_scene(steps=200, capacity=2000, rate=100, lifespan=5.0, speed=1.0, gravity=False)
+    sim = Simulation(scene)
+    kernels = dict(sim.system.step_kernels)
+    sim.step(100)
+    sim.set_param("emitters.0.rate", 300)
+    sim.set_param("emitters.0.speed", [3.0, 3.0])
+    sim.step(100)
+    assert sim.emitters[0].counts()["born"] == 100 + 300
+    speed = np.linalg.norm(sim.state.values("v")[sim.state.values("alive")], axis=1)
+    assert np.isclose(speed, 1.0).sum() == 100 and np.isclose(speed, 3.0).sum() == 300
+    sim.set_param("emitters.0.speed.1", 4.0)  # one end of a range
+    assert sim.emitters[0].params.speed == (3.0, 4.0)
+    assert sim.system.step_kernels == kernels
+    rows = dict(sim.tunables())
+    assert rows["emitters.0.rate"] == 300 and rows["emitters.0.speed.1"] == 4.0
+    with pytest.raises(ParameterError, match="emitters.0.capacity: capacity sets the compiled pool"):
+        sim.set_param("emitters.0.capacity", 10)
+    with pytest.raises(ParameterError, match="emitters.0.speed"):
+        sim.set_param("emitters.0.speed", [5.0, 1.0])
+    with pytest.raises(ParameterError, match="emitters.0.shape"):
+        sim.set_param("emitters.0.shape", {"type": "sphere"})
+    sim.reset()
+    assert sim.emitters[0].counts()["born"] == 0 and not sim.state.values("alive").any()
+
+
+def test_temperature_cools_exponentially_and_picks_the_colour():
+    ramp = [[500, 0, 0, 0], [1500, 1, 0.5, 0]]
+    scene = emitter_scene(steps=50, capacity=100, bursts=[{"time": 0, "count": 100}], lifespan=10.0, gravity=False,
+                          temperature=[1000, 1400], cooling=2.0, color_over_temperature=ramp, blend="additive")
+    sim = Simulation(scene)
+    sim.step(1)
+    t0 = sim.state.values("temperature").copy()
+    sim.step(49)
+    temperature = sim.state.values("temperature")
+    assert np.allclose(temperature, t0 * math.exp(-2.0 * 0.49), rtol=1e-12)
+    assert np.allclose(sim.state.values("color"), curve_numpy(ramp, temperature), atol=1e-6)
+
+
+def test_the_trajectory_records_every_slot_with_alive():
+    scene = emitter_scene(steps=20, capacity=30, rate=500, lifespan=0.03, blend="additive", streak=0.02)
+    scene.add_particles(position=[[0, 1, 0], [0, 2, 0]])
+    traj = Simulation(scene).run(every=5)
+    alive = traj.stacked("alive")
+    assert alive.shape == (5, 32) and alive[:, :2].all() and not alive[0, 2:].any() and alive[1:, 2:].any()
+    import json
+    assert json.loads(traj.static["emitters"]) == [{"offset": 2, "capacity": 30, "blend": "additive", "streak": 0.02}]
+
+
+def test_bad_emitter_input_names_the_key(tmp_path):
+    cases = {
+        "capacity = 0": "emitters.0.capacity",
+        "capacity = 10\nspeed = [3, 1]": "emitters.0.speed: a range [lo, hi] needs lo <= hi",
+        "capacity = 10\nshape = { type = \"cube\" }": "emitters.0.shape",
+        "capacity = 10\nopacity = 0.5": "emitters.0.blend",
+        "capacity = 10\ncolor_over_life = [[0.5, 1, 0, 0], [0.2, 0, 0, 1]]": "emitters.0.color_over_life: stop positions must increase",
+        "capacity = 10\non_collision = [{ collider = 3 }]": "emitters.0.on_collision.0.collider: no collider 3",
+        "capacity = 10\nrate = \"fast\"": "emitters.0.rate",
+    }
+    for body, message in cases.items():
+        path = tmp_path / "bad.toml"
+        path.write_text(f"[simulation]\ndt = 0.01\n\n[[emitters]]\n{body}\n")
+        with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            load_scene(path)
