@@ -221,8 +221,9 @@ def summary(sim, movie, wall: float, where: str) -> str:
     solver = sim.integrator
     if getattr(solver, "solves", 0):
         share += f", CG {solver.iterations / solver.solves:.1f} iterations per step (at most {solver.most_iterations})"
+    pools = "".join(f"\n{where}: {line}" for line in sim.emitter_report())  # born, dropped, alive per emitter
     return (f"{where}: {st.steps} steps of {sim.state.n} particles ({spec.integrator}, {spec.precision}): "
-            f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}")
+            f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}{pools}")
 
 
 def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, **overrides) -> int:

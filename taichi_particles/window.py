@@ -2,8 +2,8 @@
 
 Mouse: left-drag orbits, right-drag (or W/S) zooms. Keys: space pauses,
 "." advances one frame while paused, R resets, Esc quits. Sliders change the
-scene's tunable parameters (forces, colliders) in the running simulation;
-they live in fields, so nothing recompiles.
+scene's tunable parameters (forces, colliders, emitters: rate, lifespan, speed,
+spread, ...) in the running simulation; they live in fields, so nothing recompiles.
 """
 import math
 import os
@@ -11,7 +11,7 @@ import os
 import numpy as np
 import taichi as ti
 
-from .errors import SimulationBlowUp
+from .errors import ParameterError, SimulationBlowUp
 from .render import Camera
 
 HELP = ("left-drag: orbit, right-drag or W/S: zoom", "space: pause, '.': step, R: reset, Esc: quit")
@@ -46,10 +46,18 @@ class Orbit:
                       far=max(1000.0, 10 * self.distance))
 
 
+EMITTER_SLIDERS = ("rate", "lifespan", "speed", "spread", "size", "opacity", "cooling", "inherit_velocity")
+"""an emitter's keys that get sliders (each end of a range gets one)"""
+EMITTER_TOP = {"spread": 180.0, "opacity": 1.0}
+
+
 def slider_range(sim, path: str, value: float) -> tuple[float, float]:
-    """Bounds for a parameter's slider: its declared limits (ge/le...), else around the value."""
+    """Bounds for a parameter's slider: its declared limits (ge/le...), else around the value
+    (emitter numbers are never negative: from 0)."""
     owner, name = sim.owner(path), path.split(".")[2]
     lo, hi = value - 2 * abs(value) - 1, value + 2 * abs(value) + 1
+    if path.startswith("emitters"):
+        lo, hi = 0.0, EMITTER_TOP.get(name, hi)
     for rule in type(owner.params).model_fields[name].metadata:
         lo = next((getattr(rule, a) for a in ("ge", "gt") if getattr(rule, a, None) is not None), lo)
         hi = next((getattr(rule, a) for a in ("le", "lt") if getattr(rule, a, None) is not None), hi)
@@ -57,26 +65,38 @@ def slider_range(sim, path: str, value: float) -> tuple[float, float]:
 
 
 def slider_label(sim, path: str) -> str:
-    """A short label, e.g. "forces.0.g.1" -> "gravity g.y"."""
+    """A short label, e.g. "forces.0.g.1" -> "gravity 0 g.y", "emitters.0.speed.1" -> "emitter 0 speed.hi"."""
     key, index, name, *component = path.split(".")
     owner = sim.owner(path)
-    return f"{owner.type_name} {index} {name}" + ("." + "xyz"[int(component[0])] if component else "")
+    if component:
+        ranged = key == "emitters" and len(getattr(owner.params, name)) == 2
+        component = [("lo", "hi")[int(component[0])] if ranged else "xyz"[int(component[0])]]
+    return f"{owner.type_name} {index} {name}" + ("." + component[0] if component else "")
+
+
+def has_slider(sim, path: str) -> bool:
+    """Forces' float parameters, colliders' contact parameters, emitters' EMITTER_SLIDERS."""
+    from .collisions.base import ContactParams
+
+    key, _, name = path.split(".")[:3]
+    if key == "emitters":
+        return name in EMITTER_SLIDERS
+    if key == "colliders":
+        return name in ContactParams.model_fields
+    return type(sim.owner(path).params).model_fields[name].annotation is not int  # no float slider for a seed
 
 
 def show(sim, look, steps_per_frame: int, max_frames: int | None = None) -> int:
     """Run `sim` in a window until it is closed (or `max_frames` frames). Returns frames shown."""
-    from .collisions.base import ContactParams
     from .movie import draw_frame
     from .render.ggui import GGUIRenderer
 
     renderer = GGUIRenderer(look.spec.width, look.spec.height, show_window=True)
     window, gui = renderer.window, renderer.window.get_gui()
     orbit = Orbit(look.camera)
-    contact = ContactParams.model_fields  # colliders: sliders for restitution, friction, epsilon, not their shape
-    ranges = {path: slider_range(sim, path, value) for path, value in sim.tunables()
-              if path.startswith("forces") or path.split(".")[2] in contact}
+    ranges = {path: slider_range(sim, path, value) for path, value in sim.tunables() if has_slider(sim, path)}
     labels = {path: slider_label(sim, path) for path in ranges}
-    paused, status, frames, last_cursor = False, "", 0, None
+    paused, status, notice, frames, last_cursor = False, "", "", 0, None
     while window.running and (max_frames is None or frames < max_frames):
         advance = not paused
         for event in window.get_events(ti.ui.PRESS):
@@ -110,14 +130,19 @@ def show(sim, look, steps_per_frame: int, max_frames: int | None = None) -> int:
             for line in HELP:
                 gui.text(line)
             gui.text(f"t = {sim.time:.3f} s, step {sim.step_count}" + ("  [paused]" if paused else ""))
-            if status:
-                gui.text(status[:120])
+            for line in (status, notice):
+                if line:
+                    gui.text(line[:120])
             current = dict(sim.tunables())
             for path, (lo, hi) in ranges.items():
                 value = current[path]
                 new = gui.slider_float(labels[path], value, lo, hi)
                 if new != value:
-                    sim.set_param(path, new)
+                    try:
+                        sim.set_param(path, new)
+                        notice = ""
+                    except ParameterError as err:  # e.g. a range's lo dragged above its hi: say so, run on
+                        notice = str(err)
         draw_frame(renderer, look, snapshot, present=True)
         frames += 1
     renderer.close()

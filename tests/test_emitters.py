@@ -314,3 +314,19 @@ def test_bad_emitter_input_names_the_key(tmp_path):
         path.write_text(f"[simulation]\ndt = 0.01\n\n[[emitters]]\n{body}\n")
         with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("]", r"\]")):
             load_scene(path)
+
+
+def test_the_window_offers_sliders_for_rate_lifespan_speed_and_spread():
+    from taichi_particles.window import has_slider, slider_label, slider_range
+
+    scene = emitter_scene(capacity=100, rate=50, lifespan=[1, 2], speed=3.0, spread=[5, 20])
+    scene.add_force("turbulence", amplitude=1.0, scale=0.5)
+    sim = Simulation(scene)
+    paths = [p for p, _ in sim.tunables() if has_slider(sim, p)]
+    for wanted in ("emitters.0.rate", "emitters.0.lifespan.0", "emitters.0.lifespan.1", "emitters.0.speed",
+                   "emitters.0.spread.1", "forces.1.amplitude"):
+        assert wanted in paths
+    assert "forces.1.seed" not in paths and "emitters.0.capacity" not in paths and "emitters.0.position.0" not in paths
+    assert slider_range(sim, "emitters.0.spread.1", 20.0) == (0.0, 180.0)
+    assert slider_range(sim, "emitters.0.rate", 50.0)[0] == 0.0
+    assert slider_label(sim, "emitters.0.lifespan.1") == "emitter 0 lifespan.hi"
