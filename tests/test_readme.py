@@ -30,3 +30,14 @@ def test_scene_format_example_is_a_valid_scene(tmp_path):
     scene = load_scene(path)
     assert [f.type for f in scene.forces] == ["gravity", "drag", "wind"]
     assert scene.particle_count == 2 and scene.simulation.step_count() == 2000
+
+
+def test_emitter_example_is_a_valid_scene_that_emits_what_it_says(tmp_path):
+    from taichi_particles.simulation import Simulation
+
+    path = tmp_path / "fountain.toml"
+    path.write_text("[simulation]\ndt = 0.01\nprecision = \"f64\"\n\n"
+                    + block("## Emitters: fountains, sparks, fire and smoke", "toml"))
+    sim = Simulation(load_scene(path))
+    sim.step(80)  # t = 0.8 s: the rate's ⌊1500 · 0.8⌋ and the bursts at 0.5 and 0.7 s
+    assert sim.emitters[0].counts() == {"born": 1200 + 2 * 300, "dropped": 0, "first_full": -1}
