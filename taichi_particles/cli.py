@@ -170,6 +170,8 @@ def main(argv=None) -> int:
         try:
             return args.func(args)
         except SceneError as err:
+            if err.file is None and getattr(args, "scene", None):
+                err.file = str(args.scene)  # e.g. too big for memory: found while building, after loading
             print(f"error: {err}", file=sys.stderr)
             return BAD_INPUT
 

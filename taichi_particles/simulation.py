@@ -56,8 +56,11 @@ def check_fits(scene: Scene, real) -> None:
     need = n * (bytes_per_slot(real, RECORD) + HOST_BYTES_PER_SLOT)
     have = available_memory()
     if need > have:
-        raise SceneError(("particles",), f"{n:,} particles need about {need / 2**30:.1f} GiB "
-                                         f"(fields and initial values); {have / 2**30:.1f} GiB are available")
+        pools = [(e.capacity, k) for k, e in enumerate(scene.emitters)]
+        biggest = max(pools, default=(0, 0))
+        where = ("emitters", biggest[1], "capacity") if biggest[0] > n / 2 else ("particles",)
+        raise SceneError(where, f"{n:,} particle slots need about {need / 2**30:.1f} GiB "
+                                f"(fields and initial values); {have / 2**30:.1f} GiB are available")
 
 
 @dataclass

@@ -330,3 +330,28 @@ def test_the_window_offers_sliders_for_rate_lifespan_speed_and_spread():
     assert slider_range(sim, "emitters.0.spread.1", 20.0) == (0.0, 180.0)
     assert slider_range(sim, "emitters.0.rate", 50.0)[0] == 0.0
     assert slider_label(sim, "emitters.0.lifespan.1") == "emitter 0 lifespan.hi"
+
+
+def test_absurd_pools_and_rates_are_refused_in_one_line(tmp_path):
+    from taichi_particles.cli import main
+
+    path = tmp_path / "big.toml"
+    path.write_text("[simulation]\ndt = 0.01\n\n[[emitters]]\ncapacity = 2000000000\nrate = 10\n")
+    assert main(["run", str(path)]) == 2
+    path.write_text("[simulation]\ndt = 0.01\n\n[[emitters]]\ncapacity = 100\nrate = 1e300\n")
+    with pytest.raises(SceneError, match="emitters.0.rate"):
+        load_scene(path)
+
+
+def test_the_run_command_reports_what_each_pool_did(tmp_path, capsys):
+    from taichi_particles.cli import main
+
+    path = tmp_path / "full.toml"
+    path.write_text("[simulation]\ndt = 0.01\nsteps = 100\n\n[[emitters]]\ncapacity = 50\nrate = 100\nlifespan = 2\n")
+    assert main(["run", str(path), "--set", "emitters.0.rate=200"]) == 0
+    err = capsys.readouterr()
+    assert "emitters.0: 50 born, 150 dropped (pool full), 50 of 50 slots alive at the end" in err.out + err.err
+    assert (err.out + err.err).count("the pool of 50 slots is full at t = 0.26 s") == 1
+    path.write_text(path.read_text() + 'overflow = "error"\n')
+    assert main(["run", str(path), "--quiet"]) == 3
+    assert "emitters.0: the pool of 50 slots was full at t = 0.51 s" in capsys.readouterr().err

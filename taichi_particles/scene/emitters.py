@@ -73,6 +73,10 @@ def _stops(width: int, what: str):
     return check
 
 
+MAX_RATE = 1e9
+"""particles per second; more is surely a typo (and rate·t must stay far inside a 64-bit count)"""
+
+
 class PointShape(Strict):
     type: Literal["point"] = "point"
 
@@ -127,7 +131,7 @@ class EmitterSpec(Strict):
     effect: Literal["fire", "smoke", "sparks"] | None = Field(default=None, description="a preset: defaults for keys not given")
     capacity: Int = Field(ge=1, le=I32_MAX, description="slots in the pool")
     overflow: Literal["drop_new", "kill_oldest", "error"] = "drop_new"
-    rate: NonNegative = Field(default=0.0, description="[particles/s]")
+    rate: NonNegative = Field(default=0.0, le=MAX_RATE, description="[particles/s], at most 1e9")
     bursts: list[Burst] = Field(default_factory=list)
     start: NonNegative = Field(default=0.0, description="[s] emission (rate) begins")
     stop: Real | None = Field(default=None, description="[s] emission (rate) ends; default never")
