@@ -188,8 +188,8 @@ class Emitter:
         return rows
 
     def counts(self) -> dict:
-        """{"born", "dropped", "alive"...}: births so far, births dropped (or killed early), and the
-        tick of the first full pool (−1: never)."""
+        """{"born", "dropped", "first_full"}: births so far, births dropped (or, with kill_oldest,
+        particles killed early), and the substep of the first full pool (−1: never)."""
         return {"born": int(self.born[None]), "dropped": int(self.dropped[None]), "first_full": int(self.first_full[None])}
 
     # -- device side -----------------------------------------------------------------
