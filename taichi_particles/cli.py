@@ -147,12 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=cmd_check)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit"])
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
-                       help="core: particle count (default 1,000,000); memory: (default 100,000)")
+                       help="core: particle count (default 1,000,000); memory: (default 100,000); emitters: pool slots (default 1,000,000)")
     bench.add_argument("--steps", type=whole_number(1, MAX_STEPS),
-                       help="core: steps per timed run (default 100); memory: steps, one frame each (default 1000)")
+                       help="core: steps per timed run (default 100); memory: steps, one frame each (default 1000); emitters: (default 20)")
     bench.add_argument("--repeats", type=whole_number(1, I32_MAX), default=7, help="timed runs (median reported)")
     bench.add_argument("--sizes", type=particle_counts, default="10000,100000,1000000", help="render: particle counts")
     bench.add_argument("--width", type=whole_number(16, 8192), default=1280, help="render: image width")
