@@ -21,6 +21,9 @@ class Model:
     """global passes before a step (emitters give birth): pre_step(system, step, h)"""
     post_step: list = field(default_factory=list)
     """global passes after a step: post_step(system, step, h)"""
+    looks: list = field(default_factory=list)
+    """passes that compute what a frame shows (emitters' colour, opacity over life) when a frame
+    is taken, not every step: looks(state), a @ti.func with its own loop"""
     hit_listeners: list = field(default_factory=list)
     """told of collisions (emitters' on_collision rules): has_rule(k) -> bool, on_hit(state, i, k) @ti.func"""
     position_limit: float = 1e5
@@ -39,7 +42,7 @@ class Model:
     def parts(self) -> list:
         """Every object with parameters or data to upload."""
         parts = [*self.unary, *self.nary, *self.colliders, *self.after_step, *self.pre_step, *self.post_step,
-                 *self.hit_listeners]
+                 *self.hit_listeners, *self.looks]
         return list({id(p): p for p in parts}.values())  # an emitter is in several lists: once each
 
     def writes(self) -> set[str]:

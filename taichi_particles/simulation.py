@@ -99,7 +99,7 @@ class Simulation:
                 if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
                     force.attach(scene, initial, arena, ("forces", k))
             self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
-            self.emitters = [Emitter(k, spec, offset, sim.seed, arena)
+            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders))
                              for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
             scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
             scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
@@ -110,6 +110,7 @@ class Simulation:
                                + [e for e in self.emitters if e.over_life],
                                pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
                                hit_listeners=[e for e in self.emitters if e.rules],
+                               looks=[e for e in self.emitters if e.has_looks],
                                post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
                                position_limit=sim.position_limit, dt=sim.dt)
             self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)

@@ -249,6 +249,8 @@ class ParticleSystem:
                 self.one_step(first + k, h, False)
             self.one_step(first + k, h, True)
             if every > 0 and (first + k + 1) % every == 0:
+                for part in ti.static(self.model.looks):
+                    part.looks(self.state)
                 slot = self.history_count[None]
                 for b in ti.static(range(len(self.history))):
                     for i in range(self.state.n):
@@ -267,8 +269,15 @@ class ParticleSystem:
 
     # -- copies off the device, only when a frame is asked for -----------------
     def snapshot(self) -> dict:
-        """The recorded frame now (record.py names its keys)."""
+        """The recorded frame now (record.py names its keys), looks computed first."""
+        if self.model.looks:
+            self.looks_kernel()
         return self.state.snapshot()
+
+    @ti.kernel
+    def looks_kernel(self):
+        for part in ti.static(self.model.looks):
+            part.looks(self.state)
 
     def read_history(self, recorded: int) -> list[dict]:
         """The first `recorded` frames of the serial history buffer."""

@@ -286,7 +286,7 @@ def test_temperature_cools_exponentially_and_picks_the_colour():
     sim.step(49)
     temperature = sim.state.values("temperature")
     assert np.allclose(temperature, t0 * math.exp(-2.0 * 0.49), rtol=1e-12)
-    assert np.allclose(sim.state.values("color"), curve_numpy(ramp, temperature), atol=1e-6)
+    assert np.allclose(sim.snapshot()["color"], curve_numpy(ramp, temperature), atol=1e-6)
 
 
 def test_the_trajectory_records_every_slot_with_alive():
@@ -355,3 +355,23 @@ def test_the_run_command_reports_what_each_pool_did(tmp_path, capsys):
     path.write_text(path.read_text() + 'overflow = "error"\n')
     assert main(["run", str(path), "--quiet"]) == 3
     assert "emitters.0: the pool of 50 slots was full at t = 0.51 s" in capsys.readouterr().err
+
+
+def test_looks_are_taken_with_the_frames_and_change_no_physics(monkeypatch):
+    """Colour and opacity over life are computed when a frame is taken: recording every step
+    or every 10th gives the same physics and the same frames at the common steps."""
+    def scene():
+        s = determinism_scene(steps=40)
+        s.emitters[0].color_over_life = [[0, 1, 0, 0], [1, 0, 0, 1]]
+        return s
+    dense, sparse = Simulation(scene()), Simulation(scene())
+    a, b = dense.run(every=1), sparse.run(every=10)
+    for key in ("x", "v", "alive", "age"):
+        assert np.array_equal(dense.state.values(key), sparse.state.values(key)), key
+    alive = b.stacked("alive")  # (a dead slot keeps the look it last had: it is not drawn)
+    assert np.array_equal(a.stacked("alive")[::10], alive)
+    for key in ("x", "color", "radius"):
+        assert np.array_equal(a.stacked(key)[::10][alive], b.stacked(key)[alive]), key
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)  # the parallel path takes looks in snapshot()
+    parallel = Simulation(scene()).run(every=10)
+    assert np.array_equal(parallel.stacked("color")[alive], b.stacked("color")[alive])

@@ -19,10 +19,14 @@ Each substep [t0, t1) (the device clock, clock.py):
    emitter's position at τ plus its shape's offset, moved back by v·(τ − t0),
    with age t0 − τ, so after the step it is where and as old as it would be had
    it been born exactly at τ.
-3. **Over life** (in the fused per-particle loop, after aging): with
-   life = age / lifespan, colour = color_over_life(life) (or the colour of the
-   temperature, color_over_temperature(T)), radius = size · size_over_life(life),
-   opacity = opacity · opacity_over_life(life); temperature T ← T exp(−cooling h).
+3. **Over life**, with life = age / lifespan: colour = color_over_life(life) (or
+   the colour of the temperature, color_over_temperature(T)), radius = size ·
+   size_over_life(life), opacity = opacity · opacity_over_life(life). These are
+   looks: they are computed for the living slots when a frame is taken (`looks`,
+   before a frame is copied off the device), not every step, so a run pays for
+   them per frame. What the physics reads is kept every step in the fused
+   per-particle loop after aging: temperature T ← T exp(−cooling h) (buoyancy),
+   and the radius over life when the scene has colliders.
 4. **Collisions**: with `on_collision` rules, a collision with a collider that
    has a rule (a reflection of the normal velocity) counts a hit, multiplies the
    lifespan by (1 − life_loss) and kills the particle at the kill_after-th hit.
@@ -40,7 +44,7 @@ from ..errors import ParameterError, SimulationBlowUp
 from ..record import declare
 from ..scene.emitters import EmitterSpec, as_range
 from .curves import curve
-from .random import emitter_key, uniform
+from .random import birth_hash, emitter_key, uniform
 from .shapes import basis, in_cone, sample
 
 declare("hits", 1, "i8", 0, "never", "collisions counted by an emitter's on_collision rules")
@@ -112,12 +116,13 @@ def structure(spec: EmitterSpec) -> tuple:
 
 @ti.data_oriented
 class Emitter:
-    """The pool and passes of `scene.emitters[index]`, whose first slot is global slot `offset`."""
+    """The pool and passes of `scene.emitters[index]`, whose first slot is global slot `offset`;
+    `collides`: the scene has colliders (then a size over life is physics, kept every step)."""
 
     uses_clock = True
     type_name = "emitter"
 
-    def __init__(self, index: int, spec: EmitterSpec, offset: int, scene_seed: int, arena):
+    def __init__(self, index: int, spec: EmitterSpec, offset: int, scene_seed: int, arena, collides: bool = False):
         self.index, self.offset, self.capacity = index, offset, spec.capacity
         self.params = spec
         """the validated spec (set_param replaces it)"""
@@ -143,7 +148,13 @@ class Emitter:
         self.size0 = arena.scalar(ti.f32, self.capacity) if self.stops["size_over_life"] else None
         self.opacity0 = arena.scalar(ti.f32, self.capacity) if self.stops["opacity_over_life"] else None
         self.scales_size, self.fades = self.size0 is not None, self.opacity0 is not None
-        self.over_life = any(self.stops.values()) or self.hot
+        self.physical_size = self.scales_size and collides
+        """the radius over life is physics (colliders read it), updated every step"""
+        self.over_life = self.hot or self.physical_size
+        """an after-step pass is needed (temperature, or a radius colliders read)"""
+        self.has_looks = bool(self.stops["color_over_life"] or self.stops["color_over_temperature"] or self.fades
+                              or (self.scales_size and not self.physical_size))
+        """colours, opacity (or sizes) over life are computed when a frame is taken"""
         self.writes = ("x", "v", "alive", "age", "lifespan", "color", "radius", "mass", "inv_mass") + \
                       (("opacity",) if self.translucent else ()) + (("temperature",) if self.hot else ()) + \
                       (("hits",) if self.rules else ())
@@ -312,17 +323,17 @@ class Emitter:
     def give_birth(self, state, j, t0, tick):
         slot, tau = self.birth_slot[j], self.birth_time[j]
         i = self.offset + slot
-        key = ti.static(self.key)
+        birth = birth_hash(ti.static(self.key), slot, tick)
         a = self.vec("direction", 0)
         e1, e2 = basis(a)
         offset, ray = sample(self.shape, self.surface, self.val("radius"), self.vec("half_extents", 0), self.val("angle"),
-                             a, e1, e2, uniform(key, slot, tick, 0), uniform(key, slot, tick, 1),
-                             uniform(key, slot, tick, 2))
+                             a, e1, e2, uniform(birth, 0), uniform(birth, 1),
+                             uniform(birth, 2))
         r1, r2 = basis(ray)
-        spread = self.lerp("spread", uniform(key, slot, tick, 3))
-        direction = in_cone(ray, r1, r2, spread, uniform(key, slot, tick, 4), uniform(key, slot, tick, 5))
+        spread = self.lerp("spread", uniform(birth, 3))
+        direction = in_cone(ray, r1, r2, spread, uniform(birth, 4), uniform(birth, 5))
         p, pv = self.where_at(tau)
-        v = self.lerp("speed", uniform(key, slot, tick, 6)) * direction + self.val("inherit_velocity") * pv
+        v = self.lerp("speed", uniform(birth, 6)) * direction + self.val("inherit_velocity") * pv
         age = t0 - tau  # ≤ 0: the step brings it to t1 − tau
         x = p + offset + v * age
         real = state.real
@@ -330,18 +341,18 @@ class Emitter:
         state.x[i] = ti.cast(x, real)
         state.v[i] = ti.cast(v, real)
         state.age[i] = ti.cast(age, real)
-        state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(key, slot, tick, 7)), real)
-        mass = self.lerp("mass", uniform(key, slot, tick, 8))
+        state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(birth, 7)), real)
+        mass = self.lerp("mass", uniform(birth, 8))
         state.mass[i] = ti.cast(mass, real)
         state.inv_mass[i] = ti.cast(1.0 / mass, real)
-        size = self.lerp("size", uniform(key, slot, tick, 9))
+        size = self.lerp("size", uniform(birth, 9))
         state.radius[i] = ti.cast(size, ti.f32)
-        u = uniform(key, slot, tick, 10)
+        u = uniform(birth, 10)
         state.color[i] = ti.cast(self.vec("color", 0) + u * (self.vec("color", 3) - self.vec("color", 0)), ti.f32)
         if ti.static(self.translucent):
             state.opacity[i] = ti.cast(self.val("opacity"), ti.f32)
         if ti.static(self.hot):
-            state.temperature[i] = ti.cast(self.lerp("temperature", uniform(key, slot, tick, 11)), real)
+            state.temperature[i] = ti.cast(self.lerp("temperature", uniform(birth, 11)), real)
         if ti.static(len(self.rules) > 0):
             state.hits[i] = ti.cast(0, ti.i8)
         if ti.static(self.scales_size):
@@ -355,24 +366,45 @@ class Emitter:
 
     @ti.func
     def after_step(self, state, i, x, v, h):
-        """Over-life updates of particle i (after aging), when the spec has curves or temperatures."""
-        if ti.static(self.over_life):
+        """Per step, what the physics reads: temperature T ← T exp(−cooling h) (buoyancy), and the
+        radius from size_over_life when there are colliders (they keep the radius from surfaces)."""
+        if ti.static(self.hot or self.physical_size):
             if self.owns(i):
-                life = ti.min(ti.max(ti.cast(state.age[i], ti.f64) / ti.cast(state.lifespan[i], ti.f64), 0.0), 1.0)
-                if ti.static(self.stops["color_over_life"]):
-                    state.color[i] = ti.cast(self.life_curve("color_over_life", 3, life), ti.f32)
                 if ti.static(self.hot):
                     temperature = ti.cast(state.temperature[i], ti.f64) * ti.exp(-self.val("cooling") * ti.cast(h, ti.f64))
                     state.temperature[i] = ti.cast(temperature, state.real)
-                    if ti.static(self.stops["color_over_temperature"]):
-                        state.color[i] = ti.cast(self.life_curve("color_over_temperature", 3, temperature), ti.f32)
-                if ti.static(self.scales_size):
-                    slot = i - self.offset
-                    state.radius[i] = self.size0[slot] * ti.cast(self.life_curve("size_over_life", 1, life)[0], ti.f32)
-                if ti.static(self.fades):
-                    slot = i - self.offset
-                    state.opacity[i] = self.opacity0[slot] * ti.cast(self.life_curve("opacity_over_life", 1, life)[0], ti.f32)
+                if ti.static(self.physical_size):
+                    self.update_size(state, i)
         return x, v
+
+    @ti.func
+    def looks(self, state):
+        """What frames show, for every living slot, when a frame is taken (not every step: nobody
+        sees the steps between): colour and opacity over life (or colour by temperature), and the
+        radius when it is not already updated every step."""
+        for slot in range(self.capacity):
+            i = self.offset + slot
+            if state.alive[i] != 0:
+                life = self.life(state, i)
+                if ti.static(self.stops["color_over_life"]):
+                    state.color[i] = ti.cast(self.life_curve("color_over_life", 3, life), ti.f32)
+                if ti.static(self.stops["color_over_temperature"]):
+                    temperature = ti.cast(state.temperature[i], ti.f64)
+                    state.color[i] = ti.cast(self.life_curve("color_over_temperature", 3, temperature), ti.f32)
+                if ti.static(self.scales_size and not self.physical_size):
+                    self.update_size(state, i)
+                if ti.static(self.fades):
+                    state.opacity[i] = self.opacity0[slot] * ti.cast(self.life_curve("opacity_over_life", 1, life)[0], ti.f32)
+
+    @ti.func
+    def life(self, state, i):
+        """age / lifespan of particle i, in [0, 1] (f64)."""
+        return ti.min(ti.max(ti.cast(state.age[i], ti.f64) / ti.cast(state.lifespan[i], ti.f64), 0.0), 1.0)
+
+    @ti.func
+    def update_size(self, state, i):
+        scale = self.life_curve("size_over_life", 1, self.life(state, i))[0]
+        state.radius[i] = self.size0[i - self.offset] * ti.cast(scale, ti.f32)
 
     @ti.func
     def life_curve(self, name: ti.template(), width: ti.template(), t):

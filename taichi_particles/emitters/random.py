@@ -1,4 +1,5 @@
 """Counter-based random numbers: every draw is a hash of (key, slot, tick, draw index).
+(The birth's hash of (key, slot, tick) is taken once, then one more round per draw.)
 
 key mixes the scene's seed, the emitter's seed and the emitter's index (once, on
 the host); slot is the pool slot a particle is born into, tick the substep of its
@@ -46,10 +47,15 @@ def mix32(h):
 
 
 @ti.func
-def uniform(key: ti.template(), slot, tick, draw: ti.template()):
-    """A uniform float64 in [0, 1) (24 random bits) for (key, slot, tick, draw)."""
+def birth_hash(key: ti.template(), slot, tick):
+    """The 32-bit hash of one birth: (key, slot, tick) chained through `mix32`."""
     h = mix32(ti.u32(key) ^ ti.cast(slot, ti.u32))
     h = mix32(h ^ ti.cast(tick & ti.i64(MASK32), ti.u32))
-    h = mix32(h ^ ti.cast(tick >> 32, ti.u32))
-    h = mix32(h + ti.u32(draw * GOLDEN & MASK32))
+    return mix32(h ^ ti.cast(tick >> 32, ti.u32))
+
+
+@ti.func
+def uniform(birth, draw: ti.template()):
+    """Uniform float64 number `draw` in [0, 1) (24 random bits) of the birth whose hash is `birth`."""
+    h = mix32(birth + ti.u32(draw * GOLDEN & MASK32))
     return ti.cast(h >> 8, ti.f64) * (1.0 / 16777216.0)
