@@ -1,5 +1,7 @@
 """Every script in demos/ runs headless at its small size, writes a video, and its physics holds."""
 import importlib.util
+import json
+import math
 import sys
 from pathlib import Path
 
@@ -33,7 +35,8 @@ def run_small(name: str, tmp_path):
 
 def test_every_demo_is_tested():
     scripts = sorted(p.stem for p in DEMOS.glob("*.py"))
-    assert scripts == sorted(["cloth_over_sphere", "curtain", "flag_in_wind", "rope_bridge", "soft_body_drop"])
+    assert scripts == sorted(["campfire", "cloth_over_sphere", "curtain", "flag_in_wind", "fountain", "grinder_sparks",
+                              "rope_bridge", "smoke_crosswind", "soft_body_drop"])
 
 
 def test_cloth_over_sphere_rests_on_the_sphere_not_inside_it(tmp_path):
@@ -77,6 +80,112 @@ def test_curtain_top_edge_stays_pinned_and_it_billows(tmp_path):
     top = np.flatnonzero(np.isclose(x[0, :, 1], 2.0))
     assert len(top) == 10 and np.array_equal(x[-1, top], x[0, top])
     assert x[-1, :, 2].min() < -0.1  # the breeze has pushed the curtain back
+
+
+def emitter_slots(traj, k: int) -> slice:
+    """The global slots of emitter k (the trajectory's emitter table)."""
+    entry = json.loads(str(traj["emitters"]))[k]
+    return slice(entry["offset"], entry["offset"] + entry["capacity"])
+
+
+def upward_bounces_per_life(traj, slots: slice) -> np.ndarray:
+    """For every life of every slot (a new life where a slot comes alive or its age drops),
+    how often v_y turned from < 0 to > 0 from one recorded step to the next while it lived.
+    Gravity only lowers v_y, so each turn is a collision (at most one per hit)."""
+    alive, age, vy = traj["alive"][:, slots], traj["age"][:, slots], traj["v"][:, slots, 1]
+    first = np.ones((1, alive.shape[1]), bool)
+    born = alive & np.concatenate([first, ~alive[:-1] | (age[1:] < age[:-1])])
+    turned = alive[1:] & alive[:-1] & ~born[1:] & (vy[:-1] < 0) & (vy[1:] > 0)
+    life = np.cumsum(born, axis=0)[1:] + (np.arange(alive.shape[1]) * len(alive))[None, :]  # a global life id
+    return np.bincount(life[turned], minlength=life.max() + 1)
+
+
+def test_fountain_rises_to_v_squared_over_2g_and_drops_die_on_the_second_hit(tmp_path):
+    module, traj = run_small("fountain", tmp_path)
+    jet = emitter_slots(traj, 0)
+    y, alive = traj["x"][:, jet, 1], traj["alive"][:, jet]
+    assert traj["x"].shape[0] == 289  # every step recorded (1.2 s at 1/240 s)
+    v_top, h = max(module.JET_SPEED), 1 / 240
+    # the highest drop: h = v²/(2g) above the nozzle, less v·h/2 for symplectic Euler's step
+    rise = v_top ** 2 / (2 * module.G) - v_top * h / 2
+    top = y[alive].max() - module.NOZZLE[1]
+    assert rise * 0.97 < top <= rise + 1e-3  # 1.069 m; the fastest drops leave up to 6° off vertical
+    assert (y[alive] >= 0).all()  # nothing alive below the floor
+    bounces = upward_bounces_per_life(traj, jet)
+    assert bounces.max() == 1 and (bounces == 1).sum() > 100  # drops splash once and die on the second hit
+
+
+def test_campfire_flames_rise_and_cool_as_t0_exp_minus_cooling_age(tmp_path):
+    module, traj = run_small("campfire", tmp_path)
+    fire = emitter_slots(traj, module.FIRE)
+    x, alive = traj["x"][:, fire], traj["alive"][:, fire]
+    heights = [x[k][alive[k], 1].mean() for k in range(10, len(alive), 10)]
+    assert np.all(np.diff(heights) > 0)  # the flames climb while the fire builds up
+    last = alive[-1]
+    age, temperature = traj["age"][-1, fire][last], traj["temperature"][-1, fire][last]
+    y = x[-1][last, 1]
+    assert y[age > 0.5].mean() > y[age < 0.1].mean() + 0.4  # older flames are higher (buoyancy)
+    scene = module.build(small=True)
+    spec, h = scene.emitters[module.FIRE], scene.simulation.dt
+    t0 = temperature / np.exp(-spec.cooling * age)  # T = T0 exp(−cooling·age) with T0 in the start range
+    lo, hi = spec.temperature
+    # a particle born at τ inside a step is cooled by the whole step, exp(−cooling·h), in that step
+    assert t0.min() >= lo * math.exp(-spec.cooling * h) * (1 - 1e-5) and t0.max() <= hi * (1 + 1e-5)
+    assert t0.max() > hi - 20 and t0.min() < lo + 20  # the whole range is drawn
+    embers = emitter_slots(traj, module.EMBERS)
+    assert traj["alive"][-1, embers].sum() > 10 and (traj["v"][-1, embers, 1][traj["alive"][-1, embers]] > 0).mean() > 0.7
+
+
+def test_grinder_sparks_bounce_with_restitution_and_die_on_the_third_hit(tmp_path):
+    module, traj = run_small("grinder_sparks", tmp_path)
+    sparks = emitter_slots(traj, 0)
+    y, vy, alive = traj["x"][:, sparks, 1], traj["v"][:, sparks, 1], traj["alive"][:, sparks]
+    assert (y[alive] >= 0).all()  # no living spark under the floor
+    assert ((y < 0.05) & (vy > 0) & alive).sum() > 100  # sparks leaving the floor upwards: bounces
+    bounces = upward_bounces_per_life(traj, sparks)
+    assert bounces.max() == module.KILL_AFTER - 1 and (bounces == 2).sum() > 50  # alive after 2 hits, never after 3
+    h = 1 / 240  # v_N' = −e v_N, v_N the velocity after the step's gravity kick (drag: 0.4/s, 0.2 % per step)
+    turn = alive[1:] & alive[:-1] & (vy[:-1] < 0) & (vy[1:] > 0)
+    ratio = vy[1:][turn] / -(vy[:-1][turn] - 9.81 * h)
+    assert np.median(ratio) == pytest.approx(module.RESTITUTION, rel=5e-3)
+
+
+def test_smoke_drifts_downwind_and_turns_with_the_vortex(tmp_path):
+    from taichi_particles.simulation import Simulation
+
+    module, traj = run_small("smoke_crosswind", tmp_path)
+    smoke = emitter_slots(traj, 0)
+    x, alive = traj["x"][:, smoke], traj["alive"][:, smoke]
+    mean_x = np.array([x[k][alive[k], 0].mean() for k in range(20, len(alive), 20)])
+    assert np.all(np.diff(mean_x) > 0) and mean_x[-1] > 1.0  # downwind, towards +x
+    assert (x[alive, 1] > 2.0 - 1e-6).all()  # it rises from the chimney's top and never sinks under it
+
+    def swirl(x, v, live):
+        """mean angular momentum per kg about the vortex axis, (r⊥ × (v − v̄))·â [m²/s], of the living slots"""
+        c, a = np.array(module.VORTEX["center"]), np.array(module.VORTEX["axis"])
+        r = x[live] - c
+        return float(np.mean(np.cross(r - np.outer(r @ a, a), v[live] - v[live].mean(axis=0)) @ a))
+
+    # the same scene without the vortex (a live parameter, no recompile) is the reference
+    scene = module.build(small=True)
+    sim = Simulation(scene)
+    sim.set_param("forces.2.strength", 0.0)
+    sim.step(len(traj["t"]) - 1)
+    calm = swirl(sim.state.values("x")[smoke], sim.state.values("v")[smoke], sim.state.values("alive")[smoke])
+    windy = swirl(x[-1], traj["v"][-1, smoke], alive[-1])
+    assert np.sign(windy - calm) == np.sign(module.VORTEX["strength"]) and abs(windy - calm) > 0.1
+
+
+def test_campfire_scene_file_is_bundled_and_runs(tmp_path):
+    from taichi_particles.bundled import bundled_scenes
+    from taichi_particles.cli import main
+
+    assert "campfire" in bundled_scenes()
+    out = tmp_path / "campfire.gif"
+    assert main(["run", str(DEMOS.parent / "taichi_particles" / "scenes" / "campfire.toml"), "--out", str(out),
+                 "--quiet", "--renderer", "software", "--set", "simulation.duration=0.1",
+                 "--set", "render.width=160", "--set", "render.height=90"]) == 0
+    assert iio.imread(out).shape[1:3] == (90, 160)
 
 
 def test_a_demo_says_one_line_and_exits_2_for_a_bad_output(tmp_path, capsys):
