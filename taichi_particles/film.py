@@ -44,7 +44,7 @@ def film(scene, out=None, *, frames=None, dump=None, steps=None, each_frame=None
 
 def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     """The command line every script in demos/ shares: `python demos/NAME.py [--out VIDEO]
-    [--small] [--renderer KIND] [--quiet]`. `build(small)` returns the Scene (`small`: a
+    [--dump TRAJ] [--frames DIR] [--small] [--renderer KIND] [--quiet]`. `build(small)` returns the Scene (`small`: a
     tiny, short version for tests, filmed at SMALL_VIDEO); the video goes to out/NAME.mp4
     unless --out says."""
     import argparse
@@ -52,6 +52,7 @@ def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     parser = argparse.ArgumentParser(prog=f"{name}.py", description=(build.__doc__ or "").strip().split("\n")[0])
     parser.add_argument("--out", default=f"out/{name}.mp4", help="video (.mp4 or .gif); default out/%(prog)s.mp4")
     parser.add_argument("--dump", help="also write the trajectory (.npz or .h5)")
+    parser.add_argument("--frames", help="also write every video frame as a PNG into this folder")
     parser.add_argument("--small", action="store_true", help="a tiny, short run (what the tests use)")
     parser.add_argument("--renderer", choices=["auto", "ggui", "software"])
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -63,5 +64,5 @@ def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     except SceneError as err:
         print(f"error: {name}.py: {err}", file=sys.stderr)
         return BAD_INPUT
-    return film(scene, args.out, dump=args.dump, each_frame=each_frame, renderer=args.renderer, quiet=args.quiet,
+    return film(scene, args.out, frames=args.frames, dump=args.dump, each_frame=each_frame, renderer=args.renderer, quiet=args.quiet,
                 where=f"{name}.py")

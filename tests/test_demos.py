@@ -129,8 +129,7 @@ def test_campfire_flames_rise_and_cool_as_t0_exp_minus_cooling_age(tmp_path):
     spec, h = scene.emitters[module.FIRE], scene.simulation.dt
     t0 = temperature / np.exp(-spec.cooling * age)  # T = T0 exp(−cooling·age) with T0 in the start range
     lo, hi = spec.temperature
-    # a particle born at τ inside a step is cooled by the whole step, exp(−cooling·h), in that step
-    assert t0.min() >= lo * math.exp(-spec.cooling * h) * (1 - 1e-5) and t0.max() <= hi * (1 + 1e-5)
+    assert t0.min() >= lo * (1 - 1e-5) and t0.max() <= hi * (1 + 1e-5)  # (f32 temperatures and ages)
     assert t0.max() > hi - 20 and t0.min() < lo + 20  # the whole range is drawn
     embers = emitter_slots(traj, module.EMBERS)
     assert traj["alive"][-1, embers].sum() > 10 and (traj["v"][-1, embers, 1][traj["alive"][-1, embers]] > 0).mean() > 0.7

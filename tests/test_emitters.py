@@ -287,6 +287,13 @@ def test_temperature_cools_exponentially_and_picks_the_colour():
     temperature = sim.state.values("temperature")
     assert np.allclose(temperature, t0 * math.exp(-2.0 * 0.49), rtol=1e-12)
     assert np.allclose(sim.snapshot()["color"], curve_numpy(ramp, temperature), atol=1e-6)
+    # born inside a step (a rate): T = T0 exp(−cooling·age) with T0 in its range, to rounding
+    sim = Simulation(emitter_scene(steps=30, capacity=500, rate=333, lifespan=10.0, gravity=False,
+                                   temperature=[1000, 1400], cooling=2.0))
+    sim.step(30)
+    alive = sim.state.values("alive")
+    t0 = sim.state.values("temperature")[alive] * np.exp(2.0 * sim.state.values("age")[alive])
+    assert t0.min() >= 1000 * (1 - 1e-12) and t0.max() <= 1400 * (1 + 1e-12) and t0.max() - t0.min() > 300
 
 
 def test_the_trajectory_records_every_slot_with_alive():

@@ -351,8 +351,9 @@ class Emitter:
         state.color[i] = ti.cast(self.vec("color", 0) + u * (self.vec("color", 3) - self.vec("color", 0)), ti.f32)
         if ti.static(self.translucent):
             state.opacity[i] = ti.cast(self.val("opacity"), ti.f32)
-        if ti.static(self.hot):
-            state.temperature[i] = ti.cast(self.lerp("temperature", uniform(birth, 11)), real)
+        if ti.static(self.hot):  # T0 at τ, warmed back to t0 (the step then cools it to T0 exp(−cooling (t1 − τ)))
+            t_birth = self.lerp("temperature", uniform(birth, 11))
+            state.temperature[i] = ti.cast(t_birth * ti.exp(-self.val("cooling") * age), real)
         if ti.static(len(self.rules) > 0):
             state.hits[i] = ti.cast(0, ti.i8)
         if ti.static(self.scales_size):
