@@ -1,0 +1,274 @@
+"""Export a trajectory for other tools: `taichi-particles export TRAJ --format ply|vtu|csv|usd --out DIR`.
+
+- vtu (ParaView): DIR/frame_00000.vtu, ... one per recorded frame (meshio, binary, uncompressed)
+  and DIR/trajectory.pvd, the series with each file's time stamp t [s];
+- ply (Houdini, Blender): DIR/frame_00000.ply, ... (meshio, binary);
+- csv (a student's table): DIR/trajectory.csv, columns frame, t, particle, x, y, z, vx, vy, vz,
+  one row per living particle per frame, written a frame at a time;
+- usd (Houdini, Blender, Omniverse): DIR/trajectory.usd, one animated stage (export_usd.py).
+
+Every file holds only the living particles (alive[k] true), with point data velocity (m, 3)
+[m/s], color (m, 3) in [0, 1], radius (m,) [m], age (m,) [s] and any other per-frame array
+the trajectory has, and id (m,), each point's particle index. Triangles of cloths and soft
+bodies whose three corners live are faces, re-indexed to the living points:
+face = remap[tri] with remap = cumsum(alive) − 1.
+
+Each file is written to a hidden temporary name and renamed when complete (paths.py), so
+Ctrl-C or a full disk keeps every finished file and never leaves half of one.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ..errors import SceneError
+from .csv_rows import format_rows
+from .interrupt import Interrupted, interruptible, shielded
+from .paths import atomic_output, os_reason
+
+FORMATS = ("ply", "vtu", "csv", "usd")
+"""what --format accepts"""
+CSV_COLUMNS = ("frame", "t", "particle", "x", "y", "z", "vx", "vy", "vz")
+"""the CSV's header"""
+NAMES = {"v": "velocity"}
+"""point-data names of per-frame arrays that are not called what the record calls them"""
+
+
+def check_folder(out, where: str | None = None) -> Path:
+    """Create the export folder if needed and prove it writable (a temporary file is made and
+    removed); a SceneError naming the folder (key --out) otherwise."""
+    p = Path(out)
+
+    def refuse(message: str):
+        raise SceneError(("--out",), f"cannot write the export folder {p}: {message}", file=where)
+
+    if p.exists() and not p.is_dir():
+        refuse("it is an existing file, not a folder")
+    for above in p.parents:
+        if above.exists():
+            if not above.is_dir():
+                refuse(f"{above} is a file, not a folder")
+            break
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=p, prefix=".write-test-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        refuse(os_reason(err))
+    return p
+
+
+def frame_name(k: int, count: int, suffix: str) -> str:
+    """frame_00000.vtu: the frame number zero-padded to 5 digits (more if the run has more frames)."""
+    width = max(5, len(str(max(count - 1, 0))))
+    return f"frame_{k:0{width}d}.{suffix}"
+
+
+def living(frame: dict, static: dict) -> dict:
+    """The living particles of one frame.
+
+    Returns {"ids": (m,) particle indices, "points": (m, 3) [m], "data": name → (m, ...)}:
+    velocity, color, radius, age and the other per-frame arrays, colour and radius from
+    `static` when they are stored once.
+    """
+    alive = np.asarray(frame["alive"], bool)
+    ids = np.flatnonzero(alive)
+    data = {}
+    for key in ("v", "color", "radius"):  # first, in this order, where the trajectory has them
+        source = frame if key in frame else static
+        if key in source:
+            data[NAMES.get(key, key)] = np.asarray(source[key])[ids]
+    for key, value in frame.items():
+        if key not in ("x", "v", "alive", "color", "radius"):
+            data[NAMES.get(key, key)] = np.asarray(value)[ids]
+    return {"ids": ids, "points": np.asarray(frame["x"])[ids], "data": data}
+
+
+def reindex(cells, alive: np.ndarray) -> np.ndarray:
+    """Cells (C, k) of global particle indices whose every corner lives, as indices into the
+    living points: remap[cells], remap = cumsum(alive) − 1. Returns (C', k) int32."""
+    cells = np.asarray(cells).reshape(-1, np.shape(cells)[-1] if np.ndim(cells) == 2 else 1)
+    if not cells.size:
+        return np.zeros((0, cells.shape[1]), np.int32)
+    remap = np.cumsum(alive) - 1
+    keep = alive[cells].all(axis=1)
+    return remap[cells[keep]].astype(np.int32)
+
+
+def _float32(a: np.ndarray) -> np.ndarray:
+    return a.astype(np.float32) if a.dtype.kind == "f" else a
+
+
+def write_vtu(path, frame: dict, static: dict) -> None:
+    """One frame as a VTK unstructured grid: a vertex cell per living point, the living
+    triangles, and springs as lines (those not inside a cloth or soft body)."""
+    import meshio
+
+    live = living(frame, static)
+    alive = np.asarray(frame["alive"], bool)
+    m = len(live["ids"])
+    cells = [("vertex", np.arange(m, dtype=np.int32)[:, None])]
+    if "triangles" in static:
+        cells.append(("triangle", reindex(static["triangles"], alive)))
+    springs = np.asarray(static.get("springs", np.zeros((0, 2), np.int64)))
+    if "mesh_members" in static and springs.size:
+        springs = springs[~np.asarray(static["mesh_members"])[springs].all(axis=1)]  # cloth: its faces show it
+    if springs.size:
+        cells.append(("line", reindex(springs, alive)))
+    point_data = {k: _float32(v) for k, v in live["data"].items()}
+    point_data["id"] = live["ids"].astype(np.int32)
+    mesh = meshio.Mesh(live["points"].astype(np.float32), cells, point_data=point_data)
+    meshio.write(path, mesh, file_format="vtu", binary=True, compression=None)  # zlib: 6x slower
+
+
+def write_ply(path, frame: dict, static: dict) -> None:
+    """One frame as a binary PLY: x, y, z, vx, vy, vz, red, green, blue (uchar, as Blender reads
+    vertex colours), radius, age, id, ...; the living triangles as faces."""
+    import meshio
+
+    live = living(frame, static)
+    alive = np.asarray(frame["alive"], bool)
+    point_data = {}
+    for key, value in live["data"].items():  # PLY properties are scalars: split vectors
+        value = _float32(value)
+        if key == "velocity":
+            point_data.update(vx=value[:, 0], vy=value[:, 1], vz=value[:, 2])
+        elif key == "color":
+            rgb = np.clip(np.rint(value * 255), 0, 255).astype(np.uint8)
+            point_data.update(red=rgb[:, 0], green=rgb[:, 1], blue=rgb[:, 2])
+        elif value.ndim == 1:
+            point_data[key] = value
+        else:
+            point_data.update({f"{key}_{j}": value[:, j] for j in range(value.shape[1])})
+    point_data["id"] = live["ids"].astype(np.int32)
+    cells = [("triangle", reindex(static["triangles"], alive))] if "triangles" in static else []
+    mesh = meshio.Mesh(live["points"].astype(np.float32), [c for c in cells if len(c[1])],
+                       point_data={k: np.ascontiguousarray(v) for k, v in point_data.items()})
+    meshio.write(path, mesh, file_format="ply", binary=True)
+
+
+def pvd_text(names: list[str], times) -> str:
+    """A ParaView collection: one DataSet per file with its time stamp [s]."""
+    rows = "".join(f'    <DataSet timestep="{float(t)!r}" group="" part="0" file={quoteattr(n)}/>\n'
+                   for n, t in zip(names, times))
+    return ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            f"  <Collection>\n{rows}  </Collection>\n</VTKFile>\n")
+
+
+def _write_text(path: Path, text: str) -> None:
+    with shielded(), atomic_output(path) as tmp:
+        Path(tmp).write_text(text)
+
+
+def export_frames(data, fmt: str, out: Path, on_file=None) -> list[Path]:
+    """vtu or ply: one file per frame (and the .pvd for vtu). Returns the files written;
+    on Ctrl-C the finished frames (and a .pvd of them) stay, and Interrupted is raised."""
+    write = {"vtu": write_vtu, "ply": write_ply}[fmt]
+    names, done = [], []
+    try:
+        for k, frame in enumerate(data.frames()):
+            name = frame_name(k, len(data), fmt)
+            with atomic_output(out / name) as tmp:
+                write(tmp, frame, data.static)
+            names.append(name)
+            done.append(out / name)
+            if on_file:
+                on_file(k)
+    finally:
+        if fmt == "vtu" and names:
+            _write_text(out / "trajectory.pvd", pvd_text(names, data.t[: len(names)]))
+            done.append(out / "trajectory.pvd")
+    return done
+
+
+def export_csv(data, out: Path, on_file=None) -> list[Path]:
+    """One table, frame by frame: frame, t [s], particle, x, y, z [m], vx, vy, vz [m/s]
+    (fixed point, 6 decimals: csv_rows.py). On Ctrl-C the rows of finished frames stay."""
+    path = out / "trajectory.csv"
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        fh.write((",".join(CSV_COLUMNS) + "\n").encode())
+        try:
+            for k, frame in enumerate(data.frames()):
+                alive = np.asarray(frame["alive"], bool)
+                ids = np.flatnonzero(alive)
+                x, v = np.asarray(frame["x"])[ids], np.asarray(frame["v"])[ids]
+                rows = format_rows(f"{k},{float(data.t[k])!r}", ids, [x[:, 0], x[:, 1], x[:, 2], v[:, 0], v[:, 1], v[:, 2]])
+                with shielded():
+                    fh.write(rows)
+                if on_file:
+                    on_file(k)
+        except (Interrupted, KeyboardInterrupt) as err:
+            fh.flush()
+            stopped = err  # keep the finished frames: leave the with-block normally, then re-raise
+        else:
+            stopped = None
+    if stopped is not None:
+        raise stopped
+    return [path]
+
+
+def export_trajectory(traj, fmt: str, out, on_file=None, where: str | None = None) -> list[Path]:
+    """Export a trajectory (a path or an open TrajectoryData) as `fmt` into folder `out`.
+
+    Returns the files written. Raises SceneError (bad format, unwritable folder, no frames,
+    usd-core missing), OutputError (a write failed), Interrupted (Ctrl-C: finished files stay).
+    """
+    from .trajectory_read import TrajectoryData, read_trajectory
+
+    if fmt not in FORMATS:
+        raise SceneError(("--format",), f"unknown format {fmt!r} (choose from: {', '.join(FORMATS)})", file=where)
+    if fmt == "usd":
+        from .export_usd import require_pxr
+
+        require_pxr()
+    data = traj if isinstance(traj, TrajectoryData) else read_trajectory(traj)
+    try:
+        folder = check_folder(out, where)
+        if not len(data):
+            raise SceneError((), "the trajectory has no frames: nothing to export", file=where or str(data.path))
+        if fmt == "csv":
+            return export_csv(data, folder, on_file)
+        if fmt == "usd":
+            from .export_usd import export_usd
+
+            return export_usd(data, folder, on_file)
+        return export_frames(data, fmt, folder, on_file)
+    finally:
+        if data is not traj:
+            data.close()
+
+
+def export_job(path, fmt: str, out, quiet: bool = False) -> int:
+    """`taichi-particles export`: the exit status (0; 4 a write failed; 130/143 interrupted,
+    finished files kept). Bad input raises SceneError (the CLI prints it, exit 2)."""
+    import sys
+    import time
+
+    from ..jobs import OUTPUT_FAULT
+    from .paths import OutputError
+
+    where, count = str(path), [0]
+    t0 = time.perf_counter()
+
+    def on_file(k):
+        count[0] = k + 1
+
+    try:
+        with interruptible():
+            files = export_trajectory(path, fmt, out, on_file, where)
+    except Interrupted as err:
+        print(f"{where}: interrupted by {err.signal_name}: {count[0]} frames exported to {out}", file=sys.stderr)
+        return err.status
+    except OutputError as err:
+        print(f"error: {err} ({count[0]} frames were exported before)", file=sys.stderr)
+        return OUTPUT_FAULT
+    if not quiet:
+        shown = files[0].name + (f" … {files[-1].name}" if len(files) > 1 else "")
+        print(f"exported {count[0]} frames as {fmt} to {out}: {len(files)} file{'s' if len(files) > 1 else ''} ({shown}) "
+              f"in {time.perf_counter() - t0:.2f} s")
+    return 0
