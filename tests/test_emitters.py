@@ -382,3 +382,44 @@ def test_looks_are_taken_with_the_frames_and_change_no_physics(monkeypatch):
     monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)  # the parallel path takes looks in snapshot()
     parallel = Simulation(scene()).run(every=10)
     assert np.array_equal(parallel.stacked("color")[alive], b.stacked("color")[alive])
+
+
+def test_inherit_velocity_adds_the_emitters_own_velocity():
+    scene = emitter_scene(steps=3, capacity=100, rate=1000, velocity=[10, 0, 0], inherit_velocity=0.5, speed=2.0,
+                          gravity=False, lifespan=10.0)
+    sim = Simulation(scene)
+    sim.step(3)
+    v = sim.state.values("v")[sim.state.values("alive")]
+    assert len(v) == 30 and np.allclose(v, [5.0, 2.0, 0.0], atol=1e-12)
+
+
+def test_a_rule_for_one_collider_leaves_the_others_bouncing():
+    scene = emitter_scene(steps=200, capacity=200, rate=400, lifespan=10.0, speed=3.0, spread=60, size=0.01,
+                          direction=[1, 1, 0], position=[0, 0.5, 0])
+    scene.add_collider("plane", point=[0, 0, 0], normal=[0, 1, 0], restitution=0.8)   # floor: bounce
+    scene.add_collider("plane", point=[1.0, 0, 0], normal=[-1, 0, 0], restitution=0.8)  # wall: kill on hit
+    scene.emitters[0].on_collision = [{"collider": 1, "kill_after": 1}]
+    sim = Simulation(scene)
+    traj = sim.run(every=1)
+    x, v, alive = traj.x, traj.v, traj.stacked("alive")
+    assert (x[alive][:, 0] <= 1.0 - 0.01 + 1e-6).all()  # nobody alive past the wall's surface
+    died = alive[:-1] & ~alive[1:]
+    assert died.sum() > 50 and (x[:-1][died][:, 0] > 0.8).all()  # every death is at the wall
+    floor_bounces = (v[:-1, :, 1] < 0) & (v[1:, :, 1] > 0) & alive[1:]
+    assert floor_bounces.sum() > 20  # the floor has no rule: particles bounce on it and live on
+
+
+def test_the_bundled_campfire_offers_an_artists_sliders():
+    """`taichi-particles run --show scenes/campfire.toml`: rate, lifespan, speed, spread and buoyancy."""
+    from taichi_particles.bundled import bundled_scene
+    from taichi_particles.window import has_slider
+
+    sim = Simulation(load_scene(bundled_scene("campfire")))
+    paths = {p for p, _ in sim.tunables() if has_slider(sim, p)}
+    fire = next(k for k, e in enumerate(sim.scene.emitters) if e.effect == "fire")
+    buoyancy = next(k for k, f in enumerate(sim.scene.forces) if f.type == "buoyancy")
+    for key in ("rate", "lifespan.0", "lifespan.1", "speed.0", "spread"):
+        assert any(p.startswith(f"emitters.{fire}.{key}") for p in paths), key
+    assert f"forces.{buoyancy}.beta" in paths
+    sim.set_param(f"forces.{buoyancy}.beta", 0.01)
+    sim.set_param(f"emitters.{fire}.rate", 123.0)
