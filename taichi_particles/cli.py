@@ -48,6 +48,12 @@ def cmd_check(args) -> int:
     return check_scene(args.scene, args.set)
 
 
+def cmd_export(args) -> int:
+    from .io.export import export_job
+
+    return export_job(args.trajectory, args.format, args.out, args.quiet)
+
+
 def cmd_bench(args) -> int:
     from .bench import run_benchmark
 
@@ -141,13 +147,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(render)
     render.set_defaults(func=cmd_render)
 
+    export = sub.add_parser("export", help="export a trajectory for ParaView (vtu), Houdini/Blender (ply, usd) or a table (csv)")
+    export.add_argument("trajectory", metavar="TRAJ.h5|.npz")
+    export.add_argument("--format", required=True, choices=["ply", "vtu", "csv", "usd"],
+                        help="vtu: frame_*.vtu + trajectory.pvd; ply: frame_*.ply; csv: trajectory.csv; usd: trajectory.usd")
+    export.add_argument("--out", required=True, metavar="DIR", help="folder for the files (created if needed)")
+    export.add_argument("--quiet", action="store_true", help="print nothing on success")
+    export.set_defaults(func=cmd_export)
+
     check = sub.add_parser("check", help="estimate ω_max and the largest stable dt for a scene's integrator")
     check.add_argument("scene")
     check.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     check.set_defaults(func=cmd_check)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters"])
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters", "export"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
                        help="core: particle count (default 1,000,000); memory: (default 100,000); emitters: pool slots (default 1,000,000)")
