@@ -5,7 +5,7 @@ and colour, radius or age when a pass changes them). `static` holds what is
 stored once: colour (N, 3) and radius (N,) when no pass changes them, topology index
 arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
 floors, render (the scene's [render] table as JSON), colliders (the scene's
-[[colliders]] as a JSON list, see scenery.py) and, for scenes with cloths or
+[[colliders]] as a JSON list, see scenery.py), scene (the validated scene as JSON) and, for scenes with cloths or
 soft bodies, triangles (T, 3) global particle indices (counter-clockwise about the
 front / outward normal) with back_color (T, 3), each triangle's back-side colour.
 """
@@ -36,6 +36,7 @@ def start_static(sim) -> dict:
     static["ground"] = np.asarray(floor_heights(sim.scene), dtype=np.float64)
     static["render"] = sim.scene.render.model_dump_json()
     static["colliders"] = colliders_json(sim.scene)  # so `render TRAJ` redraws them (scenery.py)
+    static["scene"] = sim.scene.model_dump_json()  # the validated scene, so `plot TRAJ energy` rebuilds it (energy.py)
     if sim.emitters:  # how to draw each pool's slots: offset, capacity, blend, streak (JSON)
         static["emitters"] = emitters_json(sim)
     return static

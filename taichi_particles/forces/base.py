@@ -27,9 +27,13 @@ FORCES, register_force = registry("type_name")
 
 class UnaryForce(Parametric):
     """A force on each particle from its own state. Subclasses define `Params`
-    and `force(self, i, x, v, m)` returning the force vector [N]."""
+    and `force(self, i, x, v, m)` returning the force vector [N]; a conservative one
+    (f = −∇U) also sets `conservative = True` and gives `potential(self, i, x, v, m)`,
+    its potential energy U [J] (energy.py sums it; the others are reported as having none)."""
 
     kind = "unary"
+    conservative = False
+    """whether `potential` is defined (f = −∇U); False: drag, wind, fields, buoyancy"""
 
     @classmethod
     def damping_rate(cls, params) -> float:
@@ -44,6 +48,11 @@ class UnaryForce(Parametric):
     def damping(self, i, m):
         """c [N·s/m] in ∂f/∂v = −c I, for implicit solvers; 0: the force does not depend on v."""
         return 0.0
+
+    @ti.func
+    def potential(self, i, x, v, m):
+        """Potential energy U [J] of particle i (mass m [kg]) at x [m]; only when `conservative`."""
+        raise NotImplementedError
 
 
 class NaryForce(Parametric):
@@ -60,9 +69,14 @@ class NaryForce(Parametric):
     loops that leaves per-particle results in the force's own fields, and `gather(self,
     state, i)` returning particle i's force [N] from them. The system then calls `precompute`
     where it would call `accumulate`, and adds `gather(i)` inside its per-particle loop,
-    so the force never goes through `state.f`."""
+    so the force never goes through `state.f`.
+
+    A conservative one sets `conservative = True` and gives `potential(self, state, total, k)`:
+    a @ti.func with its own loop that adds its potential energy U [J] into `total[k]`
+    (a reduction; springs: U = ½ k_s (|x_a − x_b| − L)², see energy.py)."""
 
     kind = "nary"
+    conservative = False
     writes = ("f",)
     Params = ParamsModel
     apply_jacobian = None

@@ -89,6 +89,8 @@ class Springs(NaryForce):
     in_offsets), where the walk leaves what the second end gets."""
 
     type_name = "springs"
+    conservative = True
+    """U = ½ k_s (L − r)² per spring; its damping k_d (Δv·d) has none (energy.py notes it)"""
 
     def __init__(self, pairs: np.ndarray, ks: np.ndarray, kd: np.ndarray, rest: np.ndarray, n: int, real, arena):
         """pairs (S, 2) int; ks [N/m], kd [N·s/m], rest [m] each (S,); n particle slots."""
@@ -271,3 +273,14 @@ class Springs(NaryForce):
         for i in range(state.n):
             if state.is_alive(i):
                 out[i] += self.gather(state, i)
+
+    @ti.func
+    def potential(self, state, total: ti.template(), k):
+        """total[k] += Σ over springs with both ends alive of U = ½ k_s (|x_a − x_b| − r)² [J]
+        (one walk over the slots by first end, each spring once)."""
+        for i in range(state.n):
+            for s in range(self.out_offsets[i], self.out_offsets[i + 1]):
+                j = self.other[s]
+                if state.is_alive(i) and state.is_alive(j):
+                    stretch = (state.x[i] - state.x[j]).norm() - self.param("rest", s)
+                    total[k] += ti.cast(0.5 * self.param("ks", s) * stretch * stretch, ti.f64)

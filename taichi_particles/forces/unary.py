@@ -9,7 +9,9 @@ from .base import ParamsModel, UnaryForce, register_force
 
 @register_force("gravity")
 class Gravity(UnaryForce):
-    """Uniform gravity f = m g."""
+    """Uniform gravity f = m g, potential U = −m g·x."""
+
+    conservative = True
 
     class Params(ParamsModel):
         g: Vec3 = (0.0, -9.81, 0.0)
@@ -18,6 +20,11 @@ class Gravity(UnaryForce):
     @ti.func
     def force(self, i, x, v, m):
         return m * self.g[None]
+
+    @ti.func
+    def potential(self, i, x, v, m):
+        """U = −m g·x [J] (m g h for g = (0, −g, 0) at height h)."""
+        return -m * self.g[None].dot(x)
 
 
 @register_force("drag")
