@@ -54,6 +54,12 @@ def cmd_export(args) -> int:
     return export_job(args.trajectory, args.format, args.out, args.quiet)
 
 
+def cmd_plot(args) -> int:
+    from .plot import plot_trajectory
+
+    return plot_trajectory(args.trajectory, args.what, args.out, args.particles, args.quiet)
+
+
 def cmd_bench(args) -> int:
     from .bench import run_benchmark
 
@@ -154,6 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--out", required=True, metavar="DIR", help="folder for the files (created if needed)")
     export.add_argument("--quiet", action="store_true", help="print nothing on success")
     export.set_defaults(func=cmd_export)
+
+    plot = sub.add_parser("plot", help="plot a trajectory's energy, positions or speeds (PNG + CSV of the data)")
+    plot.add_argument("trajectory", metavar="TRAJ.h5|.npz")
+    plot.add_argument("what", choices=["energy", "position", "speed"])
+    plot.add_argument("--particles", metavar="I,J", help="position, speed: particle indices (default the first 3)")
+    plot.add_argument("--out", required=True, metavar="FIG.png", help="the figure (.png, .pdf, .svg); its data goes to FIG.csv")
+    plot.add_argument("--quiet", action="store_true", help="print nothing on success")
+    plot.set_defaults(func=cmd_plot)
 
     check = sub.add_parser("check", help="estimate ω_max and the largest stable dt for a scene's integrator")
     check.add_argument("scene")
