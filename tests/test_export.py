@@ -111,14 +111,20 @@ def test_csv_one_row_per_living_particle_per_frame(traj, tmp_path):
     np.testing.assert_allclose(got[:, 3:], ref, rtol=0, atol=5e-7)  # 6 decimals: ±0.5e-6
 
 
-def test_csv_rows_match_python_formatting():
+@pytest.mark.parametrize("engine", ["taichi", "numpy"])
+def test_csv_rows_match_python_formatting(engine):
     rng = np.random.default_rng(0)
-    a = np.r_[rng.normal(0, 300, 500), 0.0, -1.25, 999999.9999996, 1e-7, -4e-7].astype(np.float64)
+    # float32 values times 10^6 are exact in float64, so the rounding is Python's; these end in 5
+    # at the 7th decimal exactly (k / 128): half to even
+    halves = [173.3515625, -0.5078125, 0.0078125]
+    a = np.r_[rng.normal(0, 300, 500).astype(np.float32), 0.0, -1.25, 999999.9999996, 1e-7, -4e-7, halves]
     ids = np.arange(len(a)) * 977
-    fast = format_rows("1,0.5", ids, [a, -a]).decode().splitlines()
+    fast = format_rows("1,0.5", ids, [a, -a], engine=engine).decode().splitlines()
     slow = [f"1,0.5,{i},{x:.6f},{-x:.6f}" for i, x in zip(ids, a)]
-    # Python writes -0.000000 for tiny negatives; the vectorised path writes 0.000000
+    # Python writes -0.000000 for tiny negatives; the vectorised paths write 0.000000
     assert fast == [s.replace("-0.000000", "0.000000") for s in slow]
+    assert fast[-3:] == ["1,0.5,493385,173.351562,-173.351562", "1,0.5,494362,-0.507812,0.507812",
+                         "1,0.5,495339,0.007812,-0.007812"]
     with_nan = format_rows("0,0", np.arange(2), [np.array([np.nan, 1.5])]).decode()
     assert with_nan == "0,0,0,nan\n0,0,1,1.500000\n"
 
@@ -172,3 +178,44 @@ def test_usd_without_usd_core_says_how_to_install(traj, tmp_path, capsys, monkey
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "pip install usd-core" in err
     assert not (tmp_path / "trajectory.usd").exists()
+
+
+@pytest.mark.parametrize("fmt", ["vtu", "csv"])
+def test_interrupt_keeps_finished_frames(traj, tmp_path, fmt):
+    import signal
+
+    from taichi_particles.io import Interrupted
+
+    def stop_after_two(k):
+        if k == 1:
+            raise Interrupted(signal.SIGINT)
+
+    with pytest.raises(Interrupted):
+        export_trajectory(traj, fmt, tmp_path, on_file=stop_after_two)
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]
+    if fmt == "vtu":
+        assert sorted(os.listdir(tmp_path)) == ["frame_00000.vtu", "frame_00001.vtu", "trajectory.pvd"]
+        sets = ET.parse(tmp_path / "trajectory.pvd").getroot().find("Collection").findall("DataSet")
+        assert [float(d.get("timestep")) for d in sets] == T[:2].tolist()
+    else:
+        rows = (tmp_path / "trajectory.csv").read_text().splitlines()
+        assert len(rows) == 1 + N + (N - 1)  # header, frame 0 (all alive), frame 1 (particle 6 dead)
+
+
+def test_write_fault_is_exit_4_and_keeps_earlier_frames(traj, tmp_path, capsys, monkeypatch):
+    import errno
+
+    import taichi_particles.io.export as export
+
+    real = export.write_ply
+
+    def full_disk(path, frame, static):
+        if (tmp_path / "frame_00001.ply").exists():
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(path, frame, static)
+
+    monkeypatch.setattr(export, "write_ply", full_disk)
+    assert main(["export", str(traj), "--format", "ply", "--out", str(tmp_path)]) == 4
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: cannot write {tmp_path / 'frame_00002.ply'}: No space left on device (no file was written) (2 frames were exported before)"
+    assert sorted(os.listdir(tmp_path)) == ["frame_00000.ply", "frame_00001.ply"]

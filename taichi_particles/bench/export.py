@@ -29,7 +29,8 @@ def frame_and_static(n: int, seed: int = 0) -> tuple[dict, dict]:
 
 
 class _Frames:
-    """Enough of a TrajectoryData for export_usd: the same frame `count` times, 1/30 s apart."""
+    """Enough of a TrajectoryData for export_usd: `count` frames 1/30 s apart, each moved
+    by 1 mm (USD stores an array equal to an earlier one once: equal frames would flatter it)."""
 
     def __init__(self, frame, static, count):
         self.frame, self.static, self.count = frame, static, count
@@ -40,8 +41,8 @@ class _Frames:
         return self.count
 
     def frames(self):
-        for _ in range(self.count):
-            yield self.frame
+        for k in range(self.count):
+            yield {**self.frame, "x": self.frame["x"] + np.float32(1e-3 * k)}
 
 
 def time_formats(n: int, repeats: int) -> list[dict]:
@@ -101,7 +102,8 @@ def main(args) -> int:
     repeats = min(args.repeats, 5)
     rows = time_formats(n, repeats)
     text = (f"Export, median of {repeats} frames, each file written as `export` writes it (temporary name, "
-            f"fsync, rename; usd: {repeats} time samples and one save, divided by {repeats}) "
+            f"fsync, rename; csv: rows formatted by the Taichi kernels of io/csv_kernel.py, first call's JIT "
+            f"in the median's sample; usd: {repeats} distinct time samples and one save, divided by {repeats}) "
             f"(git {git_revision()}; {machine_line()}):\n\n{table(rows, n)}\n")
     write_result(args.out, "export.md", text)
     return 0

@@ -1,5 +1,6 @@
-"""CSV rows formatted by numpy, a whole frame at a time (Python's % formatting takes ~2 s
-for a million rows of nine numbers; this takes a fraction of that).
+"""CSV rows of a whole frame at once: by Taichi kernels (csv_kernel.py) or numpy (here,
+the reference the kernels are tested against). Python's % formatting takes ~2 s for a
+million rows of nine numbers; the kernels take a fraction of that.
 
 Each number is written in fixed point: ``-1.250000``. A value v with `decimals` d is
 written as round(|v|·10^d) split into integer and fraction digits, so the text is v to
@@ -68,17 +69,25 @@ def _float_field(values: np.ndarray, decimals: int):
             np.hstack([keep, np.ones((len(a), 1 + decimals), bool)]))
 
 
-def format_rows(prefix: str, ids: np.ndarray, columns: list[np.ndarray], decimals: int = DECIMALS) -> bytes:
+def format_rows(prefix: str, ids: np.ndarray, columns: list[np.ndarray], decimals: int = DECIMALS,
+                engine: str = "taichi") -> bytes:
     """Rows ``prefix,id,c0,c1,...\\n`` as one bytes object.
 
     Args:
         prefix: text put first on every row (e.g. "3,0.25" for frame 3 at t = 0.25 s).
         ids: (n,) non-negative integers, the first varying column.
         columns: arrays (n,) of numbers, written in fixed point with `decimals` digits.
+        engine: "taichi" (csv_kernel.py, fastest) or "numpy" (here); both give the same bytes.
     """
     n = len(ids)
     if n == 0:
         return b""
+    if not all(np.all(np.isfinite(c)) and np.abs(c).max() * 10.0 ** decimals < _LIMIT for c in columns):
+        return _slow_rows(prefix, ids, columns, decimals)
+    if engine == "taichi":
+        from . import csv_kernel
+
+        return csv_kernel.format_rows(prefix, ids, columns, decimals)
     fields = [_integer_field(np.asarray(ids, np.int64))]
     for col in columns:
         field = _float_field(col, decimals)
