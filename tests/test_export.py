@@ -219,3 +219,16 @@ def test_write_fault_is_exit_4_and_keeps_earlier_frames(traj, tmp_path, capsys, 
     err = capsys.readouterr().err.strip()
     assert err == f"error: cannot write {tmp_path / 'frame_00002.ply'}: No space left on device (no file was written) (2 frames were exported before)"
     assert sorted(os.listdir(tmp_path)) == ["frame_00000.ply", "frame_00001.ply"]
+
+
+@pytest.mark.parametrize("fmt", ["vtu", "ply"])
+def test_float64_run_is_exported_in_float64(tmp_path, fmt):
+    path = tmp_path / "f64.npz"
+    x = np.array([[0.1, 0.2, 0.3], [1 / 3, 2 / 3, 1.0]])  # not representable in float32
+    with open_writer(path, {k: v[:2] for k, v in STATIC.items() if k in ("color", "radius")} |
+                     {"springs": np.zeros((0, 2), np.int64)}) as w:
+        w.add(0.0, {"x": x, "v": -x, "alive": np.ones(2, bool)})
+    export_trajectory(path, fmt, tmp_path / fmt)
+    m = meshio.read(tmp_path / fmt / f"frame_00000.{fmt}")
+    assert m.points.dtype == np.float64
+    np.testing.assert_array_equal(m.points, x)

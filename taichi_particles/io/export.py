@@ -92,7 +92,7 @@ def living(frame: dict, static: dict) -> dict:
 def reindex(cells, alive: np.ndarray) -> np.ndarray:
     """Cells (C, k) of global particle indices whose every corner lives, as indices into the
     living points: remap[cells], remap = cumsum(alive) − 1. Returns (C', k) int32."""
-    cells = np.asarray(cells).reshape(-1, np.shape(cells)[-1] if np.ndim(cells) == 2 else 1)
+    cells = np.asarray(cells)
     if not cells.size:
         return np.zeros((0, cells.shape[1]), np.int32)
     remap = np.cumsum(alive) - 1
@@ -100,8 +100,9 @@ def reindex(cells, alive: np.ndarray) -> np.ndarray:
     return remap[cells[keep]].astype(np.int32)
 
 
-def _float32(a: np.ndarray) -> np.ndarray:
-    return a.astype(np.float32) if a.dtype.kind == "f" else a
+def _portable(a: np.ndarray) -> np.ndarray:
+    """As recorded (float32, or float64 for a float64 run; int8), bool as uint8 (no PLY/VTK bool)."""
+    return a.astype(np.uint8) if a.dtype == bool else a
 
 
 def write_vtu(path, frame: dict, static: dict) -> None:
@@ -120,9 +121,9 @@ def write_vtu(path, frame: dict, static: dict) -> None:
         springs = springs[~np.asarray(static["mesh_members"])[springs].all(axis=1)]  # cloth: its faces show it
     if springs.size:
         cells.append(("line", reindex(springs, alive)))
-    point_data = {k: _float32(v) for k, v in live["data"].items()}
+    point_data = {k: _portable(v) for k, v in live["data"].items()}
     point_data["id"] = live["ids"].astype(np.int32)
-    mesh = meshio.Mesh(live["points"].astype(np.float32), cells, point_data=point_data)
+    mesh = meshio.Mesh(live["points"], cells, point_data=point_data)
     meshio.write(path, mesh, file_format="vtu", binary=True, compression=None)  # zlib: 6x slower
 
 
@@ -135,7 +136,7 @@ def write_ply(path, frame: dict, static: dict) -> None:
     alive = np.asarray(frame["alive"], bool)
     point_data = {}
     for key, value in live["data"].items():  # PLY properties are scalars: split vectors
-        value = _float32(value)
+        value = _portable(value)
         if key == "velocity":
             point_data.update(vx=value[:, 0], vy=value[:, 1], vz=value[:, 2])
         elif key == "color":
@@ -147,7 +148,7 @@ def write_ply(path, frame: dict, static: dict) -> None:
             point_data.update({f"{key}_{j}": value[:, j] for j in range(value.shape[1])})
     point_data["id"] = live["ids"].astype(np.int32)
     cells = [("triangle", reindex(static["triangles"], alive))] if "triangles" in static else []
-    mesh = meshio.Mesh(live["points"].astype(np.float32), [c for c in cells if len(c[1])],
+    mesh = meshio.Mesh(live["points"], [c for c in cells if len(c[1])],
                        point_data={k: np.ascontiguousarray(v) for k, v in point_data.items()})
     meshio.write(path, mesh, file_format="ply", binary=True)
 
