@@ -3,6 +3,10 @@
 Importing the package never calls `ti.init`; call `taichi_particles.init()`
 (or let `Simulation` do it on first use).
 """
+import os
+
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # before taichi is imported: no banner (runtime.init prints it with --verbose)
+
 from .errors import SceneError, SimulationBlowUp
 from .film import film
 from .forces import ParamsModel, UnaryForce, register_force

@@ -6,6 +6,9 @@ the test session fixture, or by `Simulation` on first use).
 """
 from __future__ import annotations
 
+import contextlib
+import io
+import os
 import re
 import subprocess
 import sys
@@ -17,6 +20,20 @@ ARCHS = ("cpu", "gpu", "cuda", "vulkan")
 PRECISIONS = {"f32": ti.f32, "f64": ti.f64}
 
 _arch: str | None = None
+_verbose = False
+
+
+def set_verbose(on: bool) -> None:
+    """--verbose: Taichi's banner, its start-up line and its compiler warnings are shown (by
+    default they are not: log level ERROR, and ti.init's "Starting on arch=..." is swallowed)."""
+    global _verbose
+    _verbose = bool(on)
+    if _arch is not None:
+        ti.set_logging_level(ti.WARN if _verbose else ti.ERROR)
+
+
+def verbose() -> bool:
+    return _verbose
 
 
 def init(arch: str = "cpu", **kwargs) -> str:
@@ -37,9 +54,17 @@ def init(arch: str = "cpu", **kwargs) -> str:
             arch = "cpu"
         else:
             print(f"arch {arch!r}: running on {what}", file=sys.stderr)
-    options = dict(arch=getattr(ti, arch), offline_cache=True, log_level=ti.WARN)
+    options = dict(arch=getattr(ti, arch), offline_cache=True, log_level=ti.WARN if _verbose else ti.ERROR)
     options.update(kwargs)
-    ti.init(**options)
+    if _verbose:
+        if os.environ.get("ENABLE_TAICHI_HEADER_PRINT") == "0":  # the banner import did not print
+            from taichi._lib.utils import _print_taichi_header
+
+            _print_taichi_header()
+        ti.init(**options)
+    else:
+        with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
+            ti.init(**options)
     _arch = arch
     return _arch
 
