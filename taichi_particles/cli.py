@@ -23,7 +23,8 @@ def cmd_run(args) -> int:
 
     if args.show:
         return show_scene(args.scene, args.set, args.show_frames)
-    return run_scene(args.scene, args.set, args.steps, args.dump, args.out, args.frames, args.renderer, args.quiet)
+    return run_scene(args.scene, args.set, args.steps, args.dump, args.out, args.frames, args.renderer, args.quiet,
+                     camera=args.camera)
 
 
 def cmd_demo(args) -> int:
@@ -38,8 +39,8 @@ def cmd_demo(args) -> int:
 def cmd_render(args) -> int:
     from .jobs import render_trajectory
 
-    return render_trajectory(args.trajectory, args.out, args.frames, args.renderer, args.quiet,
-                             fps=args.fps, width=args.width, height=args.height)
+    return render_trajectory(args.trajectory, args.out, args.frames, args.renderer, args.quiet, speed=args.speed,
+                             camera=args.camera, fps=args.fps, width=args.width, height=args.height)
 
 
 def cmd_check(args) -> int:
@@ -115,6 +116,12 @@ def add_common(parser) -> None:
     parser.add_argument("--renderer", choices=["auto", "ggui", "software"],
                         help="auto (default): GGUI on a hardware Vulkan, else the software renderer")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    parser.add_argument("--verbose", action="store_true",
+                        help="show Taichi's banner, start-up line and compiler warnings, and why auto chose a renderer")
+
+
+CAMERA_HELP = ('"follow" (run --out default: the bounds, smoothed), "orbit" (a turntable), or a fixed camera as an '
+               "inline TOML table like [render] camera: '{ position = [0, 2, 8], lookat = [0, 1, 0] }'")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -133,6 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--show", action="store_true", help="open an interactive window (needs a display)")
     # close the window after N frames (tests)
     run.add_argument("--show-frames", type=whole_number(0, I32_MAX), help=argparse.SUPPRESS)
+    run.add_argument("--camera", metavar="follow|orbit|TABLE", help=CAMERA_HELP)
     add_common(run)
     run.set_defaults(func=cmd_run)
 
@@ -150,6 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--fps", type=positive_number)
     render.add_argument("--width", type=whole_number(16, 8192))
     render.add_argument("--height", type=whole_number(16, 8192))
+    render.add_argument("--speed", type=positive_number, default=1.0,
+                        help="simulated seconds per second of video (default 1: real time; 0.25: slow motion)")
+    render.add_argument("--camera", metavar="follow|orbit|TABLE",
+                        help=CAMERA_HELP.replace("run --out default", "per frame") + "; default: every frame's bounds")
     add_common(render)
     render.set_defaults(func=cmd_render)
 
@@ -193,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)  # bad arguments: argparse prints usage and exits with status 2
+    from .runtime import set_verbose
+
+    set_verbose(getattr(args, "verbose", False))
     with warnings.catch_warnings():
         warnings.showwarning = one_line_warnings(getattr(args, "scene", None), warnings.showwarning)
         try:

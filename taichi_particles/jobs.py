@@ -1,4 +1,5 @@
 """What the `run`, `demo` and `render` commands do, apart from argument parsing."""
+import math
 import sys
 import time
 
@@ -24,10 +25,12 @@ def open_movie(look, outs, renderer_kind, quiet, where: str):
     if not outs:
         return None
     try:
-        movie = Movie(look, outs, renderer_kind)
+        movie = Movie(look, outs, renderer_kind, where)
     except (ValueError, RuntimeError) as err:
         raise SceneError((), str(err), file=where) from None
-    say(quiet, f"renderer: {movie.renderer_name}{auto_reason(renderer_kind)}, "
+    from .runtime import verbose
+
+    say(quiet, f"renderer: {movie.renderer_name}{auto_reason(renderer_kind) if verbose() else ''}, "
                f"{look.spec.width}x{look.spec.height} at {look.spec.fps:g} fps")
     return movie
 
@@ -100,12 +103,44 @@ def asked(option, scene_value, option_name: str, key: tuple):
     return (option, (option_name,)) if option else (scene_value, key)
 
 
+def camera_option(text: str | None):
+    """--camera: "follow", "orbit" or an inline TOML table such as
+    '{ position = [0, 2, 8], lookat = [0, 1, 0] }' (the keys of [render] camera); None: not given."""
+    import tomllib
+
+    from .scene.schema import CameraSpec, validated
+
+    if text is None or text.strip() in ("follow", "orbit"):
+        return None if text is None else text.strip()
+    try:
+        table = tomllib.loads("camera = " + text)["camera"]
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(("--camera",), f"is not \"follow\", \"orbit\" or an inline TOML table ({err})") from None
+    if not isinstance(table, dict):
+        raise SceneError(("--camera",), "is not \"follow\", \"orbit\" or an inline TOML table")
+    try:
+        return validated(CameraSpec, table)
+    except SceneError as err:
+        err.path = ("--camera",) + err.path
+        raise
+
+
+def with_camera(spec, camera):
+    """The RenderSpec `spec` with its camera replaced by a camera_option (None: unchanged)."""
+    return spec if camera is None else spec.model_copy(update={"camera": camera})
+
+
 def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=None, renderer=None,
-              quiet=False) -> int:
-    """Simulate a scene file; write the trajectory, video and frames asked for (see run_loaded)."""
+              quiet=False, camera=None) -> int:
+    """Simulate a scene file; write the trajectory, video and frames asked for (see run_loaded);
+    `camera`: the --camera text, replacing [render] camera."""
     from .scene import load_scene
 
-    return run_loaded(load_scene(scene_path, overrides), str(scene_path), steps, dump, out, frames, renderer, quiet)
+    cam = camera_option(camera)
+    scene = load_scene(scene_path, overrides)
+    if cam is not None:
+        scene.render = with_camera(scene.render, cam)
+    return run_loaded(scene, str(scene_path), steps, dump, out, frames, renderer, quiet)
 
 
 def run_loaded(scene, where: str, steps=None, dump=None, out=None, frames=None, renderer=None, quiet=False,
@@ -135,9 +170,25 @@ def run_loaded(scene, where: str, steps=None, dump=None, out=None, frames=None, 
     outs = [p for p in (video, frames) if p]
     movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where) if outs else None
     plan = RunPlan(steps, record_every=scene.output.every if dump else 0,
-                   movie_every=steps_per_frame(scene.render, sim.dt) if movie else 0,
-                   return_each_frame=each_frame is not None)
+                   return_each_frame=each_frame is not None, **movie_cadence(scene.render, sim.dt, movie))
     return simulate(sim, plan, where, dump, movie, outs, quiet, each_frame)
+
+
+def movie_cadence(spec, dt: float, movie) -> dict:
+    """RunPlan keys for the movie: frame k at t = k / fps, the step nearest to it (movie_period,
+    1 / (fps dt) steps, when that is not a whole number), or every [render] steps_per_frame;
+    sets movie.speed = simulated seconds per second of video."""
+    if movie is None:
+        return {}
+    period = 1.0 / (spec.fps * dt)
+    if spec.steps_per_frame is None and abs(period - round(period)) > 1e-6 * period and period > 1:
+        movie.speed = 1.0
+        return {"movie_period": period}
+    from .movie import steps_per_frame
+
+    every = steps_per_frame(spec, dt)
+    movie.speed = every * dt * spec.fps
+    return {"movie_every": every}
 
 
 def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_frame=None) -> int:
@@ -184,6 +235,7 @@ def close_outputs(writer, movie, dump, outs: list) -> tuple[list[str], list[str]
     """Close the trajectory and the movie, each on its own (one failing keeps the other).
     Returns (what was written, errors): one line per output."""
     from .io import OutputError
+    from .movie import video_words
 
     wrote, errors = [], []
     for what, count, path, close, discard in (
@@ -194,7 +246,8 @@ def close_outputs(writer, movie, dump, outs: list) -> tuple[list[str], list[str]
         try:
             if count:
                 close()
-                wrote.append(f"wrote {count} frames to {path}")
+                length = f": {video_words(count, movie.look.spec.fps, movie.speed)}" if what == "movie" else ""
+                wrote.append(f"wrote {count} frames to {path}{length}")
             else:
                 discard()
                 wrote.append(f"no frames were recorded: {path} was not written")
@@ -226,9 +279,24 @@ def summary(sim, movie, wall: float, where: str) -> str:
             f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}{pools}")
 
 
-def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, **overrides) -> int:
+def playback(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
+    """How many times each recorded frame is shown, (F,) int: video frame j shows the sim time
+    t[0] + j·speed / fps [s], j = 0 … ⌊(t[-1] − t[0])·fps / speed⌋, with the recorded frame
+    nearest to it (frames between two shown ones are skipped, a sparse recording repeats)."""
+    t = np.asarray(t, np.float64)
+    shown = math.floor((t[-1] - t[0]) * fps / speed + 1e-9) + 1
+    want = t[0] + np.arange(shown) * (speed / fps)
+    right = np.clip(np.searchsorted(t, want), 1, len(t) - 1)  # t[right - 1] <= want <= t[right]
+    nearest = np.where(t[right] - want < want - t[right - 1], right, right - 1)
+    return np.bincount(nearest, minlength=len(t))
+
+
+def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, speed=1.0, camera=None,
+                      **overrides) -> int:
     """Render a trajectory file (.npz or .h5) without simulating again; frames are read one
-    at a time, so a long .h5 renders in flat memory."""
+    at a time, so a long .h5 renders in flat memory. It plays at `speed` (simulated seconds
+    per second of video, 1: real time) from the time stamps (see playback); `camera`: the
+    --camera text (default: every frame's bounds)."""
     from . import runtime
     from .io import Interrupted, OutputError, interruptible, read_trajectory
     from .movie import look_for_trajectory
@@ -241,14 +309,18 @@ def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, *
     with read_trajectory(path) as data:
         if not len(data):
             raise SceneError((), "the trajectory has no frames: nothing to render", file=where)
-        look = look_for_trajectory(data, overrides, where)
+        cam = camera_option(camera)
+        look = look_for_trajectory(data, {**overrides, "camera": cam}, where)
         runtime.init("cpu")
         movie = open_movie(look, outs, renderer or look.spec.renderer, quiet, where)
+        movie.speed = speed
+        times = playback(data.t, look.spec.fps, speed) if len(data) > 1 else np.ones(1, int)
         t0, status = time.perf_counter(), 0
         try:
             with interruptible():
-                for frame in data.frames():
-                    movie.add(frame)
+                for shown, frame in zip(times, data.frames()):
+                    if shown:
+                        movie.add(frame, repeat=int(shown))
         except Interrupted as err:
             status = err.status
             print(f"{where}: interrupted by {err.signal_name} after {movie.frames} frames", file=sys.stderr)

@@ -5,6 +5,7 @@ dump without simulating again. Both draw a frame with `draw_frame`.
 """
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Annotated, Literal
@@ -14,8 +15,9 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
+from .render.camera import FollowCamera, in_view
 from .errors import SceneError
-from .scene.schema import RenderSpec, validated
+from .scene.schema import CameraSpec, RenderSpec, validated
 from .scenery import colliders_from_json, framed, surfaces
 from .types import NonNegative, check_number
 
@@ -92,6 +94,12 @@ class Look:
     """RGB of the triangles' back sides, (T, 3) or (3,); None: the front's (the particles') colours"""
     members: np.ndarray | None = None
     """particles of cloths and soft bodies, bool (N,) (interior ones too); None: the triangles' vertices"""
+    camera_mode: str = "fixed"
+    """"fixed": `camera` throughout; "follow" / "orbit": Movie moves it every frame (FollowCamera)"""
+    framing: list = field(default_factory=list)
+    """typed colliders that a following camera frames with the particles (scenery.framed)"""
+    orbit_points: np.ndarray | None = None
+    """points [m] (P, 3) a moving camera frames in every frame (render TRAJ: every frame's bounds); None: the frame's"""
     emitters: list = field(default_factory=list)
     """EmitterLook per emitter (emitters_of): their slots are drawn by draw_emitters, not as plain balls"""
     shown: np.ndarray | None = field(init=False, default=None)
@@ -117,17 +125,31 @@ class Look:
         self.shown_springs = s[~between_mesh] if between_mesh.any() and not self.spec.mesh_springs else s
 
 
-def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders: list = ()) -> Camera:
-    """The [render] camera, or one framing the particles (and the floor under them, and the
-    colliders near them: scenery.framed)."""
-    if spec.camera is not None:
-        c = spec.camera
-        return Camera(position=c.position, lookat=c.lookat, up=c.up, fov=c.fov)
+def framing_points(positions: np.ndarray, ground: list, colliders: list = ()) -> np.ndarray:
+    """What an automatic camera frames, (P, 3) [m]: the finite positions, the colliders near
+    them (scenery.framed) and the floor under them."""
     points = framed(positions[np.isfinite(positions).all(axis=1)], colliders)
     if len(points) and ground:
         floor = points.copy()
         floor[:, 1] = max(ground)
         points = np.concatenate([points, floor])
+    return points
+
+
+def camera_mode(spec: RenderSpec, default: str = "follow") -> str:
+    """"fixed" for a [render] camera table, else "follow" or "orbit" (None: `default`)."""
+    if isinstance(spec.camera, CameraSpec):
+        return "fixed"
+    return spec.camera or default
+
+
+def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders: list = ()) -> Camera:
+    """The [render] camera table, or one framing the particles (and the floor under them, and the
+    colliders near them: framing_points): a moving camera's first picture."""
+    if isinstance(spec.camera, CameraSpec):
+        c = spec.camera
+        return Camera(position=c.position, lookat=c.lookat, up=c.up, fov=c.fov)
+    points = framing_points(positions, ground, colliders)
     try:
         camera = auto_frame(points, aspect=spec.width / spec.height)
         camera.basis()  # raises when the view direction does not survive float64 rounding
@@ -234,13 +256,34 @@ def steps_per_frame(spec: RenderSpec, dt: float) -> int:
     return spec.steps_per_frame or max(1, round(1.0 / (spec.fps * dt)))
 
 
+def video_words(frames: int, fps: float, speed: float) -> str:
+    """'3.0 s of video, real time (speed 1)': the video's length [s] = frames / fps and its
+    speed = simulated seconds per second of video."""
+    if abs(speed - 1.0) < 1e-6:
+        how = "real time"
+    else:
+        how = "slow motion" if speed < 1 else "fast motion"
+    return f"{frames / fps:.1f} s of video, {how} (speed {speed:.3g})"
+
+
 class Movie:
     """One renderer and frame writers (video file, PNG folder); `add(frame)`
     draws a frame once and writes it to each. Output paths are checked here,
     before any simulating, so a bad path loses no work."""
 
-    def __init__(self, look: Look, outs: list[str], renderer_kind: str):
-        self.look = look
+    def __init__(self, look: Look, outs: list[str], renderer_kind: str, where: str = ""):
+        self.look, self.where = look, where
+        self.speed = 1.0
+        """simulated seconds per second of video (for the report)"""
+        spec = look.spec
+        self.follow = None if look.camera_mode == "fixed" else FollowCamera(
+            spec.width / spec.height, spec.fps, orbit_period=12.0 if look.camera_mode == "orbit" else None)
+        self.watch = look.camera_mode == "fixed" and isinstance(spec.camera, CameraSpec)
+        """a camera the user fixed: say once when particles leave its view"""
+        self.lost_at: int | None = None
+        """first frame (from 0) with a living particle outside the fixed camera's view"""
+        self.cameras: list[Camera] = []
+        """the camera of each frame written"""
         self.writers = [FrameWriter(out, fps=look.spec.fps) for out in outs]
         self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height)
         self.render_s = 0.0
@@ -249,14 +292,37 @@ class Movie:
         """seconds spent encoding and writing them"""
         self.frames = 0
 
-    def add(self, frame: dict) -> None:
-        """Draw a recorded frame (see draw_frame) and write it to every output."""
+    def aim(self, frame: dict) -> None:
+        """Move a following camera to the frame, or check that a fixed one still sees it."""
+        look = self.look
+        x = frame["x"][np.asarray(frame["alive"], bool)]
+        if self.follow is not None:
+            points = look.orbit_points if look.orbit_points is not None else framing_points(x, look.ground, look.framing)
+            if len(points):
+                look.camera = self.follow.update(points)
+        elif self.watch and self.lost_at is None and len(x):
+            x = x[np.isfinite(x).all(axis=1)]
+            lo, hi = x.min(axis=0), x.max(axis=0)  # the frustum is convex: corners inside -> all inside
+            corners = np.array([[a[0], b[1], c[2]] for a in (lo, hi) for b in (lo, hi) for c in (lo, hi)])
+            size = (look.spec.width, look.spec.height)
+            if not in_view(look.camera, corners, *size).all() and not in_view(look.camera, x, *size).all():
+                self.lost_at = self.frames
+                print(f"warning: {self.where + ': ' if self.where else ''}particles left the camera's view at "
+                      f"frame {self.frames} ([render] camera is fixed; camera = \"follow\" keeps them in frame)",
+                      file=sys.stderr)
+        self.cameras.append(look.camera)
+
+    def add(self, frame: dict, repeat: int = 1) -> None:
+        """Draw a recorded frame (see draw_frame) and write it `repeat` times to every output."""
         t0 = time.perf_counter()
+        self.aim(frame)
         image = draw_frame(self.renderer, self.look, frame)
         t1 = time.perf_counter()
         for writer in self.writers:
-            writer.write(image)
-        self.frames += 1
+            for _ in range(repeat):
+                writer.write(image)
+        self.cameras += [self.look.camera] * (repeat - 1)
+        self.frames += repeat
         self.render_s += t1 - t0
         self.write_s += time.perf_counter() - t1
 
@@ -299,6 +365,7 @@ def look_for_simulation(sim) -> Look:
     return Look(spec, camera_for(spec, x, ground, colliders), color, radius,
                 static["springs"], ground, triangles=triangles, back_color=back_color,
                 colliders=surfaces(colliders, x), members=static.get("mesh_members"),
+                camera_mode=camera_mode(spec), framing=list(colliders),
                 emitters=emitters_of(static, len(radius)))
 
 
@@ -325,6 +392,9 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
     points = np.array(corners) if corners else np.zeros((0, 3))
     colliders = colliders_from_json(data.static["colliders"], where) if "colliders" in data.static else []
     emitters = emitters_of(data.static, len(radius), where)
+    mode = camera_mode(spec, default="fixed")  # no camera given: every frame's bounds, from one place
     return Look(spec, camera_for(spec, points, ground, colliders), color, radius,
                 data.static.get("springs", np.zeros((0, 2), int)), ground, triangles=triangles, back_color=back_color,
-                colliders=surfaces(colliders, points), members=data.static.get("mesh_members"), emitters=emitters)
+                colliders=surfaces(colliders, points), members=data.static.get("mesh_members"), emitters=emitters,
+                camera_mode=mode, framing=list(colliders),
+                orbit_points=framing_points(points, ground, colliders) if mode == "orbit" else None)

@@ -27,6 +27,9 @@ class RunPlan:
     """recorded frames at step counts that are multiples of this (and the first and last); 0: none"""
     movie_every: int = 0
     """movie frames likewise; 0: none"""
+    movie_period: float = 0.0
+    """> 0: movie frames instead at the steps nearest to k·movie_period (steps per video frame,
+    1 / (fps dt), a real number), so frame k shows t = k / fps without drift; 0: movie_every"""
     return_each_frame: bool = False
     """return to Python after every frame (so a hook can tune parameters between frames)"""
 
@@ -35,6 +38,14 @@ class RunPlan:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if not (math.isfinite(self.movie_period) and self.movie_period >= 0):
+            raise ValueError(f"movie_period must be a finite number >= 0, got {self.movie_period!r}")
+
+    def movie_steps(self, start: int) -> list[int]:
+        """Step counts of the movie frames of a timed plan: start + round(k·movie_period),
+        k = 0, 1, ..., as long as they lie inside the run."""
+        count = math.floor(self.steps / self.movie_period + 1e-9)
+        return [start + round(k * self.movie_period) for k in range(count + 1)]
 
     @property
     def snapshot_every(self) -> int:
@@ -74,6 +85,8 @@ def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:
     SimulationBlowUp is raised."""
     from .errors import SimulationBlowUp
 
+    if plan.movie_period:
+        return _execute_timed(sim, plan, on_frame, on_progress)
     start = sim.step_count
     end = start + plan.steps
     every = plan.stepping_every
@@ -100,4 +113,42 @@ def execute(sim, plan: RunPlan, on_frame=None, on_progress=None) -> None:
     except SimulationBlowUp as err:
         for k, frame in err.frames:
             emit(k, frame)
+        raise
+
+
+def _execute_timed(sim, plan: RunPlan, on_frame, on_progress) -> None:
+    """execute() for movie frames at the steps nearest to k·movie_period: the system steps
+    to each such step (recorded frames at multiples of record_every come out on the way),
+    and the frame is snapshotted there."""
+    from .errors import SimulationBlowUp
+
+    start = sim.step_count
+    end = start + plan.steps
+    targets, i = plan.movie_steps(start), 0
+    every = plan.record_every if plan.record_every <= plan.steps else 0
+
+    def emit(k: int, frame: dict, record: bool) -> None:
+        nonlocal i
+        film = i < len(targets) and k == targets[i]
+        i += film
+        if on_frame is not None and (record or film):
+            on_frame(k, frame, record, film)
+
+    emit(start, sim.snapshot(), bool(plan.record_every))
+    chunk = plan.chunk(sim.system)
+    try:
+        while sim.step_count < end:
+            stop = min(end, sim.step_count + chunk, targets[i] if i < len(targets) else end)
+            with shielded():
+                for k, frame in sim.step(stop - sim.step_count, every):
+                    emit(k, frame, plan.wants(plan.record_every, k, start))
+            k = sim.step_count
+            last_record = bool(plan.record_every) and k == end and (not every or k % every)
+            if (i < len(targets) and k == targets[i]) or last_record:
+                emit(k, sim.snapshot(), last_record)
+            if on_progress is not None:
+                on_progress(k - start)
+    except SimulationBlowUp as err:
+        for k, frame in err.frames:
+            emit(k, frame, plan.wants(plan.record_every, k, start))
         raise

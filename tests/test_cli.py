@@ -93,5 +93,5 @@ def test_demo_renders_a_video(tmp_path):
     args = ["demo", "bouncing_balls", "--out", str(out), "--quiet", "--renderer", "software",
             "--set", "simulation.duration=0.2", "--set", "render.width=160", "--set", "render.height=90"]
     assert main(args) == 0
-    # 200 steps, round(1 / (30 fps · 1 ms)) = 33 steps per frame: frames at 0, 33, ..., 198 and 200
-    assert iio.imread(out).shape == (8, 90, 160, 3)
+    # 200 steps of 1 ms; frame k at t = k / 30 s, the nearest step round(k · 33.3): 0, 33, 67, ..., 200 (k = 0 … 6)
+    assert iio.imread(out).shape == (7, 90, 160, 3)

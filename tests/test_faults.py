@@ -427,7 +427,9 @@ def test_render_of_an_h5_makes_one_video_frame_per_trajectory_frame(tmp_path, ca
 
     scene, dump, video = write_scene(tmp_path, TWO, "two.toml"), tmp_path / "t.h5", tmp_path / "t.mp4"
     assert main(["run", str(scene), "--dump", str(dump), "--quiet"]) == 0
-    assert main(["render", str(dump), "--out", str(video), "--quiet", "--width", "32", "--height", "24"]) == 0
+    # recorded every 5 steps of 10 ms: at 20 fps real time (render's default speed) each shows once
+    assert main(["render", str(dump), "--out", str(video), "--quiet", "--width", "32", "--height", "24",
+                 "--fps", "20"]) == 0
     with read_trajectory(dump) as data:
         frames = len(data)
     assert frames == 5

@@ -159,7 +159,7 @@ def write_trajectory(path, back_color=BLUE):
 def test_render_a_mesh_trajectory_through_the_cli(tmp_path):
     path = write_trajectory(tmp_path / "cloth.npz", back_color=np.tile(BLUE, (2 * (NX - 1) * (NY - 1), 1)))
     frames = tmp_path / "frames"
-    assert main(["render", str(path), "--frames", str(frames), "--quiet"]) == 0
+    assert main(["render", str(path), "--frames", str(frames), "--quiet", "--fps", "10"]) == 0  # t = 0, 0.1 s
     pngs = sorted(frames.glob("*.png"))
     assert len(pngs) == 2
     for png in pngs:

@@ -130,7 +130,7 @@ class Camera:
 
 
 def auto_frame(positions, aspect: float = 16 / 9, fov: float = 45.0, margin: float = 1.1,
-               azimuth: float = 25.0, elevation: float = 20.0) -> Camera:
+               azimuth: float = 25.0, elevation: float = 20.0, centre=None) -> Camera:
     """A camera that frames a point cloud.
 
     It looks at the centre of the axis-aligned bounding box from the front (+z)
@@ -142,6 +142,8 @@ def auto_frame(positions, aspect: float = 16 / 9, fov: float = 45.0, margin: flo
         positions: point positions [m], (N, 3); non-finite rows are ignored.
         aspect: image width / height.
         fov: vertical field of view [degrees].
+        centre: point looked at [m], (3,); default the box's centre (any centre works:
+            the distance is chosen so that every corner still fits).
     """
     p = np.asarray(positions, np.float64).reshape(-1, 3)
     p = p[np.isfinite(p).all(axis=1)]
@@ -149,7 +151,8 @@ def auto_frame(positions, aspect: float = 16 / 9, fov: float = 45.0, margin: flo
         lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0])
     else:
         lo, hi = p.min(axis=0), p.max(axis=0)
-    centre = 0.5 * (lo + hi)
+    mid = 0.5 * (lo + hi)
+    centre = mid if centre is None else np.asarray(centre, np.float64)
     half = 0.5 * (hi - lo)
     size = float(half.max())
     # a flat or single-point cloud still gets a finite, sensible box
@@ -162,11 +165,66 @@ def auto_frame(positions, aspect: float = 16 / 9, fov: float = 45.0, margin: flo
 
     tan_v = math.tan(math.radians(fov) * 0.5) / margin
     tan_h = tan_v * aspect
-    corners = centre + half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = mid + half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     o = corners - centre
     # a corner at offset o is at depth (d - o·back); it fits when |o·right| <= depth * tan_h, etc.
     need = np.maximum(np.abs(o @ right) / tan_h, np.abs(o @ up) / tan_v) + o @ back
-    dist = max(float(need.max()), float(np.linalg.norm(half)) * 1.05 + probe.near)
+    reach = float(np.linalg.norm(np.abs(mid - centre) + half))  # the farthest corner from the centre
+    dist = max(float(need.max()), reach * 1.05 + probe.near)
     far = max(1000.0, 10.0 * dist)
     return Camera(position=tuple(centre + dist * back), lookat=tuple(centre), up=(0.0, 1.0, 0.0),
                   fov=fov, far=far)
+
+
+class FollowCamera:
+    """A camera that follows a moving point cloud (``[render] camera = "follow"``) or
+    turns around it (``"orbit"``), one call per video frame.
+
+    The look-at point and the distance relax towards auto_frame's with time constant
+    ``tau`` [s] of video time, c ← c + (1 − exp(−Δt/τ)) (c_target − c), so the picture
+    does not jitter; the distance is then raised, if needed, until every corner of the
+    current bounds fits (auto_frame with the smoothed centre), so nothing leaves the frame.
+
+    Args:
+        aspect: image width / height.
+        fps: video frames per second [1/s] (Δt = 1 / fps).
+        orbit_period: seconds of video per turn for "orbit"; None: a fixed azimuth.
+    """
+
+    def __init__(self, aspect: float, fps: float, tau: float = 0.5, orbit_period: float | None = None,
+                 fov: float = 45.0):
+        self.aspect, self.fov, self.orbit_period = aspect, fov, orbit_period
+        self.blend = 1.0 - math.exp(-1.0 / (fps * tau))
+        self.dt = 1.0 / fps
+        self.frame = 0
+        self.centre: np.ndarray | None = None
+        self.distance = 0.0
+
+    def update(self, points) -> Camera:
+        """The camera for the next frame, framing ``points`` [m] (N, 3) (bounds and floor)."""
+        azimuth = 25.0
+        if self.orbit_period:
+            azimuth += 360.0 * self.frame * self.dt / self.orbit_period
+        self.frame += 1
+        target = auto_frame(points, self.aspect, self.fov, azimuth=azimuth)
+        goal = np.asarray(target.lookat)
+        goal_distance = float(np.linalg.norm(np.subtract(target.position, target.lookat)))
+        if self.centre is None:
+            self.centre, self.distance = goal, goal_distance
+        else:
+            self.centre = self.centre + self.blend * (goal - self.centre)
+            self.distance += self.blend * (goal_distance - self.distance)
+        fits = auto_frame(points, self.aspect, self.fov, azimuth=azimuth, centre=self.centre)
+        need = float(np.linalg.norm(np.subtract(fits.position, fits.lookat)))
+        self.distance = max(self.distance, need)
+        back = (np.asarray(fits.position) - self.centre) / need
+        return Camera(position=tuple(self.centre + self.distance * back), lookat=tuple(self.centre),
+                      up=(0.0, 1.0, 0.0), fov=self.fov, far=max(1000.0, 10.0 * self.distance))
+
+
+def in_view(camera: Camera, points, width: int, height: int) -> np.ndarray:
+    """Whether each point [m] (N, 3) projects inside the picture, in front of the near plane, bool (N,)."""
+    xy, depth = camera.project(points, width, height)
+    with np.errstate(invalid="ignore"):
+        return ((depth > camera.near) & (xy[:, 0] >= 0) & (xy[:, 0] <= width)
+                & (xy[:, 1] >= 0) & (xy[:, 1] <= height))

@@ -201,13 +201,25 @@ class RenderSpec(Strict):
     height: Int = Field(default=720, ge=16, le=8192, description="[pixels]")
     fps: Real = Field(default=30.0, gt=0, description="frames per second of the video [1/s]")
     steps_per_frame: Int | None = Field(default=None, ge=1, le=I32_MAX, description="default round(1 / (fps dt))")
-    camera: CameraSpec | None = Field(default=None, description="default: frames the initial particles")
+    camera: CameraSpec | Literal["follow", "orbit"] | None = Field(
+        default=None, description="a table (fixed), \"follow\" (the bounds, smoothed), \"orbit\" (a turntable); "
+                                  "default: follow in run --out, every frame's bounds in render TRAJ")
     background: Color = (0.08, 0.09, 0.11)
     renderer: Literal["auto", "ggui", "software"] = "auto"
     ground: bool = Field(default=True, description="draw horizontal plane colliders as a checkered floor")
     springs: bool = Field(default=True, description="draw springs as lines")
     mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
     mesh_springs: bool = Field(default=False, description="also draw springs between two mesh vertices as lines")
+
+    @field_validator("camera", mode="wrap")
+    @classmethod
+    def _table_or_name(cls, value, handler):
+        """A table is validated as CameraSpec itself, so its errors name its keys (render.camera.lookat)."""
+        if isinstance(value, dict):
+            value = CameraSpec.model_validate(value)
+        elif not (value is None or isinstance(value, CameraSpec) or value in ("follow", "orbit")):
+            raise ValueError(f'must be "follow", "orbit" or a table {{ position = [x, y, z], ... }}, got {value!r}')
+        return handler(value)
 
 
 class Scene(Strict):
