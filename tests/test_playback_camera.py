@@ -148,8 +148,12 @@ def test_playback_picks_the_nearest_frames():
 def test_render_plays_a_3_s_run_at_its_speed(tmp_path, capsys, speed, seconds):
     scene = tmp_path / "s.toml"
     scene.write_text(LIFESPANS.replace("duration = 0.2", "duration = 3.0").replace("lifespan = 0.15", ""))
-    traj = tmp_path / "s.npz"
-    assert main(["run", str(scene), "--dump", str(traj), "--set", "output.every=5", "--quiet"]) == 0
+    traj, filmed = tmp_path / "s.npz", tmp_path / "run.mp4"
+    # dt = 10 ms does not divide 1/30 s: run --out takes the steps nearest t = k/30, k = 0 … 90
+    video_of_run = ["--out", str(filmed), "--set", "render.width=32", "--set", "render.height=18"] if speed == 1 else []
+    assert main(["run", str(scene), "--dump", str(traj), "--set", "output.every=5", "--quiet", *video_of_run]) == 0
+    if video_of_run:
+        assert sum(1 for _ in iio.imiter(filmed)) == 91 and iio.immeta(filmed)["fps"] == 30
     video = tmp_path / "s.mp4"
     assert main(["render", str(traj), "--out", str(video), "--speed", str(speed),
                  "--width", "32", "--height", "18"]) == 0
