@@ -186,8 +186,11 @@ def test_quiet_by_default(tmp_path, text):
 
 def test_verbose_shows_taichi_again(tmp_path):
     (tmp_path / "s.toml").write_text(LIFESPANS)
-    out = cli("run", str(tmp_path / "s.toml"), "--verbose")
+    out = cli("run", str(tmp_path / "s.toml"), "--verbose", cache=tmp_path / "cache")
     assert "[Taichi] version" in out and "[Taichi] Starting on arch=x64" in out
+    # at log level WARN every kernel compiled afresh: the package's own kernels compile without a warning
+    # (no "Casting range_for boundary values", no "i8 <- i32" precision loss: the casts are explicit)
+    assert "[W " not in out, out
 
 
 def test_bad_camera_option_names_the_key(tmp_path, capsys):
