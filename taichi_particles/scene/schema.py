@@ -196,6 +196,19 @@ class CameraSpec(Strict):
         return self
 
 
+class VectorsSpec(Strict):
+    particles: list[Int] = Field(min_length=1, max_length=1000, description="particle indices (slots) to draw arrows on")
+    quantity: Literal["velocity", "force"] = "velocity"
+    scale: Real = Field(default=0.1, gt=0, description="arrow length per unit: [s] for velocity (m per m/s), [m/N] for force")
+
+    @field_validator("particles")
+    @classmethod
+    def _indices(cls, value):
+        if any(i < 0 for i in value):
+            raise ValueError(f"particle indices must be >= 0, got {value}")
+        return value
+
+
 class RenderSpec(Strict):
     width: Int = Field(default=1280, ge=16, le=8192, description="[pixels]")
     height: Int = Field(default=720, ge=16, le=8192, description="[pixels]")
@@ -210,6 +223,30 @@ class RenderSpec(Strict):
     springs: bool = Field(default=True, description="draw springs as lines")
     mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
     mesh_springs: bool = Field(default=False, description="also draw springs between two mesh vertices as lines")
+    trails: Int = Field(default=0, ge=0, le=1000, description="draw each living particle's last N movie frames as fading lines")
+    color_by: Literal["speed", "age", "height", "temperature"] | None = Field(
+        default=None, description="colour the particles by a quantity through `colormap` (default: their own colours)")
+    colormap: str = Field(default="viridis", description="a matplotlib colormap name, for color_by")
+    color_range: tuple[Real, Real] | None = Field(
+        default=None, description="[lo, hi] of color_by in its units; default: from the first frames, then fixed")
+    hud: bool = Field(default=False, description="draw the simulated time and a scale bar onto the frames")
+    vectors: VectorsSpec | None = Field(default=None, description="velocity or force arrows on a few particles")
+
+    @field_validator("colormap")
+    @classmethod
+    def _known_colormap(cls, name: str) -> str:
+        import matplotlib
+
+        if name not in matplotlib.colormaps:
+            raise ValueError(f"unknown matplotlib colormap {name!r} (e.g. viridis, magma, plasma, cividis, inferno)")
+        return name
+
+    @field_validator("color_range")
+    @classmethod
+    def _increasing(cls, value):
+        if value is not None and not value[0] < value[1]:
+            raise ValueError(f"must be [lo, hi] with lo < hi, got {list(value)}")
+        return value
 
     @field_validator("camera", mode="wrap")
     @classmethod
