@@ -208,7 +208,7 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_f
                 if record and writer is not None:
                     writer.add(step * sim.dt, frame)
                 if film and movie is not None:
-                    movie.add(frame)
+                    movie.add(frame, t=step * sim.dt)
                 if film and each_frame is not None:
                     each_frame(sim)
 
@@ -318,9 +318,9 @@ def render_trajectory(path, out=None, frames=None, renderer=None, quiet=False, s
         t0, status = time.perf_counter(), 0
         try:
             with interruptible():
-                for shown, frame in zip(times, data.frames()):
+                for shown, t, frame in zip(times, data.t, data.frames()):
                     if shown:
-                        movie.add(frame, repeat=int(shown))
+                        movie.add(frame, repeat=int(shown), t=float(t))
         except Interrupted as err:
             status = err.status
             print(f"{where}: interrupted by {err.signal_name} after {movie.frames} frames", file=sys.stderr)

@@ -13,6 +13,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
+from . import overlays
 from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
 from .render.camera import FollowCamera, in_view
@@ -102,6 +103,8 @@ class Look:
     """points [m] (P, 3) a moving camera frames in every frame (render TRAJ: every frame's bounds); None: the frame's"""
     emitters: list = field(default_factory=list)
     """EmitterLook per emitter (emitters_of): their slots are drawn by draw_emitters, not as plain balls"""
+    mass: np.ndarray | None = None
+    """masses [kg] (N,) where known: force arrows ([render] vectors) need them"""
     shown: np.ndarray | None = field(init=False, default=None)
     """particles drawn as balls, bool (N,); None: all ([render] mesh_particles draws mesh vertices too)"""
     shown_springs: np.ndarray = field(init=False)
@@ -160,13 +163,17 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders:
                                                "automatically: give [render] camera") from None
 
 
-def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
+def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlays=None, t: float | None = None):
     """One picture, (H, W, 3) uint8, of a recorded frame ({"x": (N, 3), "alive": (N,), and
     "color", "radius", "opacity" when they change during the run, else the look's); with
     `present`, shown in the renderer's window instead (returns None). Emitters' particles
-    are drawn last (draw_emitters)."""
+    are drawn last (draw_emitters). `overlays` (overlays.Overlays, kept by a Movie) adds
+    colour by a quantity, trails, arrows and, into the picture, the legend and the HUD
+    (simulated time `t` [s])."""
     x, alive = frame["x"], np.asarray(frame["alive"], bool)
     color, radius = frame.get("color", look.color), frame.get("radius", look.radius)
+    if overlays is not None:
+        color = overlays.colors(frame, color, alive)
     renderer.begin_frame(look.camera, background=look.spec.background)
     if look.spec.ground:
         for height in look.ground:
@@ -183,7 +190,12 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False):
     elif shown.any():
         renderer.particles(x[shown], color[shown], radius[shown])
     draw_emitters(renderer, look, frame, alive, color, radius)
-    return renderer.present() if present else renderer.end_frame()
+    if overlays is None:
+        return renderer.present() if present else renderer.end_frame()
+    overlays.draw_scene(renderer, frame, alive, color, look.spec.background, t)
+    if present:
+        return renderer.present()
+    return overlays.draw_image(renderer.end_frame(), look.camera, t)
 
 
 def draw_emitters(renderer, look: Look, frame: dict, alive: np.ndarray, color: np.ndarray,
@@ -276,6 +288,9 @@ class Movie:
         self.speed = 1.0
         """simulated seconds per second of video (for the report)"""
         spec = look.spec
+        extras = overlays.Overlays(spec, len(look.radius), look.mass)  # bad [render] vectors fail before any file is opened
+        self.overlays = extras if extras.active else None
+        """trails, colour by a quantity, HUD, arrows ([render]); None when the scene asks for none"""
         self.follow = None if look.camera_mode == "fixed" else FollowCamera(
             spec.width / spec.height, spec.fps, orbit_period=12.0 if look.camera_mode == "orbit" else None)
         self.watch = look.camera_mode == "fixed" and isinstance(spec.camera, CameraSpec)
@@ -312,11 +327,16 @@ class Movie:
                       file=sys.stderr)
         self.cameras.append(look.camera)
 
-    def add(self, frame: dict, repeat: int = 1) -> None:
-        """Draw a recorded frame (see draw_frame) and write it `repeat` times to every output."""
+    def add(self, frame: dict, repeat: int = 1, t: float | None = None) -> None:
+        """Draw a recorded frame (see draw_frame) at simulated time `t` [s] (default: frames ×
+        speed / fps) and write it `repeat` times to every output."""
         t0 = time.perf_counter()
         self.aim(frame)
-        image = draw_frame(self.renderer, self.look, frame)
+        if t is None:
+            t = self.frames * self.speed / self.look.spec.fps
+        image = draw_frame(self.renderer, self.look, frame, overlays=self.overlays, t=t)
+        if self.overlays is not None:
+            self.overlays.advance()
         t1 = time.perf_counter()
         for writer in self.writers:
             for _ in range(repeat):
@@ -366,7 +386,7 @@ def look_for_simulation(sim) -> Look:
                 static["springs"], ground, triangles=triangles, back_color=back_color,
                 colliders=surfaces(colliders, x), members=static.get("mesh_members"),
                 camera_mode=camera_mode(spec), framing=list(colliders),
-                emitters=emitters_of(static, len(radius)))
+                emitters=emitters_of(static, len(radius)), mass=sim.arrays.get("mass"))
 
 
 def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
@@ -397,4 +417,6 @@ def look_for_trajectory(data, overrides: dict, where: str = "") -> Look:
                 data.static.get("springs", np.zeros((0, 2), int)), ground, triangles=triangles, back_color=back_color,
                 colliders=surfaces(colliders, points), members=data.static.get("mesh_members"), emitters=emitters,
                 camera_mode=mode, framing=list(colliders),
-                orbit_points=framing_points(points, ground, colliders) if mode == "orbit" else None)
+                orbit_points=framing_points(points, ground, colliders) if mode == "orbit" else None,
+                mass=overlays.masses_of(data.static, len(radius)) if spec.vectors is not None else None)
+
