@@ -225,3 +225,10 @@ def test_bad_vectors_are_one_line_errors_naming_the_key(tmp_path, capsys):
         assert main(["render", str(path), "--frames", str(tmp_path / "f"), "--quiet"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and key in err[0], err
+
+
+def test_bench_trails_times_full_rings():
+    from taichi_particles.render.bench import bench_trails
+
+    rows = bench_trails(sizes=(200,), width=64, height=48, repeats=2, trails=4)
+    assert [(r["n"], r["drawn"], r["frames"], r["status"]) for r in rows] == [(200, "opaque + trails 4", 2, "ok")]

@@ -12,6 +12,8 @@ from . import git_revision, machine_line, write_result
 
 ADDITIVE_N = 100_000
 """particles of the additive cases (issue 9: the render cost of 100k additive particles)"""
+TRAILS_N = (10_000, 100_000)
+"""particles of the trails rows (issue 10: trails = 30 at 10k and 100k)"""
 
 
 def demo_share() -> dict:
@@ -51,7 +53,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main(args) -> int:
-    from ..render.bench import bench_render
+    from ..render.bench import bench_render, bench_trails
 
     runtime.init("cpu")
     sizes = tuple(int(s) for s in args.sizes.split(","))
@@ -59,6 +61,7 @@ def main(args) -> int:
     for streaks in (False, True):  # 100k additive particles: soft discs (fire), streaks (sparks)
         rows += bench_render(sizes=(ADDITIVE_N,), width=args.width, height=args.height, repeats=args.repeats,
                              blend="additive", streaks=streaks)
+    rows += bench_trails(sizes=TRAILS_N, width=args.width, height=args.height, repeats=args.repeats)  # [render] trails = 30
     share = demo_share()
     text = (f"Rendering, median of up to {args.repeats} warm frames (git {git_revision()}; {machine_line()}); "
             f"additive: alpha 0.3, streaks 5 cm long:\n\n"

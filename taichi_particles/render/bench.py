@@ -100,6 +100,47 @@ def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: 
     return rows
 
 
+TRAIL_FRAMES = 30
+"""frames of trail per particle timed ([render] trails = 30)"""
+
+
+def bench_trails(sizes=(10_000, 100_000), width: int = 1280, height: int = 720, renderer_name: str = "software",
+                 repeats: int = 5, trails: int = TRAIL_FRAMES) -> list[dict]:
+    """Time frames of :func:`bench_scene`'s opaque balls with ``trails`` frames of trail each
+    (overlays.Overlays: the ring filled first, the particles moving at STREAK_SPEED [m/s],
+    frames 1/30 s apart; each frame pushes its positions and draws N · trails segments in one
+    ``lines`` call). Rows as :func:`bench_render`'s, drawn "opaque + trails 30"."""
+    from ..overlays import Overlays
+    from ..scene.schema import RenderSpec
+    from .probe import make_renderer
+
+    drawn = f"opaque + trails {trails}"
+    spec = RenderSpec(width=width, height=height, trails=trails)
+    rows = []
+    renderer, _ = make_renderer(renderer_name, width, height)
+    with renderer:
+        for n in sizes:
+            pos, col, rad = bench_scene(int(n))
+            step = (pos - streak_tails(pos)) / STREAK_S / 30.0  # v · (1/30 s) [m]
+            camera = auto_frame(pos, width / height)
+            overlays, alive = Overlays(spec, int(n)), np.ones(int(n), bool)
+            times = []
+            for k in range(trails + 1 + max(1, repeats)):
+                x = pos + step * (k - trails)
+                t0 = time.perf_counter()
+                renderer.begin_frame(camera)
+                renderer.particles(x, col, rad)
+                overlays.draw_scene(renderer, {"x": x}, alive, col, (0.1, 0.1, 0.12))
+                renderer.end_frame()
+                overlays.advance()
+                times.append(time.perf_counter() - t0)
+            warm = times[trails + 1:]  # the ring is full: every frame draws n · trails segments
+            rows.append(dict(renderer=renderer_name, n=int(n), drawn=drawn, width=width, height=height,
+                             first_ms=1e3 * times[0], median_ms=1e3 * statistics.median(warm),
+                             min_ms=1e3 * min(warm), frames=len(warm), status="ok", note=""))
+    return rows
+
+
 def format_rows(rows: list[dict]) -> str:
     """Plain-text table of :func:`bench_render` rows."""
     lines = [f"{'renderer':<9} {'drawn':<16} {'N':>9} {'size':>10} {'first ms':>9} {'median ms':>10} "
