@@ -126,6 +126,8 @@ class Overlays:
         self.ring_alive = self.ring_ok = None
         """(trails + 1, N) bool each: alive; alive and joined to the frame before (alive then, and
         its age has not gone down: not reborn)"""
+        self.buffers = None
+        """segment starts, ends and colours, (trails · N, 3) float32 each, reused every frame"""
         self.frames = 0
         self.prev = None
         """(t [s], v (P, 3) [m/s]) of the arrowed particles in the frame before (force arrows)"""
@@ -201,21 +203,25 @@ class Overlays:
         newest = self.frames % size
         count = min(self.frames, size - 1)
         bg = np.asarray(background, np.float32)
-        color = np.broadcast_to(np.asarray(color, np.float32), (self.n, 3))
-        ok = np.ones(self.n, bool)  # a trail ends at the first break back in time
-        starts, ends, cols = [], [], []
+        diff = np.broadcast_to(np.asarray(color, np.float32), (self.n, 3)) - bg
+        if self.buffers is None:  # kept between frames: no fresh 3 × 36 MB per frame at 100k particles
+            self.buffers = tuple(np.empty((self.spec.trails * self.n, 3), np.float32) for _ in range(3))
+        a, b, c = self.buffers
+        ok, m = np.ones(self.n, bool), 0  # a trail ends at the first break back in time
         for j in range(1, count + 1):
             head, tail = (newest - j + 1) % size, (newest - j) % size
-            ok = ok & self.ring_ok[head]
-            if not ok.any():
+            ok &= self.ring_ok[head]
+            idx = slice(None) if ok.all() else np.flatnonzero(ok)
+            k = self.n if isinstance(idx, slice) else len(idx)
+            if not k:
                 break
-            idx = np.flatnonzero(ok) if not ok.all() else slice(None)
             fade = 1.0 - (j - 1) / self.spec.trails
-            starts.append(self.ring[tail][idx])
-            ends.append(self.ring[head][idx])
-            cols.append(bg + fade * (color[idx] - bg))
-        if starts:
-            renderer.lines(np.concatenate(starts), np.concatenate(ends), color=np.concatenate(cols))
+            a[m:m + k], b[m:m + k] = self.ring[tail][idx], self.ring[head][idx]
+            np.multiply(diff[idx], np.float32(fade), out=c[m:m + k])
+            c[m:m + k] += bg
+            m += k
+        if m:
+            renderer.lines(a[:m], b[:m], color=c[:m])
 
     def _draw_arrows(self, renderer, frame: dict, alive: np.ndarray, t: float | None) -> None:
         """Arrows from x to x + scale · q, q = v [m/s] or f = m·Δv/Δt [N] between this frame and

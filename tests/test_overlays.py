@@ -232,3 +232,15 @@ def test_bench_trails_times_full_rings():
 
     rows = bench_trails(sizes=(200,), width=64, height=48, repeats=2, trails=4)
     assert [(r["n"], r["drawn"], r["frames"], r["status"]) for r in rows] == [(200, "opaque + trails 4", 2, "ok")]
+
+
+def test_the_readme_example_is_a_valid_render_table():
+    import tomllib
+    from pathlib import Path
+
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    section = readme.split("### Showing the physics", 1)[1]
+    table = tomllib.loads(section.split("```toml\n", 1)[1].split("```", 1)[0])["render"]
+    spec = validated(RenderSpec, table)
+    assert (spec.trails, spec.color_by, spec.color_range, spec.hud) == (30, "speed", (0.0, 12.0), True)
+    assert spec.vectors.particles == [0, 5] and spec.vectors.scale == 0.1
