@@ -244,3 +244,19 @@ def test_the_readme_example_is_a_valid_render_table():
     spec = validated(RenderSpec, table)
     assert (spec.trails, spec.color_by, spec.color_range, spec.hud) == (30, "speed", (0.0, 12.0), True)
     assert spec.vectors.particles == [0, 5] and spec.vectors.scale == 0.1
+
+
+def test_run_out_draws_the_overlays_at_the_frames_simulated_time(tmp_path):
+    scene = tmp_path / "throw.toml"
+    scene.write_text("[simulation]\ndt = 0.01\nduration = 0.3\n\n[[particles]]\nposition = [[0.0, 1.0, 0.0]]\n"
+                     "velocity = [[2.0, 3.0, 0.0]]\nradius = 0.05\n\n[[forces]]\ntype = \"gravity\"\n\n"
+                     f"[render]\nwidth = {W}\nheight = {H}\nfps = 10\nground = false\nrenderer = \"software\"\n"
+                     "trails = 3\ncolor_by = \"height\"\nhud = true\n")
+    out = tmp_path / "frames"
+    assert main(["run", str(scene), "--frames", str(out), "--quiet"]) == 0
+    imgs = [iio.imread(p) for p in sorted(out.glob("*.png"))]
+    assert len(imgs) == 4  # t = 0, 0.1, 0.2, 0.3 s
+    corner = np.s_[:H // 4, :W // 2]
+    assert all((imgs[k][corner] != imgs[k + 1][corner]).any() for k in range(3))
+    x0, y0, x1, y1 = Overlays(validated(RenderSpec, {"color_by": "height"}), 1).legend_box(W, H)
+    assert np.array_equal(imgs[-1][y1 - 1, x0], np.rint(np.multiply(matplotlib.colormaps["viridis"](0.0)[:3], 255)))
