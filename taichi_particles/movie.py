@@ -16,6 +16,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from . import overlays
 from .io import OutputError
 from .render import Camera, FrameWriter, auto_frame, make_renderer
+from .render.base import shading_options
 from .render.camera import FollowCamera, in_view
 from .errors import SceneError
 from .scene.schema import CameraSpec, RenderSpec, validated
@@ -186,9 +187,10 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlay
     draw_mesh(renderer, look, x, alive, color)
     shown = alive if look.shown is None else alive & look.shown
     if shown.all():
-        renderer.particles(x, color, radius)
+        renderer.particles(x, color, radius, velocities=frame.get("v"))
     elif shown.any():
-        renderer.particles(x[shown], color[shown], radius[shown])
+        renderer.particles(x[shown], color[shown], radius[shown],
+                           velocities=None if frame.get("v") is None else frame["v"][shown])
     draw_emitters(renderer, look, frame, alive, color, radius)
     if overlays is None:
         return renderer.present() if present else renderer.end_frame()
@@ -300,7 +302,8 @@ class Movie:
         self.cameras: list[Camera] = []
         """the camera of each frame written"""
         self.writers = [FrameWriter(out, fps=look.spec.fps) for out in outs]
-        self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height)
+        self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height,
+                                                            **shading_options(look.spec))
         self.render_s = 0.0
         """seconds spent drawing frames"""
         self.write_s = 0.0

@@ -1,5 +1,6 @@
 """`taichi-particles bench render`: ms per frame per renderer and particle count (opaque
-balls), the cost of 100k additive particles (discs, and streaks as sparks draw them), and
+balls), the cost of 100k additive particles (discs, and streaks as sparks draw them), of
+the software renderer's shading (a floor, its shadows, 2× supersampling), and
 the share of the demo's run time spent rendering."""
 import contextlib
 import io
@@ -12,6 +13,8 @@ from . import git_revision, machine_line, write_result
 
 ADDITIVE_N = 100_000
 """particles of the additive cases (issue 9: the render cost of 100k additive particles)"""
+SHADING = ((False, 1), (True, 1), (False, 2), (True, 2))
+"""(shadows, aa) of the shading cases, opaque balls over a floor (issue 10: 100k with shadows and aa 2 ≤ 60 ms)"""
 TRAILS_N = (10_000, 100_000)
 """particles of the trails rows (issue 10: trails = 30 at 10k and 100k)"""
 
@@ -62,6 +65,9 @@ def main(args) -> int:
         rows += bench_render(sizes=(ADDITIVE_N,), width=args.width, height=args.height, repeats=args.repeats,
                              blend="additive", streaks=streaks)
     rows += bench_trails(sizes=TRAILS_N, width=args.width, height=args.height, repeats=args.repeats)  # [render] trails = 30
+    for shadows, aa in SHADING:  # software only: GGUI has neither
+        rows += bench_render(sizes=sizes, width=args.width, height=args.height, repeats=args.repeats,
+                             renderers=("software",), ground=True, shadows=shadows, aa=aa)
     share = demo_share()
     text = (f"Rendering, median of up to {args.repeats} warm frames (git {git_revision()}; {machine_line()}); "
             f"additive: alpha 0.3, streaks 5 cm long:\n\n"

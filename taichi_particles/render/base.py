@@ -34,6 +34,17 @@ BLENDS = ("opaque", "additive", "alpha")
 # auto-framed scene is lit the same way; shade = colour * (AMBIENT + DIFFUSE * max(0, n.l)).
 LIGHT_VIEW = np.array([-0.4, 0.6, 0.7]) / np.linalg.norm([-0.4, 0.6, 0.7])
 AMBIENT, DIFFUSE = 0.25, 0.75
+MOTION_BLUR_ALPHA = 0.5
+"""opacity of a ball's motion tail (see Renderer.particles)"""
+MOTION_BLUR_SHADE = AMBIENT + DIFFUSE * LIGHT_VIEW[2]
+"""a tail's colour is the ball's × this: the lit shade at the ball's centre (normal towards the viewer)"""
+
+
+def shading_options(spec) -> dict:
+    """make_renderer's keywords from a [render] table (RenderSpec): shadows, aa, and the shutter
+    time of motion blur, half a frame (a 180° shutter): motion_blur_s = 1 / (2 fps) [s]."""
+    return dict(shadows=bool(spec.shadows), aa=int(spec.aa),
+                motion_blur_s=0.5 / float(spec.fps) if spec.motion_blur else 0.0)
 
 
 def light_world(camera: Camera) -> np.ndarray:
@@ -96,6 +107,8 @@ class Renderer(abc.ABC):
     """Draws particles, lines, meshes and a ground plane into a (height, width) RGB image."""
 
     name = "abstract"
+    motion_blur_s = 0.0
+    """shutter time [s]: > 0 draws opaque balls given velocities with motion tails"""
 
     def __init__(self, width: int, height: int):
         width, height = int(width), int(height)
@@ -115,7 +128,8 @@ class Renderer(abc.ABC):
         self._in_frame = True
         self._begin(camera, bg)
 
-    def particles(self, positions, colors=(0.8, 0.8, 0.8), radii=0.02, blend: str = "opaque", alpha=None) -> None:
+    def particles(self, positions, colors=(0.8, 0.8, 0.8), radii=0.02, blend: str = "opaque", alpha=None,
+                  velocities=None) -> None:
         """Draw spheres.
 
         Args:
@@ -129,6 +143,10 @@ class Renderer(abc.ABC):
                 depth write).
             alpha: opacity / intensity in [0, 1], scalar or (N,); default 1.
                 Ignored for "opaque".
+            velocities: [m/s], (N, 3) or None.  With ``motion_blur_s`` = s > 0, each
+                opaque ball also gets a motion tail: a soft streak from x − v·s to x in
+                its colour × MOTION_BLUR_SHADE at opacity MOTION_BLUR_ALPHA, drawn with
+                the transparent things (the ball itself hides the tail's head).
         """
         self._check_frame("particles")
         if blend not in BLENDS:
@@ -140,6 +158,10 @@ class Renderer(abc.ABC):
         alp = as_per_item(1.0 if alpha is None else alpha, "alpha", n, None)
         if n:
             self._draw_particles(pos, col, rad, blend, alp)
+        if n and velocities is not None and self.motion_blur_s > 0.0 and blend == "opaque":
+            vel = as_points(velocities, "velocities", n)
+            self._draw_streaks(pos - vel * self.motion_blur_s, pos, (col * MOTION_BLUR_SHADE).astype(np.float32),
+                               rad, "alpha", np.full(1, MOTION_BLUR_ALPHA, np.float32))
 
     def streaks(self, start, end, colors=(1.0, 1.0, 1.0), radii=0.01, blend: str = "additive", alpha=None) -> None:
         """Draw soft streaks (sparks' motion trails): capsules from ``start`` to ``end``.

@@ -51,12 +51,14 @@ def streak_tails(pos: np.ndarray, seed: int = 1) -> np.ndarray:
 
 def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: int = 720,
                  renderers=("software", "ggui"), repeats: int = 5, ground: bool = False,
-                 max_seconds_per_case: float = 30.0, blend: str = "opaque", streaks: bool = False) -> list[dict]:
+                 max_seconds_per_case: float = 30.0, blend: str = "opaque", streaks: bool = False,
+                 shadows: bool = False, aa: int = 1) -> list[dict]:
     """Time full frames (begin_frame … end_frame, numpy image out) of :func:`bench_scene`.
 
     The particles are drawn with ``blend`` ("opaque": lit balls; "additive" or "alpha":
     soft discs at alpha TRANSPARENT_ALPHA), as streaks (:func:`streak_tails` → x) when
-    ``streaks``.
+    ``streaks``; with the software renderer's ``shadows`` (on the ground, so ``ground``
+    should be on) and supersampling ``aa``.
 
     Each renderer is created once at ``width`` x ``height``; for every size the
     first frame (JIT compilation, buffer growth) is reported apart, then the
@@ -71,11 +73,12 @@ def bench_render(sizes=(10_000, 100_000, 1_000_000), width: int = 1280, height: 
     """
     from .probe import make_renderer
 
-    drawn = blend + (" streaks" if streaks else "")
+    drawn = blend + (" streaks" if streaks else "") + (" + floor" if ground else "") + \
+        (" + shadows" if shadows else "") + (f" + aa {aa}" if aa > 1 else "")
     rows = []
     for name in renderers:
         try:
-            renderer, _ = make_renderer(name, width, height)
+            renderer, _ = make_renderer(name, width, height, shadows=shadows, aa=aa)
         except (RuntimeError, ValueError) as e:
             rows += [dict(renderer=name, n=int(n), drawn=drawn, width=width, height=height, first_ms=None,
                           median_ms=None, min_ms=None, frames=0, status="skipped", note=str(e)) for n in sizes]
@@ -143,11 +146,11 @@ def bench_trails(sizes=(10_000, 100_000), width: int = 1280, height: int = 720, 
 
 def format_rows(rows: list[dict]) -> str:
     """Plain-text table of :func:`bench_render` rows."""
-    lines = [f"{'renderer':<9} {'drawn':<16} {'N':>9} {'size':>10} {'first ms':>9} {'median ms':>10} "
+    lines = [f"{'renderer':<9} {'drawn':<28} {'N':>9} {'size':>10} {'first ms':>9} {'median ms':>10} "
              f"{'min ms':>8} {'frames':>6}"]
     for r in rows:
         size = f"{r['width']}x{r['height']}"
-        head = f"{r['renderer']:<9} {r.get('drawn', 'opaque'):<16} {r['n']:>9} {size:>10}"
+        head = f"{r['renderer']:<9} {r.get('drawn', 'opaque'):<28} {r['n']:>9} {size:>10}"
         if r["status"] != "ok":
             lines.append(f"{head}  skipped: {r['note']}")
             continue

@@ -98,8 +98,13 @@ def vulkan_available() -> bool:
     return bool(probe_info()["ok"])
 
 
-def make_renderer(kind: str = "auto", width: int = 1280, height: int = 720) -> tuple[Renderer, str]:
+def make_renderer(kind: str = "auto", width: int = 1280, height: int = 720, shadows: bool = False, aa: int = 1,
+                  motion_blur_s: float = 0.0) -> tuple[Renderer, str]:
     """Create a renderer; returns ``(renderer, chosen_name)``.
+
+    shadows, aa: the software renderer's soft ground shadows and supersampling
+    (GGUI has neither and ignores them); motion_blur_s: shutter time [s] of the
+    balls' motion tails (both renderers; see ``Renderer.particles``), 0 for none.
 
     kind: "software", "ggui" (RuntimeError when the probe fails) or "auto":
     GGUI when the probe passes on a hardware Vulkan device, else the software
@@ -117,7 +122,11 @@ def make_renderer(kind: str = "auto", width: int = 1280, height: int = 720) -> t
             raise RuntimeError(f"GGUI renderer unavailable: {info['reason']}")
         from .ggui import GGUIRenderer
 
-        return GGUIRenderer(width, height), "ggui"
+        renderer = GGUIRenderer(width, height)
+        renderer.motion_blur_s = float(motion_blur_s)
+        return renderer, "ggui"
     from .software import SoftwareRenderer
 
-    return SoftwareRenderer(width, height), "software"
+    renderer = SoftwareRenderer(width, height, shadows=shadows, aa=aa)
+    renderer.motion_blur_s = float(motion_blur_s)
+    return renderer, "software"

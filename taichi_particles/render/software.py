@@ -14,7 +14,12 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
   1/z interpolation, per pixel the barycentric weights of the visible triangle
   interpolate the area-weighted vertex normals (Phong shading) and the front
   colours; the back side (face normal away from the camera) shows its own
-  colour, lit with the flipped normal; an infinite ground plane (checker or flat).
+  colour, lit with the flipped normal; an infinite ground plane (checker or flat);
+- soft shadows of the opaque balls and the meshes on the ground, from the key
+  light (``shadows``; algorithm in ``_soft_shadow``);
+- supersampling (``aa`` = 1 .. 4): every buffer is (aa·H, aa·W), the camera sees
+  the same view at aa× the focal length in pixels, lines are aa× wider, and the
+  compose pass averages each output pixel's aa × aa samples (a box filter).
 
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
@@ -24,7 +29,8 @@ Image buffers are allocated once per renderer; per-frame primitive buffers
 (``ti.ndarray``) grow by doubling and are kernel arguments, so neither growth
 nor a new frame recompiles anything.
 
-Limitations: no anti-aliasing; triangles crossing the near plane are skipped.
+Limitations: triangles crossing the near plane are skipped; shadows fall on the
+ground only (not on balls or meshes) and from one ground plane (the last drawn).
 """
 from __future__ import annotations
 
@@ -34,6 +40,7 @@ import taichi as ti
 from . import _soft_common as C
 from . import _soft_raster as R
 from . import _soft_shade as S
+from . import _soft_shadow as SH
 from ._soft_common import Buffers as _Buffers
 from ._trans_layer import TransparentLayer
 from .base import Ground, Renderer, light_world
@@ -53,12 +60,17 @@ class SoftwareRenderer(Renderer):
         visibility: "auto", "packed" (one pass, 64-bit atomics) or "two_pass"
             (32-bit atomics, deferred); "auto" picks "packed" where the arch has
             64-bit atomics.
+        shadows: draw the opaque balls' and meshes' soft shadows on the ground.
+        aa: supersampling factor 1 .. 4 (aa × aa samples per pixel; cost ≈ aa² per pixel).
     """
 
     name = "software"
 
-    def __init__(self, width: int, height: int, visibility: str = "auto"):
+    def __init__(self, width: int, height: int, visibility: str = "auto", shadows: bool = False, aa: int = 1):
         super().__init__(width, height)
+        if aa not in (1, 2, 3, 4):
+            raise ValueError(f"aa must be 1, 2, 3 or 4, got {aa!r}")
+        self.aa, self.shadows = int(aa), bool(shadows)
         from .. import runtime
 
         if not runtime.is_initialised():
@@ -68,7 +80,7 @@ class SoftwareRenderer(Renderer):
         if visibility == "auto":
             visibility = "packed" if _has_int64_atomics() else "two_pass"
         self.visibility = visibility
-        h, w = self.height, self.width
+        h, w = self.height * self.aa, self.width * self.aa  # the sample grid
         if visibility == "packed":
             self._vmode = C.PACKED
             self._vis = ti.field(ti.i64, shape=(h, w))
@@ -87,6 +99,8 @@ class SoftwareRenderer(Renderer):
         self._verts = _Buffers(pos=C.vec3, nrm=C.vec3, col=C.vec3)
         self._tris = _Buffers(idx=ti.math.ivec3, back=C.vec3)
         self._lines = _Buffers(col=C.vec3)
+        self._shadow = SH.ShadowMap() if self.shadows else None
+        self._mesh_pts: list = []  # this frame's mesh vertices (numpy), to fit the shadow map
         self._ground: Ground | None = None
         self._bg = np.zeros(3, np.float32)
         self._cam = None
@@ -109,16 +123,23 @@ class SoftwareRenderer(Renderer):
         for b in (self._opaque, self._verts, self._tris, self._lines, *queues):
             b.count = 0
         self._ground = None
+        if self._shadow is not None:
+            self._shadow.begin()
+        self._mesh_pts = []
         self._bg = background
-        self._cam = ti.Matrix(camera.kernel_params(self.width, self.height).tolist())
-        self._light = ti.Vector(light_world(camera).astype(np.float32).tolist())
+        self._cam = ti.Matrix(camera.kernel_params(self.width * self.aa, self.height * self.aa).tolist())
+        self._light_np = light_world(camera).astype(np.float32)
+        self._light = ti.Vector(self._light_np.tolist())
 
     def _draw_particles(self, pos, col, rad, blend, alpha) -> None:
         n = len(pos)
         cs, rs = int(len(col) > 1), int(len(rad) > 1)
         if blend != "opaque":
             self._layer.add_discs(pos, col, rad, blend, alpha)
-        elif self._deferred:
+            return
+        if self._shadow is not None:
+            self._shadow.add_balls(pos, rad)
+        if self._deferred:
             q = self._q_points
             off = q.reserve(n)
             self._opaque.reserve(n)
@@ -135,6 +156,7 @@ class SoftwareRenderer(Renderer):
 
     def _draw_lines(self, a, b, col, width_px) -> None:
         n = len(a)
+        width_px *= self.aa
         off = self._lines.reserve(n)
         if self._deferred:
             q = self._q_lines
@@ -154,6 +176,8 @@ class SoftwareRenderer(Renderer):
         v, t = self._verts, self._tris
         has_back = back is not None
         back, back_stride = (back, int(len(back) > 1)) if has_back else (col, 0)  # placeholder, not read
+        if self._shadow is not None:
+            self._mesh_pts.append(vertices)
         R.append_mesh(nv, voff, nt, toff, vertices, col, int(len(col) > 1), triangles,
                       back, back_stride, int(has_back), v.pos, v.nrm, v.col, t.idx, t.back)
         if not self._deferred:
@@ -174,10 +198,23 @@ class SoftwareRenderer(Renderer):
             if ql.count:
                 R.raster_lines(*va, self._cam, ql.count, 0, ql.a, ql.b, ql.col, 1, ql.width, 1, self._lines.col)
 
+    def _splat_shadows(self, g: Ground):
+        """Shadow map of this frame's opaque balls and meshes on the ground g: (on, map
+        parameters, nx, nz); off when none can fall on it (no ground, light near the
+        horizon, eye below the ground, nothing drawn)."""
+        off = (False, ti.Vector([0.0, 0.0, 1.0, 0.0]), 0, 0)
+        if not (self._shadow is not None and self._ground is not None and self._light_np[1] >= SH.MIN_LIGHT_Y
+                and self.camera.position[1] > g.height):
+            return off
+        smap, nx, nz = self._shadow.splat(self._light_np, g.height, self._verts.pos, self._tris.idx,
+                                          self._tris.count, self._mesh_pts)
+        return (nx > 0, ti.Vector(list(smap)), nx, nz) if nx else off
+
     def _end(self) -> np.ndarray:
         if self._deferred:
             self._raster_queued()
         g = self._ground or Ground()
+        shadowed = self._splat_shadows(g)
         layered = self._layer.count > 0
         if layered:
             trans = self._layer.splat(*self._vargs(), self._cam, int(self._ground is not None), g.height)
@@ -189,7 +226,8 @@ class SoftwareRenderer(Renderer):
                   self._opaque.scr, self._opaque.col, v.pos, v.nrm, v.col, self._tris.idx, self._tris.back,
                   self._lines.col,
                   self._ground is not None, g.height, ti.Vector(list(g.color)), int(g.checker), g.tile,
-                  layered, *trans)
+                  layered, *trans, shadowed[0], self._shadow.tau if shadowed[0] else self._vis, *shadowed[1:],
+                  self.aa)
         self._layer.composed()
         self._dirty = False
         return out

@@ -223,6 +223,11 @@ class RenderSpec(Strict):
     springs: bool = Field(default=True, description="draw springs as lines")
     mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
     mesh_springs: bool = Field(default=False, description="also draw springs between two mesh vertices as lines")
+    shadows: bool = Field(default=True, description="soft shadows of particles and meshes on the floors "
+                                                     "(software renderer)")
+    aa: Literal[1, 2, 3, 4] = Field(default=1, description="supersampling: render aa x aa samples per pixel and "
+                                                           "average them (software renderer)")
+    motion_blur: bool = Field(default=False, description="draw each ball with a soft tail from x - v/(2 fps) to x")
     trails: Int = Field(default=0, ge=0, le=1000, description="draw each living particle's last N movie frames as fading lines")
     color_by: Literal["speed", "age", "height", "temperature"] | None = Field(
         default=None, description="colour the particles by a quantity through `colormap` (default: their own colours)")
