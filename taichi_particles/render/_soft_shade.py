@@ -19,11 +19,12 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
             ground_c: vec3, ground_checker: ti.i32, ground_tile: ti.f32, trans_on: ti.template(),
             acc: ti.template(), add: ti.template(), logt: ti.template(), shadow_on: ti.template(),
             tau: ti.template(), smap: vec4, snx: ti.i32, snz: ti.i32, aa: ti.template()):
-    """Shade the visibility buffer, add the ground (with the shadows' optical depth read from
-    the shadow map ``tau``, snx × snz texels at ``smap``; see ``_soft_shadow``) and the transparent layers, and write ``out`` (H, W, 3) uint8: each
+    """Shade the visibility buffer, add the ground (lit through the shadows' optical depth
+    read from the shadow map ``tau``, snx × snz texels placed by ``smap``; see
+    ``_soft_shadow``) and the transparent layers, and write ``out`` (H, W, 3) uint8: each
     output pixel is the mean of its aa × aa samples (the buffers are (aa·H, aa·W)), each
-    clamped to [0, 1] first (a box filter of what a display shows).  Leaves the visibility,
-    transparency buffers cleared."""
+    clamped to [0, 1] first (a box filter of what a display shows).  Leaves the
+    visibility and transparency buffers cleared."""
     right, up, fwd, eye = row(cam, 0), row(cam, 1), row(cam, 2), row(cam, 3)
     lv = ti.Vector([light.dot(right), light.dot(up), -light.dot(fwd)])  # light in view coordinates
     inv_tile = 1.0 / ground_tile

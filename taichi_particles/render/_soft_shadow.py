@@ -17,12 +17,14 @@ combine like independent occluders, 1 − occ = Π (1 − o_i).
   of semi-axes r and r / l_y on the ground).  The key light is a disc of angular radius
   θ = LIGHT_TAN, so the penumbra's half-width is σ = min(θ · d_y / l_y, SOFT_MAX · r) + SOFT_MIN · r and
 
-      o(ρ) = min(1, r²/σ²) · S((r + σ − ρ) / (r + σ − |r − σ|)),   S(t) = t²(3 − 2t) on [0, 1]
+      τ(ρ) = τ_0 · S((r + σ − ρ) / (r + σ − |r − σ|)),   S(t) = t²(3 − 2t) on [0, 1],
+      τ_0 = −ln(1 − o_0),   o_0 = min(1, r²/σ², MAX_OCCLUSION)
 
-  (full shadow, or the light disc's covered fraction r²/σ² for a small ball far up,
-  inside |r − σ|, fading to nothing at r + σ).
+  (inside |r − σ| the occlusion is o_0: full shadow, or the light disc's covered
+  fraction r²/σ² for a small ball far up; it fades to nothing at r + σ.  The
+  smoothstep runs in optical depth, so no logarithm is taken per texel).
   A ball whose shadow is narrower than a texel puts its core's area instead into the
-  nearest texel: o = min(1, π r² / (l_y · texel²)).
+  nearest texel: o = min(1, o_0 π r² / (l_y · texel²)).
 - A mesh triangle is projected onto the ground along l (each vertex v goes to
   v − l · max(v_y − h, 0) / l_y) and rasterised into the map with o = MESH_OCCLUSION
   (hard-edged at the texel size; the bilinear read softens the edge).
@@ -61,14 +63,14 @@ CHUNKS = 64
 @ti.func
 def _ball(light, ground_h, p, r):
     """-> (q: shadow centre on the ground, r_out: outer radius of the shadow [m], width of its
-    rim [m], peak occlusion) of a ball at p [m] of radius r [m] (see module)."""
+    rim [m], τ_0: optical depth of its core) of a ball at p [m] of radius r [m] (see module)."""
     dy = ti.max(p[1] - ground_h, 0.0)
     q = p - light * (dy / light[1])
     q[1] = ground_h
     sigma = ti.min(LIGHT_TAN * dy / light[1], SOFT_MAX * r) + SOFT_MIN * r
     r_out = r + sigma
     width = ti.max(r_out - ti.abs(r - sigma), 1e-6 * r)
-    return q, r_out, width, ti.min(1.0, r * r / (sigma * sigma))
+    return q, r_out, width, -ti.log(1.0 - ti.min(r * r / (sigma * sigma), MAX_OCCLUSION))
 
 
 @ti.kernel
@@ -107,13 +109,14 @@ def splat_balls(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti
         p = ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32)
         r = ti.cast(rad[i * rad_stride], ti.f32)
         if r > 0.0 and p[1] - ground_h > -r:
-            q, r_out, width, peak = _ball(light, ground_h, p, r)
+            q, r_out, width, tau0 = _ball(light, ground_h, p, r)
             m = r_out / light[1]
             u, v = (q[0] - x0) * inv - 0.5, (q[2] - z0) * inv - 0.5  # in texel centres
             if 2.0 * m < texel:  # narrower than a texel: its core's area into the nearest texel
                 iu = ti.math.clamp(ti.cast(ti.round(u), ti.i32), 0, nx - 1)
                 iv = ti.math.clamp(ti.cast(ti.round(v), ti.i32), 0, nz - 1)
-                o = ti.min(peak * math.pi * r * r / (light[1] * texel * texel), MAX_OCCLUSION)
+                o0 = 1.0 - ti.exp(-tau0)
+                o = ti.min(o0 * math.pi * r * r / (light[1] * texel * texel), MAX_OCCLUSION)
                 ti.atomic_add(tau[iu, iv], -ti.log(1.0 - o))
             else:
                 i0 = ti.max(0, ti.cast(ti.ceil(u - m * inv), ti.i32))
@@ -126,9 +129,8 @@ def splat_balls(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti
                         dl = d.dot(light)
                         rho = ti.sqrt(ti.max(d.dot(d) - dl * dl, 0.0))  # distance to the shadow's axis
                         t = ti.math.clamp((r_out - rho) / width, 0.0, 1.0)
-                        o = ti.min(peak * t * t * (3.0 - 2.0 * t), MAX_OCCLUSION)
-                        if o > 0.0:
-                            ti.atomic_add(tau[a, b], -ti.log(1.0 - o))
+                        if t > 0.0:
+                            ti.atomic_add(tau[a, b], tau0 * t * t * (3.0 - 2.0 * t))
 
 
 @ti.func
