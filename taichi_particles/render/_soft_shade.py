@@ -30,6 +30,12 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
     inv_tile = 1.0 / ground_tile
     for yo, xo in ti.ndrange(vis.shape[0] // aa, vis.shape[1] // aa):
         total = vec3(0.0)
+        tau_g = 0.0  # the shadow's optical depth, read once per output pixel at its centre (shadows are soft)
+        if ti.static(shadow_on):
+            ray_c = pixel_ray(cam, (xo + 0.5) * aa - 0.5, (yo + 0.5) * aa - 0.5)
+            zc = ground_depth(cam, ray_c, ground_h)
+            if zc < ti.math.inf:
+                tau_g = read_map(tau, smap, snx, snz, eye[0] + zc * ray_c[0], eye[2] + zc * ray_c[2])
         for sample in ti.static(range(aa * aa)):  # unrolled: aa = 1 compiles to the plain loop
             y = yo * aa + sample // aa if ti.static(aa > 1) else yo
             x = xo * aa + sample % aa if ti.static(aa > 1) else xo
@@ -79,7 +85,6 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                         gc = ground_c * (0.85 + (-0.15 if odd else 0.15) * contrast)
                     gn = vec3(0.0, 1.0 if eye[1] >= ground_h else -1.0, 0.0)
                     if ti.static(shadow_on):  # the key light reaches the ground through e^(-tau)
-                        tau_g = read_map(tau, smap, snx, snz, eye[0] + zg * ray[0], eye[2] + zg * ray[2])
                         c = gc * (AMBIENT + DIFFUSE * ti.max(0.0, gn.dot(light)) * ti.exp(-tau_g))
                     else:
                         c = _lambert(gc, gn, light)

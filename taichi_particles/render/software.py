@@ -60,7 +60,9 @@ class SoftwareRenderer(Renderer):
         visibility: "auto", "packed" (one pass, 64-bit atomics) or "two_pass"
             (32-bit atomics, deferred); "auto" picks "packed" where the arch has
             64-bit atomics.
-        shadows: draw the opaque balls' and meshes' soft shadows on the ground.
+        shadows: draw the opaque balls' and meshes' soft shadows on the ground (the balls'
+            position and radius arrays are read again at ``end_frame``: keep them unchanged
+            until then).
         aa: supersampling factor 1 .. 4 (aa × aa samples per pixel; cost ≈ aa² per pixel).
     """
 
