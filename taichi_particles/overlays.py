@@ -81,11 +81,13 @@ def scale_bar(camera, width: int, height: int) -> tuple[float, float]:
 
 @lru_cache(maxsize=4)
 def font(size: int):
-    """DejaVu Sans at `size` px (Pillow's bundled font where it is missing)."""
+    """DejaVu Sans at `size` px: the copy matplotlib ships (so every machine draws the same
+    text), else Pillow's bundled font."""
+    from matplotlib import font_manager
     from PIL import ImageFont
 
     try:
-        return ImageFont.truetype("DejaVuSans.ttf", size)
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=True), size)
     except OSError:
         return ImageFont.load_default(size=size)
 
