@@ -14,7 +14,7 @@ Each substep [t0, t1) (the device clock, clock.py):
    ring order: the oldest particle when all share a lifespan), `error` drops it
    and the run stops at the end of the chunk (PoolOverflow).
 2. **Birth** (parallel over this substep's births): every random number is
-   `uniform(key, slot, tick, draw)` (random.py), so the result does not depend on
+   `uniform(birth_hash(key, slot, tick), draw)` (random.py), so the result does not depend on
    threads or on how the run is split. A particle born at τ starts at the
    emitter's position at τ plus its shape's offset, moved back by v·(τ − t0),
    with age t0 − τ, so after the step it is where and as old as it would be had
