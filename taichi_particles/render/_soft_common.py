@@ -46,6 +46,33 @@ nd_any2 = ti.types.ndarray(ndim=2)
 
 
 @ti.func
+def rgb_row(col: ti.template(), i, stride):
+    """Row i·stride of an (N, 3) colour array as an f32 colour (stride 0: one colour for all)."""
+    return ti.Vector([col[i * stride, 0], col[i * stride, 1], col[i * stride, 2]], ti.f32)
+
+
+@ti.func
+def xyz_row(a: ti.template(), i):
+    """Row i of an (N, 3) array as an f32 3-vector."""
+    return ti.Vector([a[i, 0], a[i, 1], a[i, 2]], ti.f32)
+
+
+@ti.func
+def over_layer(c, acc: ti.template(), add: ti.template(), logt: ti.template(), y, x):
+    """Colour c seen through pixel (y, x) of the transparent layer, c T + (acc.rgb / acc.w)(1 − T) + add
+    with T = exp(logt); clears that pixel of the layer."""
+    t = ti.exp(logt[y, x])
+    a = acc[y, x]
+    if a[3] > 0.0:
+        c = c * t + a.xyz / a[3] * (1.0 - t)
+    c += add[y, x]
+    acc[y, x] = vec4(0.0)
+    add[y, x] = vec3(0.0)
+    logt[y, x] = 0.0
+    return c
+
+
+@ti.func
 def row(cam: ti.template(), r: ti.template()):
     return ti.Vector([cam[r, 0], cam[r, 1], cam[r, 2]])
 

@@ -5,19 +5,9 @@ dtype; a per-item attribute given once uses stride 0.
 """
 import taichi as ti
 
-from ._soft_common import (MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
+from ._soft_common import (rgb_row, xyz_row, MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
                            nd_f32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
                            vis_write)
-
-
-@ti.func
-def _rgb(col: ti.template(), i, stride):
-    return ti.Vector([col[i * stride, 0], col[i * stride, 1], col[i * stride, 2]], ti.f32)
-
-
-@ti.func
-def _xyz(a: ti.template(), i):
-    return ti.Vector([a[i, 0], a[i, 1], a[i, 2]], ti.f32)
 
 
 @ti.kernel
@@ -43,9 +33,9 @@ def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
     w, h = vis.shape[1], vis.shape[0]
     near = cam[3, 3]
     for i in range(n):
-        p = _xyz(pos, i)
+        p = xyz_row(pos, i)
         r = ti.cast(rad[i * rad_stride], ti.f32)
-        scol[offset + i] = _rgb(col, i, col_stride)
+        scol[offset + i] = rgb_row(col, i, col_stride)
         v = to_view(cam, p)
         scr[offset + i] = ti.Vector([0.0, 0.0, 1.0, -1.0])
         if v[2] > near and r > 0.0:
@@ -75,14 +65,14 @@ def append_mesh(nv: ti.i32, voff: ti.i32, nt: ti.i32, toff: ti.i32,
     mb holds each triangle's back colour, or (−1, −1, −1) without one (``has_back`` 0):
     the back then shows the front's colours."""
     for i in range(nv):
-        mv[voff + i] = _xyz(verts, i)
-        mc[voff + i] = _rgb(col, i, col_stride)
+        mv[voff + i] = xyz_row(verts, i)
+        mc[voff + i] = rgb_row(col, i, col_stride)
         mn[voff + i] = vec3(0.0)
     for t in range(nt):
         mt[toff + t] = ti.Vector([tris[t, 0], tris[t, 1], tris[t, 2]], ti.i32) + voff
         mb[toff + t] = vec3(-1.0)
         if has_back:
-            mb[toff + t] = _rgb(back, t, back_stride)
+            mb[toff + t] = rgb_row(back, t, back_stride)
     for t in range(nt):
         ia, ib, ic = mt[toff + t][0], mt[toff + t][1], mt[toff + t][2]
         fn = (mv[ib] - mv[ia]).cross(mv[ic] - mv[ia])
@@ -155,10 +145,10 @@ def raster_lines(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
     w, h = vis.shape[1], vis.shape[0]
     near = cam[3, 3]
     for i in range(n):
-        lcol[offset + i] = _rgb(col, i, col_stride)
+        lcol[offset + i] = rgb_row(col, i, col_stride)
         lw = ti.cast(width[i * width_stride], ti.i32)
-        a = to_view(cam, _xyz(pa, i))
-        b = to_view(cam, _xyz(pb, i))
+        a = to_view(cam, xyz_row(pa, i))
+        b = to_view(cam, xyz_row(pb, i))
         if a[2] > near or b[2] > near:
             if a[2] < near:
                 a = b + (a - b) * ((b[2] - near) / (b[2] - a[2]))

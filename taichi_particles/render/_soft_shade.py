@@ -3,7 +3,7 @@ visibility buffer, and the transparent layer (``_trans_layer``), into uint8 RGB.
 import taichi as ti
 
 from ._soft_shadow import read_map
-from ._soft_common import (AMBIENT, DIFFUSE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, ground_depth, nd_ivec3, nd_vec3,
+from ._soft_common import (over_layer, AMBIENT, DIFFUSE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, ground_depth, nd_ivec3, nd_vec3,
                            nd_vec4, pixel_ray, row, vec3, vec4, vis_read, vis_reset)
 
 
@@ -89,14 +89,7 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                     else:
                         c = _lambert(gc, gn, light)
             if ti.static(trans_on):
-                t = ti.exp(logt[y, x])
-                a = acc[y, x]
-                if a[3] > 0.0:
-                    c = c * t + a.xyz / a[3] * (1.0 - t)
-                c += add[y, x]
-                acc[y, x] = vec4(0.0)
-                add[y, x] = vec3(0.0)
-                logt[y, x] = 0.0
+                c = over_layer(c, acc, add, logt, y, x)
             total += ti.math.clamp(c, 0.0, 1.0)
         for k in ti.static(range(3)):
             out[yo, xo, k] = ti.cast(total[k] * (255.0 / (aa * aa)) + 0.5, ti.u8)

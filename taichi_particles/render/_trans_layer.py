@@ -20,22 +20,12 @@ it and writing no depth.
 
 import taichi as ti
 
-from ._soft_common import (EMPTY32, MIN_SPLAT_PX, Buffers, cam_t, centre_span, ground_depth, nd_any1, nd_any2, nd_f32,
+from ._soft_common import (over_layer, rgb_row, xyz_row, EMPTY32, MIN_SPLAT_PX, Buffers, cam_t, centre_span, ground_depth, nd_any1, nd_any2, nd_f32,
                            nd_i32, nd_vec3, nd_vec4, pixel_ray, pixel_span, to_screen, to_view, vec3, vec4, vis_read)
 
 BLEND_MODE = {"additive": 0, "alpha": 1}
 MAX_ALPHA = 0.999
 """largest layer weight of alpha compositing (log(1 − w) stays finite)"""
-
-
-@ti.func
-def _rgb(col: ti.template(), i, stride):
-    return ti.Vector([col[i * stride, 0], col[i * stride, 1], col[i * stride, 2]], ti.f32)
-
-
-@ti.func
-def _xyz(a: ti.template(), i):
-    return ti.Vector([a[i, 0], a[i, 1], a[i, 2]], ti.f32)
 
 
 @ti.kernel
@@ -45,8 +35,8 @@ def append_discs(n: ti.i32, offset: ti.i32, mode: ti.i32, pos: nd_any2, col: nd_
     """Queue transparent particles (mode 0 additive, 1 alpha); splatted after all opaque geometry."""
     for i in range(n):
         j = offset + i
-        c = _rgb(col, i, col_stride)
-        tpos[j] = _xyz(pos, i)
+        c = rgb_row(col, i, col_stride)
+        tpos[j] = xyz_row(pos, i)
         tcol[j] = ti.Vector([c[0], c[1], c[2], ti.cast(alpha[i * alpha_stride], ti.f32)])
         trad[j] = ti.cast(rad[i * rad_stride], ti.f32)
         tmode[j] = mode
@@ -59,9 +49,9 @@ def append_streaks(n: ti.i32, offset: ti.i32, mode: ti.i32, a: nd_any2, b: nd_an
     """Queue streaks from a [m] to b [m] (mode 0 additive, 1 alpha)."""
     for i in range(n):
         j = offset + i
-        c = _rgb(col, i, col_stride)
-        ta[j] = _xyz(a, i)
-        tb[j] = _xyz(b, i)
+        c = rgb_row(col, i, col_stride)
+        ta[j] = xyz_row(a, i)
+        tb[j] = xyz_row(b, i)
         tcol[j] = ti.Vector([c[0], c[1], c[2], ti.cast(alpha[i * alpha_stride], ti.f32)])
         trad[j] = ti.cast(rad[i * rad_stride], ti.f32)
         tmode[j] = mode
@@ -184,14 +174,7 @@ def compose_over(image: ti.types.ndarray(dtype=ti.f32, ndim=3), out: ti.types.nd
     h = out.shape[0]
     for y, x in acc:
         c = ti.math.clamp(vec3(image[x, h - 1 - y, 0], image[x, h - 1 - y, 1], image[x, h - 1 - y, 2]), 0.0, 1.0)
-        t = ti.exp(logt[y, x])
-        a = acc[y, x]
-        if a[3] > 0.0:
-            c = c * t + a.xyz / a[3] * (1.0 - t)
-        c += add[y, x]
-        acc[y, x] = vec4(0.0)
-        add[y, x] = vec3(0.0)
-        logt[y, x] = 0.0
+        c = over_layer(c, acc, add, logt, y, x)
         for k in ti.static(range(3)):
             out[y, x, k] = ti.cast(ti.math.clamp(c[k], 0.0, 1.0) * 255.0 + 0.5, ti.u8)
 
