@@ -18,8 +18,6 @@ Ctrl-C or a full disk keeps every finished file and never leaves half of one.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -28,7 +26,7 @@ import numpy as np
 from ..errors import SceneError
 from .csv_rows import format_rows
 from .interrupt import Interrupted, interruptible, shielded
-from .paths import atomic_output, os_reason
+from .paths import atomic_output, make_writable
 
 FORMATS = ("ply", "vtu", "csv", "usd")
 """what --format accepts"""
@@ -48,18 +46,7 @@ def check_folder(out, where: str | None = None) -> Path:
 
     if p.exists() and not p.is_dir():
         refuse("it is an existing file, not a folder")
-    for above in p.parents:
-        if above.exists():
-            if not above.is_dir():
-                refuse(f"{above} is a file, not a folder")
-            break
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=p, prefix=".write-test-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        refuse(os_reason(err))
+    make_writable(p, refuse, name_folder=False)
     return p
 
 

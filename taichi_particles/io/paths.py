@@ -162,6 +162,14 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
         if p.is_dir():
             refuse("it is an existing folder")
         folder = p.parent
+    make_writable(folder, refuse, name_folder=True)
+    return p
+
+
+def make_writable(folder: Path, refuse, name_folder: bool) -> None:
+    """Create `folder` (and its parents) if needed and prove it writable by making and removing a
+    temporary file; otherwise call refuse(message): a parent that is a file, or the OS's reason
+    (followed by "(in FOLDER)" when `name_folder`)."""
     for above in [folder, *folder.parents]:
         if above.exists():
             if not above.is_dir():
@@ -173,5 +181,4 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
         os.close(fd)
         os.unlink(probe)
     except OSError as err:
-        refuse(f"{os_reason(err)} (in {folder})")
-    return p
+        refuse(f"{os_reason(err)} (in {folder})" if name_folder else os_reason(err))
