@@ -283,15 +283,14 @@ class ParticleSystem:
         """The first `recorded` frames of the serial history buffer."""
         s = self.state
         stored = {name: buf.to_numpy()[:recorded] for name, buf in zip(self.history_names, self.history)}
-        frames = []
-        for j in range(recorded):
-            frame = {}
-            for name in s.frame_keys:
-                frame[name] = stored[name][j] if name in stored else s.values(name)
-            if "alive" in stored:
-                frame["alive"] = frame["alive"].astype(bool)
-            frames.append(frame)
-        return frames
+        if "alive" in stored:
+            stored["alive"] = stored["alive"].astype(bool)
+        # attributes outside the history did not change during the chunk: read once, shared (read-only)
+        unchanged = {name: s.values(name) for name in s.frame_keys if name not in stored}
+        for values in unchanged.values():
+            values.flags.writeable = False
+        return [{name: stored[name][j] if name in stored else unchanged[name] for name in s.frame_keys}
+                for j in range(recorded)]
 
     # -- running -------------------------------------------------------------------
     def advance(self, first_step: int, count: int, every: int = 0) -> list[tuple[int, dict]]:
