@@ -191,7 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep(sub, whole_number, add_common, MAX_STEPS, I32_MAX)  # taichi-particles sweep (sweep/command.py)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
-    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters", "export"])
+    bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters", "export",
+                                          "sweep"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
                        help="core: particle count (default 1,000,000); memory: (default 100,000); emitters: pool slots (default 1,000,000)")

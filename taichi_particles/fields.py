@@ -19,10 +19,37 @@ REAP_ABOVE = 64  # live arenas before dead owners' trees are freed
 _owned: list = []  # (weakref to owner, arena)
 
 
+class WorldLayout:
+    """K worlds of n particle slots each, world w's particle i at slot w·n + i (batch.py).
+
+    `current` is the world whose particles a loop is being compiled for: the integrator's
+    stage loop runs `for w in range(K): for slot in world w's slots`, and sets `current` to
+    the Taichi expression w while its body is traced (`enter(w)` / `leave()`, compile time
+    only), so a per-world parameter reads kd[w], invariant in the inner loop as a 0-d field is
+    in a single world (the compiler then treats both alike: the same bits). Elsewhere
+    `current` is None and the world is computed, w = slot // n."""
+
+    def __init__(self, worlds: int = 1, size: int = 0):
+        self.worlds, self.size = int(worlds), int(size)
+        self.current = None
+
+    @property
+    def in_world_loop(self) -> bool:
+        return self.current is not None
+
+    def enter(self, w) -> None:
+        self.current = w
+
+    def leave(self) -> None:
+        self.current = None
+
+
 class FieldArena:
-    def __init__(self):
+    def __init__(self, worlds: int = 1, world_size: int = 0):
         self.builder = ti.FieldsBuilder()
         self.tree = None
+        self.layout = WorldLayout(worlds, world_size)
+        """batched worlds (batch.py): K worlds of n slots; per-world parameters get shape (K,)"""
 
     def scalar(self, dtype, shape=()):
         """A scalar field; shape () (read as f[None]), n or (rows, cols)."""

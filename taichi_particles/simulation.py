@@ -84,6 +84,9 @@ class Simulation:
     (the shape emitters plug in with).
     """
 
+    worlds = 1
+    """copies of the scene simulated side by side (BatchedSimulation, batch.py: more than 1)"""
+
     def __init__(self, scene: Scene, tunable: bool = True, passes=()):
         self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
         sim = scene.simulation
@@ -92,7 +95,7 @@ class Simulation:
         check_fits(scene, real)
         self.arrays = initial = initial_values(scene)
         reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
-        self.arena = arena = FieldArena()
+        self.arena = arena = FieldArena(self.worlds, len(initial["x"]) // self.worlds)  # (worlds: batch.py)
         with arena.building():  # a SceneError while building leaves no half-built field tree behind
             self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
             for k, force in enumerate(self.forces):
@@ -214,9 +217,10 @@ class Simulation:
                                                          "forces.0.g, colliders.0.restitution or emitters.0.rate)")
         return parts[int(index)]
 
-    def set_param(self, path: str, value) -> None:
+    def set_param(self, path: str, value, world: int | None = None) -> None:
         """Change a tunable parameter without recompiling: ("forces.1.kd", 0.3),
         ("forces.0.g", [0, -1.6, 0]) or one component, ("forces.0.g.1", -1.6).
+        `world`: only that world's value (BatchedSimulation); None: every world.
         Every problem raises ParameterError (a SceneError and ValueError) naming the path."""
         self._usable()
         if not isinstance(path, str):
@@ -229,8 +233,9 @@ class Simulation:
             names = ", ".join(type(owner.params).model_fields) or "none"
             raise ParameterError(keys, f"{owner.type_name} has no parameter {'.'.join(keys[2:])!r} (parameters: {names})")
         name = keys[2]
+        params = owner.params if world is None else self.world_params(owner, world, keys)
         if len(keys) == 4:
-            current = getattr(owner.params, name)
+            current = getattr(params, name)
             if isinstance(current, BaseModel) and keys[3] in type(current).model_fields:  # emitters.0.shape.radius
                 value = {**current.model_dump(), keys[3]: value}
             else:
@@ -240,11 +245,15 @@ class Simulation:
                 vector[int(keys[3])] = value
                 value = vector
         try:
-            owner.set(name, value)
+            owner.set(name, value) if world is None else owner.set(name, value, world=world)
         except ValidationError as err:
             raise ParameterError(keys, from_validation_error(err, type(owner.params)).message) from None
         except ParameterError as err:  # an emitter's refusal names the key within the emitter
             raise ParameterError(keys, err.message) from None
+
+    def world_params(self, owner, world, keys: tuple):
+        """The parameters `owner` has in `world` (a BatchedSimulation's; a Simulation has one world)."""
+        raise ParameterError(keys, "world= is for a BatchedSimulation (a Simulation has one world)")
 
     def tunables(self) -> list[tuple[str, float]]:
         """(path, value) for every force/collider parameter (vector components as

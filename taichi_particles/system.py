@@ -118,7 +118,7 @@ class ParticleSystem:
         for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
         for collider in ti.static(m.colliders):
-            f = collider.contact_force(x, v, f, self.particle_radius(i))
+            f = collider.contact_force(i, x, v, f, self.particle_radius(i))
         return f
 
     @ti.func
@@ -143,13 +143,13 @@ class ParticleSystem:
         for k in ti.static(range(len(self.model.colliders))):
             collider = self.model.colliders[k]
             if ti.static(self.listens(k)):  # some emitter counts hits on this collider
-                hit = collider.hit(x, v, self.particle_radius(i))
-                x, v = collider.respond(x, v, self.particle_radius(i))
+                hit = collider.hit(i, x, v, self.particle_radius(i))
+                x, v = collider.respond(i, x, v, self.particle_radius(i))
                 if hit:
                     for part in ti.static(self.model.hit_listeners):
                         part.on_hit(self.state, i, k)
             else:
-                x, v = collider.respond(x, v, self.particle_radius(i))
+                x, v = collider.respond(i, x, v, self.particle_radius(i))
         for part in ti.static(self.model.after_step):
             x, v = part.after_step(self.state, i, x, v, h)
         if ti.static(check):

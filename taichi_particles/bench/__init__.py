@@ -53,9 +53,9 @@ def write_csv(path, rows: list[dict]) -> None:
 
 
 def run_benchmark(what: str, args) -> int:
-    from . import accuracy, cloth, core, emitters, export, implicit, memory, render, stability  # cloth imports warp only when it runs
+    from . import accuracy, cloth, core, emitters, export, implicit, memory, render, stability, sweep  # cloth imports warp only when it runs
 
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
-               "export": export.main}
+               "export": export.main, "sweep": sweep.main}
     return runners[what](args)

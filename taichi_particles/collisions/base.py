@@ -1,15 +1,15 @@
 """Colliders: a `Params` model and two @ti.funcs, called by the particle system:
 
-- `contact_force(x, v, f, r) -> f`: resting contact, applied to the total force f [N]
+- `contact_force(i, x, v, f, r) -> f`: resting contact, applied to the total force f [N]
   in every derivative evaluation;
-- `respond(x, v, r) -> (x, v)`: collision response after each step;
+- `respond(i, x, v, r) -> (x, v)`: collision response after each step;
 
-with x [m], v [m/s] the particle's centre and velocity and r [m] its radius: the
+with i the particle's slot, x [m], v [m/s] its centre and velocity and r [m] its radius: the
 surface the centre meets is the collider's surface offset by r, so a ball rests
 with its centre r above a floor.
 
 `SurfaceCollider` holds Witkin & Baraff's point-plane rules generalised to any
-surface with a signed distance: a subclass gives `nearest(x) -> (D, N)`, the
+surface with a signed distance: a subclass gives `nearest(i, x) -> (D, N)`, the
 signed distance D [m] of x from the surface (> 0 on the free side) and the unit
 normal N (pointing to the free side) at the closest point. With d = D − r,
 v_N = (N·v) N, v_T = v − v_N:
@@ -23,7 +23,8 @@ v_N = (N·v) N, v_T = v − v_N:
 
 Each collider class can also say what to draw (`surface`) and what the auto
 camera should see (`extent`). `@register_collider("name")` makes one usable as
-`[[colliders]] type = "name"`.
+`[[colliders]] type = "name"`. Colliders read their parameters as `self.param("name", i)`,
+particle i's world's value (batched worlds, params.py; the 0-d field in a single world).
 """
 import numpy as np
 import taichi as ti
@@ -56,15 +57,15 @@ class Collider(Parametric):
         return None
 
     @ti.func
-    def contact_force(self, x, v, f, r):
+    def contact_force(self, i, x, v, f, r):
         return f
 
     @ti.func
-    def respond(self, x, v, r):
+    def respond(self, i, x, v, r):
         return x, v
 
     @ti.func
-    def hit(self, x, v, r):
+    def hit(self, i, x, v, r):
         """Whether `respond` will reflect this particle's normal velocity (a collision)."""
         return False
 
@@ -82,36 +83,38 @@ class ContactParams(ParamsModel):
 
 class SurfaceCollider(Collider):
     """The point-plane rules of the module docstring on the surface a subclass describes with
-    a @ti.func `nearest(x) -> (D, N)`: signed distance D [m] of point x, unit normal N (3,)."""
+    a @ti.func `nearest(i, x) -> (D, N)`: signed distance D [m] of particle i's point x, unit normal N (3,)."""
+
+    per_world = True
 
     def __init__(self, params, real, arena):
         super().__init__(params, real, arena)
         self.real = real
 
     @ti.func
-    def contact_force(self, x, v, f, r):
-        big_d, n = self.nearest(x)
-        d, eps = big_d - r, self.epsilon[None]
+    def contact_force(self, i, x, v, f, r):
+        big_d, n = self.nearest(i, x)
+        d, eps = big_d - r, self.param("epsilon", i)
         vn = n.dot(v)
         fn = n.dot(f)
         if ti.abs(d) < eps and ti.abs(vn) < eps and fn < 0:
             v_t = v - vn * n
-            f += -fn * n - self.friction[None] * (-fn) * v_t
+            f += -fn * n - self.param("friction", i) * (-fn) * v_t
         return f
 
     @ti.func
-    def hit(self, x, v, r):
-        big_d, n = self.nearest(x)
-        return big_d - r < self.epsilon[None] and n.dot(v) < 0
+    def hit(self, i, x, v, r):
+        big_d, n = self.nearest(i, x)
+        return big_d - r < self.param("epsilon", i) and n.dot(v) < 0
 
     @ti.func
-    def respond(self, x, v, r):
-        big_d, n = self.nearest(x)
-        d, eps = big_d - r, self.epsilon[None]
+    def respond(self, i, x, v, r):
+        big_d, n = self.nearest(i, x)
+        d, eps = big_d - r, self.param("epsilon", i)
         vn = n.dot(v)
         snap = d < 0  # inside: put back on the surface
         if d < eps and vn < 0:
-            rebound = -self.restitution[None] * vn
+            rebound = -self.param("restitution", i) * vn
             if rebound < eps:  # too slow to bounce: come to rest on the surface
                 rebound = 0.0
                 snap = True

@@ -91,10 +91,10 @@ class Box(SurfaceCollider):
         return c.min(axis=0), c.max(axis=0)
 
     @ti.func
-    def nearest(self, x):
-        h, k, t = self.half_extents[None], self.axis[None], self.angle[None]
+    def nearest(self, i, x):
+        h, k, t = self.param("half_extents", i), self.param("axis", i), self.param("angle", i)
         cos_t, sin_t = ti.cos(t), ti.sin(t)
-        p = rotate(x - self.center[None], k, cos_t, -sin_t)  # into box coordinates
+        p = rotate(x - self.param("center", i), k, cos_t, -sin_t)  # into box coordinates
         q = ti.abs(p) - h
         dist = q.max()
         n = ti.Vector.zero(self.real, 3)

@@ -73,6 +73,6 @@ class Plane(SurfaceCollider):
         return vertices, np.array([[0, 1, 2], [0, 2, 3]], np.int32)
 
     @ti.func
-    def nearest(self, x):
-        n = self.normal[None]
-        return n.dot(x - self.point[None]), n
+    def nearest(self, i, x):
+        n = self.param("normal", i)
+        return n.dot(x - self.param("point", i)), n

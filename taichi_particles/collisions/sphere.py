@@ -76,11 +76,11 @@ class Sphere(SurfaceCollider):
         return c - r, c + r
 
     @ti.func
-    def nearest(self, x):
-        side = self.inside[None]  # s
-        delta = x - self.center[None]
+    def nearest(self, i, x):
+        side = self.param("inside", i)  # s
+        delta = x - self.param("center", i)
         dist = delta.norm()
         n = ti.Vector([0.0, 1.0, 0.0], dt=self.real)
         if dist > 0:
             n = delta / dist
-        return side * (dist - self.radius[None]), side * n
+        return side * (dist - self.param("radius", i)), side * n

@@ -12,6 +12,7 @@ class Gravity(UnaryForce):
     """Uniform gravity f = m g, potential U = −m g·x."""
 
     conservative = True
+    per_world = True
 
     class Params(ParamsModel):
         g: Vec3 = (0.0, -9.81, 0.0)
@@ -19,18 +20,20 @@ class Gravity(UnaryForce):
 
     @ti.func
     def force(self, i, x, v, m):
-        return m * self.g[None]
+        return m * self.param("g", i)
 
     @ti.func
     def potential(self, i, x, v, m):
         """U = −m g·x [J] (m g h for g = (0, −g, 0) at height h)."""
-        return -m * self.g[None].dot(x)
+        return -m * self.param("g", i).dot(x)
 
 
 @register_force("drag")
 class Drag(UnaryForce):
     """Viscous drag f = −k_d (v − u_air): drag in a wind of velocity u_air (still air by
     default, f = −k_d v); a particle under drag alone tends to u_air. ∂f/∂v = −k_d I either way."""
+
+    per_world = True
 
     class Params(ParamsModel):
         kd: Real = Field(default=0.1, ge=0)
@@ -44,16 +47,18 @@ class Drag(UnaryForce):
 
     @ti.func
     def force(self, i, x, v, m):
-        return -self.kd[None] * (v - self.air_velocity[None])
+        return -self.param("kd", i) * (v - self.param("air_velocity", i))
 
     @ti.func
     def damping(self, i, m):
-        return self.kd[None]
+        return self.param("kd", i)
 
 
 @register_force("wind")
 class Wind(UnaryForce):
     """Constant wind f = k v_wind (course notes' form; pair with drag for a terminal velocity)."""
+
+    per_world = True
 
     class Params(ParamsModel):
         k: Real = Field(default=0.1, ge=0)
@@ -63,4 +68,4 @@ class Wind(UnaryForce):
 
     @ti.func
     def force(self, i, x, v, m):
-        return self.k[None] * self.velocity[None]
+        return self.param("k", i) * self.param("velocity", i)

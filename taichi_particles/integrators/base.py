@@ -45,6 +45,8 @@ class Integrator:
     path then uses it (global passes, one launch each) and the serial path the @ti.func."""
 
     def __init__(self, state, arena):
+        self.layout = arena.layout
+        """the arena's worlds (fields.WorldLayout; one in a plain Simulation)"""
         for name in self.scratch:
             setattr(self, name, arena.vector(3, state.real, state.n))
 
@@ -62,17 +64,29 @@ class StagedIntegrator(Integrator):
         state = system.state
         for k in ti.static(range(self.stages)):
             system.accumulate_forces()
-            for i in range(state.n):
-                if state.is_alive(i):
-                    # The particle's state stays in registers from load to store:
-                    # one read and one write of x and v per stage.
-                    x, v = state.x[i], state.v[i]
-                    dx, dv = system.derivative(i, x, v)
-                    system.clear_force(i)
-                    x, v = self.stage(k, i, x, v, dx, dv, h)
-                    if ti.static(k == self.stages - 1):
-                        x, v = system.after_step(i, x, v, h, step, check)
-                    state.x[i], state.v[i] = x, v
+            if ti.static(self.layout.worlds == 1):
+                for i in range(state.n):
+                    self.particle_stage(system, k, i, step, h, check)
+            else:  # batched worlds: world by world, each world's parameters fixed in the inner loop
+                for w in range(self.layout.worlds):
+                    ti.static(self.layout.enter(w))
+                    for i in range(w * self.layout.size, (w + 1) * self.layout.size):
+                        self.particle_stage(system, k, i, step, h, check)
+                    ti.static(self.layout.leave())
+
+    @ti.func
+    def particle_stage(self, system, k: ti.template(), i, step, h, check: ti.template()):
+        """Stage k for particle i, in registers from load to store (one read and one write of
+        x and v per stage); after the last stage, collisions, after-step passes, the watchdog."""
+        state = system.state
+        if state.is_alive(i):
+            x, v = state.x[i], state.v[i]
+            dx, dv = system.derivative(i, x, v)
+            system.clear_force(i)
+            x, v = self.stage(k, i, x, v, dx, dv, h)
+            if ti.static(k == self.stages - 1):
+                x, v = system.after_step(i, x, v, h, step, check)
+            state.x[i], state.v[i] = x, v
 
     @ti.func
     def stage(self, k: ti.template(), i, x, v, dx, dv, h):
