@@ -6,6 +6,7 @@ from . import unary  # noqa: F401  (registers gravity, drag, wind)
 from . import aerodynamic  # noqa: F401  (registers aerodynamic)
 from . import fields  # noqa: F401  (registers turbulence, vortex)
 from . import thermal  # noqa: F401  (registers buoyancy)
+from . import central  # noqa: F401  (registers central_gravity)
 from .springs import Springs, spring_arrays
 
 SCENE_FORCES = [Springs]
