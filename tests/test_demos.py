@@ -36,7 +36,8 @@ def run_small(name: str, tmp_path):
 def test_every_demo_is_tested():
     scripts = sorted(p.stem for p in DEMOS.glob("*.py"))
     assert scripts == sorted(["campfire", "cloth_over_sphere", "curtain", "flag_in_wind", "fountain", "grinder_sparks",
-                              "rope_bridge", "smoke_crosswind", "soft_body_drop"])
+                              "rope_bridge", "smoke_crosswind", "soft_body_drop", "projectile_crosswind", "bounce_heights",
+                              "spring_chain", "double_pendulum", "kepler_integrators"])
 
 
 def test_cloth_over_sphere_rests_on_the_sphere_not_inside_it(tmp_path):
@@ -192,3 +193,113 @@ def test_a_demo_says_one_line_and_exits_2_for_a_bad_output(tmp_path, capsys):
     status = load("rope_bridge").main(["--small", "--quiet", "--out", str(tmp_path / "file" / "v.mp4")])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and err[0].startswith("error: rope_bridge.py")
+
+
+# -- the gallery's physics demos (issue 11) ---------------------------------------------------
+
+def test_projectile_in_a_crosswind_follows_linear_drag_in_a_wind(tmp_path):
+    module, traj = run_small("projectile_crosswind", tmp_path)
+    t, x = np.asarray(traj["t"]), traj["x"]
+    g, u, x0, v0 = (np.array(c) for c in (module.G, module.WIND, module.X0, module.V0))
+    landed_z = []
+    for k, m in enumerate(module.MASSES):
+        tau = m / module.KD  # τ = m/k; v∞ = u + g τ; x(t) = x0 + v∞ t + τ (v0 − v∞)(1 − e^{−t/τ})
+        v_inf = u + g * tau
+        exact = x0 + v_inf * t[:, None] + tau * (v0 - v_inf) * (1 - np.exp(-t / tau))[:, None]
+        flying = np.cumprod(exact[:, 1] > module.RADIUS).astype(bool)  # until the closed form reaches the floor
+        assert flying.sum() > 200  # ≥ 0.83 s of flight at 240 steps/s
+        assert np.abs(x[flying, k] - exact[flying]).max() < 2e-5  # [m]: RK4 in float32 (3e-6 m here)
+        landed_z.append(x[flying, k][-1, 2])
+    assert landed_z[0] > 2.0 > landed_z[1] > 1.0 > 0.5 > landed_z[2] > 0.1  # the lightest drifts most downwind
+
+
+def test_bounce_heights_shrink_by_e_squared_per_bounce(tmp_path):
+    module, traj = run_small("bounce_heights", tmp_path)
+    bottom, vy = traj["x"][:, :, 1] - module.RADIUS, traj["v"][:, :, 1]
+    assert (bottom > -1e-6).all()  # never through the floor
+    checked = 0
+    for k, e in enumerate(module.RESTITUTION):
+        tops = np.flatnonzero((vy[:-1, k] > 0) & (vy[1:, k] <= 0))  # v_y turns from up to down: a peak
+        peaks = np.array([bottom[0, k]] + [bottom[j:j + 2, k].max() for j in tops])
+        assert peaks[0] == pytest.approx(module.DROP, abs=1e-6)
+        big = peaks[1:] > 0.1  # [m]: lower bounces last a few steps of 1 ms, too few to resolve e² to 1 %
+        ratios = (peaks[1:] / peaks[:-1])[big]
+        assert len(ratios) >= 1 and ratios == pytest.approx(np.full(len(ratios), e * e), rel=0.01)  # h_{n+1}/h_n = e²
+        checked += len(ratios)
+    assert checked == 5  # 0.9: 1 bounce in 2.2 s; 0.7: 2; 0.5: 2 over 10 cm
+
+
+def test_spring_chain_runs_as_a_demo_and_hangs_at_its_static_stretch(tmp_path):
+    from taichi_particles.cli import main
+    from taichi_particles.simulation import Simulation
+
+    out, dump = tmp_path / "chain.mp4", tmp_path / "chain.npz"
+    assert main(["demo", "spring_chain", "--small", "--quiet", "--out", str(out), "--dump", str(dump)]) == 0
+    assert iio.imread(out).shape[1:] == (180, 320, 3)
+    x = load_trajectory(dump)["x"]
+    assert np.array_equal(x[-1, 0], x[0, 0]) and x[-1, 1:, 1].min() < x[0, 1:, 1].min()  # pinned hook; it swings down
+    module = load("spring_chain")
+    sim = Simulation(module.build(small=True, release=0.0))  # hanging straight down, unstretched
+    sim.set_param("forces.1.kd", 1.2)  # strong air drag (12 /s per kg): it settles in a few seconds
+    sim.step(5000)
+    n, m, g, ks, rest = module.N, module.MASS, module.G, module.KS, module.REST
+    stretch = (n - np.arange(1, n + 1) + 1) * m * g / ks  # Δ_j = (N − j + 1) m g / k_s: 98 … 16 mm
+    expected = module.TOP[1] - np.cumsum(rest + stretch)
+    assert np.abs(sim.positions()[1:, 1] - expected).max() < 1e-4  # [m] (1.3e-5 here)
+
+
+def test_double_pendulums_1e9_apart_diverge_exponentially(tmp_path):
+    module, traj = run_small("double_pendulum", tmp_path)
+    t, delta = np.asarray(traj["t"]), module.separation(traj["x"])
+    assert traj["x"].dtype == np.float64
+    assert delta[0] == pytest.approx(module.DELTA0, rel=1e-6)
+    assert delta.max() >= 1e-3  # from 1e-9 m to a millimetre and more within 7.5 s
+    growing = t < t[np.argmax(delta >= 1e-3)]  # before it saturates
+    slope = np.polyfit(t[growing], np.log(np.maximum(delta[growing], 1e-12)), 1)[0]
+    assert slope > 0.5  # λ [1/s], fitted to log δ(t)
+
+
+def test_kepler_integrators_rank_by_energy_drift_as_theory_says(tmp_path):
+    from taichi_particles.energy import EnergyMeter
+    from taichi_particles.simulation import Simulation
+
+    module = load("kepler_integrators")
+    out = tmp_path / "kepler.mp4"
+    result = module.film_orbits(out, small=True, renderer="software", quiet=True)
+    video = iio.imread(out)
+    assert video.shape[1:] == (192, 332, 3) and len(video) == module.FRAMES_PER_ORBIT // 2 + 1  # 2 × 2 tiles of 160 × 90
+    drift = {name: row["drift"][0] for name, row in result.items()}  # (E − E0)/|E0| after one orbit
+    assert drift["explicit_euler"] > 0.2  # energy grows: it spirals out (+40 %)
+    assert result["symplectic_euler"]["worst"] < 0.08 and abs(drift["symplectic_euler"]) < 0.03  # bounded (−1.5 %, at worst 5 % at perihelion)
+    assert abs(drift["verlet"]) < 1e-4 and abs(drift["rk4"]) < 1e-5
+    assert result["verlet"]["return"] < 0.05 and result["rk4"]["return"] < 1e-3  # [m] back at the start after T
+    sim = Simulation(module.build("rk4", small=True))  # central_gravity's potential, as the energy plots use it
+    kinetic, potential = EnergyMeter(sim).frame(sim.snapshot())
+    r, v = module.START[0], module.V_PERIHELION
+    assert kinetic == pytest.approx(0.5 * v * v, rel=1e-6) and potential == pytest.approx(-module.GM / r, rel=1e-6)
+
+
+def test_demo_list_names_every_demo_and_a_bad_name_is_one_line(tmp_path, capsys, monkeypatch):
+    from taichi_particles import bundled
+    from taichi_particles.cli import main
+    from taichi_particles.gallery import pick
+
+    assert main(["demo", "--list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    names = [line.split()[0] for line in lines]
+    scripts = sorted(p.stem for p in DEMOS.glob("*.py"))
+    assert names == sorted(set(scripts) | {"bouncing_balls", "campfire"})  # one line each, scenes and scripts
+    assert any(line.startswith("spring_chain") and "A chain of six masses on springs" in line for line in lines)
+    assert main(["demo", "no_such_demo"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown demo 'no_such_demo'" in err[0] and "kepler_integrators" in err[0]
+    assert main(["demo", "spring_chain", "--set", "forces.0.g=[0, 0, 0]"]) == 2  # --set is for scene files
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    monkeypatch.setattr(bundled, "demos_folder", lambda: tmp_path / "no_demos")  # a non-editable install
+    assert main(["demo", "spring_chain"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no demos/ folder" in err[0] and "bouncing_balls" in err[0]
+    assert main(["demo", "--list"]) == 0
+    assert [line.split()[0] for line in capsys.readouterr().out.strip().splitlines()[:2]] == ["bouncing_balls", "campfire"]
+    frames = [tmp_path / f"frame_{k:05d}.png" for k in range(11)]
+    assert pick(frames, 0.3) == frames[3] and pick(frames, 1.0) == frames[10]  # the gallery's still
