@@ -28,12 +28,17 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .jobs import run_scene
+    from .bundled import list_lines, run_demo
 
-    if args.name not in bundled_scenes():
-        raise SceneError((), f"unknown demo {args.name!r} (choose from: {', '.join(bundled_scenes())})")
-    out = args.out or f"out/{args.name}.mp4"
-    return run_scene(bundled_scene(args.name), args.set, None, None, out, None, args.renderer, args.quiet)
+    if args.list:
+        print("\n".join(list_lines()))
+        return 0
+    if args.stills:
+        from .gallery import make_stills
+
+        return make_stills(args.stills, [args.name] if args.name else None, args.renderer, args.quiet)
+    return run_demo(args.name or "bouncing_balls", args.out, args.set, args.dump, args.frames, args.small,
+                    args.renderer, args.quiet)
 
 
 def cmd_render(args) -> int:
@@ -144,10 +149,15 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(run)
     run.set_defaults(func=cmd_run)
 
-    demo = sub.add_parser("demo", help="run a bundled scene and render it")
-    demo.add_argument("name", nargs="?", default="bouncing_balls", help=f"one of: {', '.join(bundled_scenes())}")
+    demo = sub.add_parser("demo", help="run a demo headless (a demos/ script or a bundled scene); --list names them")
+    demo.add_argument("name", nargs="?", help="a name from --list (default bouncing_balls)")
+    demo.add_argument("--list", action="store_true", help="one line per demo, then exit")
+    demo.add_argument("--stills", metavar="DIR", help="run every demo (or NAME) and save one still PNG each into DIR")
     demo.add_argument("--out", metavar="VIDEO", help="output video (default out/NAME.mp4)")
-    demo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    demo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="bundled scenes only")
+    demo.add_argument("--dump", metavar="TRAJ.h5|.npz", help="also write the trajectory")
+    demo.add_argument("--frames", metavar="DIR", help="also write every frame as a PNG into DIR")
+    demo.add_argument("--small", action="store_true", help="scripts: their tiny, short version (what the tests run)")
     add_common(demo)
     demo.set_defaults(func=cmd_demo)
 
