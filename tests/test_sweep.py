@@ -116,11 +116,12 @@ def test_metrics_equal_the_direct_run_and_the_closed_form(six, direct):
 
 
 def test_tunable_sweep_compiles_as_much_as_one_run(six, scene, tmp_path):
-    single = sweep(scene, tmp_path / "one", grid=["forces.1.kd=0.1"])
-    again = sweep(scene, tmp_path / "again")  # six's twin, after the process's first sweep
+    single = sweep(scene, tmp_path / "one", grid=["forces.1.kd=0.1"], tile=None)
+    again = sweep(scene, tmp_path / "again", tile=None)  # six's grid
     assert single.stats.compiles > 0 and single.stats.simulations == 1
     assert again.stats.compiles == single.stats.compiles and again.stats.simulations == 1
-    structural = sweep(scene, tmp_path / "dt", grid=["simulation.dt=2e-3,1e-3", "colliders.0.restitution=0.3,0.9"])
+    structural = sweep(scene, tmp_path / "dt", grid=["simulation.dt=2e-3,1e-3", "colliders.0.restitution=0.3,0.9"],
+                       tile=None)
     assert structural.stats.simulations == 2 and structural.stats.compiles > single.stats.compiles
     # the dt = 2 ms group (its own Simulation, built from the overridden scene) equals six's kd = 0.1 rows
     same = [{k: v for k, v in r.items() if k != "simulation.dt"} for r in comparable(structural.rows[:2])]
@@ -130,7 +131,7 @@ def test_tunable_sweep_compiles_as_much_as_one_run(six, scene, tmp_path):
 def test_a_blown_up_run_is_recorded_and_the_sweep_goes_on(scene, tmp_path, direct, capsys):
     out = tmp_path / "blow"
     status = main(["sweep", str(scene), "--grid", "forces.0.g=[0,1e9,0],[0,-9.81,0]", "--steps", str(STEPS),
-                   "--every", str(EVERY), "--tile", "32x32", "--out", str(out)])
+                   "--every", str(EVERY), "--tile", "64x48", "--out", str(out)])
     assert status == 0
     rows = manifest.read(out / "sweep.csv")
     assert [r["status"] for r in rows] == ["blew_up", "ok"]

@@ -33,6 +33,8 @@ class Plan:
     """the validated Scene of each combination"""
     tunable: set
     """swept paths that set_param accepts for every value (no recompiling)"""
+    probe: object = None
+    """the Simulation of the scene that tried them (None: no path could be tunable)"""
     groups: list = field(default_factory=list)
     """[[combination index, ...]] sharing their structural values, in first-index order"""
 
@@ -62,15 +64,15 @@ class Sweep:
     """0, or 130 / 143 when interrupted (the manifest has the rows done so far)"""
 
 
-def tunable_paths(scene, axes) -> set:
-    """The swept paths a Simulation of `scene` accepts through set_param for every value;
-    the probe Simulation is only built, never stepped (no step kernel is compiled)."""
+def tunable_paths(scene, axes) -> tuple[set, object]:
+    """(the swept paths a Simulation of `scene` accepts through set_param for every value,
+    that probe Simulation or None); a serial tunable-only sweep runs on the probe."""
     from ..errors import ParameterError
     from ..simulation import Simulation
 
     candidates = [a for a in axes if a.path.split(".")[0] in ("forces", "colliders", "emitters")]
     if not candidates:
-        return set()
+        return set(), None
     probe, found = Simulation(scene), set()
     for axis in candidates:
         try:
@@ -79,7 +81,7 @@ def tunable_paths(scene, axes) -> set:
             found.add(axis.path)
         except ParameterError:
             pass
-    return found
+    return found, probe
 
 
 def make_plan(scene_path, grid_options: list[str], overrides=()) -> Plan:
@@ -89,8 +91,8 @@ def make_plan(scene_path, grid_options: list[str], overrides=()) -> Plan:
     axes = grid.parse_grid(grid_options)
     combos = grid.expand(axes)
     scenes = grid.validate(scene_path, combos, overrides)
-    tunable = tunable_paths(load_scene(scene_path, overrides), axes)
-    plan = Plan(str(scene_path), axes, combos, scenes, tunable)
+    tunable, probe = tunable_paths(load_scene(scene_path, overrides), axes)
+    plan = Plan(str(scene_path), axes, combos, scenes, tunable, probe)
     keys: dict[tuple, list] = {}
     for combo in combos:
         key = tuple(grid.show(v) for p, v in combo.values.items() if p not in tunable)
@@ -112,8 +114,12 @@ def make_tasks(plan: Plan, parallel: int, sweep_id: str, **options) -> list[Task
     return tasks
 
 
-def serial(tasks):
+def serial(tasks, plan: Plan):
+    """In this process; a tunable-only sweep runs on the planning probe (one Simulation in all)."""
     space = Workspace(tasks[0].sweep_id if tasks else "")
+    if plan.probe is not None and len(plan.tunable) == len(plan.axes):
+        space.ready[0] = plan.probe
+    plan.probe = None
     try:
         for task in tasks:
             yield run_task(task, space)
@@ -184,7 +190,7 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
     parallel = ray_cpus(ray_address) if ray_address else jobs if jobs > 1 else len(plan.combos)
     tasks = make_tasks(plan, parallel, uuid.uuid4().hex, steps=steps, every=every, metrics=names,
                        tile=tile, renderer=renderer, arch=plan.scenes[0].simulation.arch)
-    runner = on_ray(tasks) if ray_address else processes(tasks, jobs) if jobs > 1 else serial(tasks)
+    runner = on_ray(tasks) if ray_address else processes(tasks, jobs) if jobs > 1 else serial(tasks, plan)
     header = manifest.columns([a.path for a in plan.axes], names)
     rows, results, stats, status = {}, {}, SweepStats(), 0
     tiles_dir = Path(tempfile.mkdtemp(prefix=".tiles-", dir=out))

@@ -63,19 +63,23 @@ class TaskResult:
 
 @dataclass
 class Workspace:
-    """What a process keeps between the tasks of one sweep: a Simulation per group and one
-    renderer. A task of another sweep closes them (each sweep compiles afresh)."""
+    """What a process keeps between the tasks of one sweep: its group's Simulation. A task
+    of another sweep lets it go (each sweep builds its own Simulations)."""
 
     sweep_id: str
     sims: dict = field(default_factory=dict)
-    renderers: dict = field(default_factory=dict)
+    ready: dict = field(default_factory=dict)
+    """group -> a Simulation already built for it (the planning probe of a tunable-only sweep)"""
 
     def close(self) -> None:
-        """Let go of the simulations and renderers; their fields are freed at a later
-        fields.reap() (destroying a field tree now would drop every compiled kernel)."""
-        for renderer in self.renderers.values():
-            renderer.close()
-        self.sims, self.renderers = {}, {}
+        """Let go of the simulations; their fields are freed at a later fields.reap()
+        (destroying a field tree now would drop every compiled kernel)."""
+        self.sims, self.ready = {}, {}
+
+
+_renderers: dict = {}
+"""(kind, width, height, shading) -> renderer: one per tile size and process, kept between
+sweeps (a notebook's second sweep does not compile the renderer again)"""
 
 
 _workspace: Workspace | None = None
@@ -102,7 +106,7 @@ def run_task(task: Task, space: Workspace | None = None) -> TaskResult:
     if task.group not in space.sims:
         space.sims.clear()  # tasks come group by group: keep one group's Simulation at a time
         try:
-            space.sims[task.group] = group_simulation(task)
+            space.sims[task.group] = group_simulation(task, space.ready.pop(task.group, None))
         except (SceneError, MemoryError) as err:  # e.g. too big for this process's memory
             runs = [RunResult(index, "error", {}, 0.0, None, str(err)) for index, _ in task.runs]
             return TaskResult(runs, compiles.compiles() - before, 0, arch)
@@ -110,21 +114,19 @@ def run_task(task: Task, space: Workspace | None = None) -> TaskResult:
     sim, meter_box, look = space.sims[task.group]
     renderer = None
     if task.tile is not None:
-        key = (task.renderer, *task.tile)
-        if key not in space.renderers:
-            space.renderers[key] = tile_renderer(task, look)
-        renderer = space.renderers[key]
+        renderer = tile_renderer(task, look)
     runs = [run_one(sim, meter_box, look, renderer, index, tunables, task) for index, tunables in task.runs]
     return TaskResult(runs, compiles.compiles() - before, built, arch)
 
 
-def group_simulation(task: Task):
-    """(Simulation, [EnergyMeter or None], Look) for the task's group scene."""
+def group_simulation(task: Task, sim=None):
+    """(Simulation, [EnergyMeter or None], Look) for the task's group scene; `sim`: one built
+    already (a scene differing from the group's in tunables only: each run sets them)."""
     from ..movie import camera_for, look_for_simulation
     from ..scene.schema import Scene, validated
     from ..simulation import Simulation
 
-    sim = Simulation(validated(Scene, task.scene))
+    sim = sim or Simulation(validated(Scene, task.scene))
     look = None
     if task.tile is not None:
         look = look_for_simulation(sim)
@@ -136,11 +138,15 @@ def group_simulation(task: Task):
 
 
 def tile_renderer(task: Task, look):
+    """This process's renderer for the task's tiles (made once per size and shading)."""
     from ..render import make_renderer
     from ..render.base import shading_options
 
-    renderer, _ = make_renderer(task.renderer, *task.tile, **shading_options(look.spec))
-    return renderer
+    shading = shading_options(look.spec)
+    key = (task.renderer, *task.tile, tuple(sorted(shading.items())))
+    if key not in _renderers:
+        _renderers[key], _ = make_renderer(task.renderer, *task.tile, **shading)
+    return _renderers[key]
 
 
 def cadence(sim, task: Task) -> tuple[int, int, int]:
