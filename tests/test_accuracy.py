@@ -130,7 +130,8 @@ def test_order_rule():
 
 
 def test_quick_bench_writes_its_files(tmp_path):
-    result = bench_accuracy(tmp_path, quick=True, problems=["oscillator"])
+    # two integrators keep it short (each compiles its kernels); test_convergence_order covers them all
+    result = bench_accuracy(tmp_path, quick=True, problems=["oscillator"], integrators=["symplectic_euler", "rk4"])
     names = {p.name for p in result["files"]}
     assert {"accuracy.csv", "energy.csv", "accuracy.md", "work_precision_oscillator.png"} <= names
     assert all((tmp_path / n).stat().st_size > 0 for n in names)

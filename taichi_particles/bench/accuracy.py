@@ -190,11 +190,11 @@ def markdown(summary: list[dict], energy: list[dict], rows: list[dict], config: 
     return "\n".join(lines) + "\n"
 
 
-def bench_accuracy(out_dir, quick: bool = False, problems=None) -> dict:
+def bench_accuracy(out_dir, quick: bool = False, problems=None, integrators=None) -> dict:
     """Run the work–precision benchmark; write CSV, PNG and Markdown into out_dir.
 
     quick=True: 2 problems, k = 5…10, 3 timing runs (a smoke run, well under a minute).
-    Returns {"rows", "summary", "energy", "markdown", "files"}."""
+    `problems` / `integrators`: only these names (default: all). Returns {"rows", "summary", "energy", "markdown", "files"}."""
     runtime.init("cpu")
     config = dict(QUICK if quick else FULL)
     if problems is not None:
@@ -206,7 +206,7 @@ def bench_accuracy(out_dir, quick: bool = False, problems=None) -> dict:
     for name in config["problems"]:
         problem = PROBLEMS[name]
         mine = []
-        for integrator in integrator_names():
+        for integrator in integrators or integrator_names():
             for precision in config["precisions"]:
                 sim = Simulation(problem.scene(integrator, precision, problem.period * 2.0 ** -config["ks"][0]))
                 mine += sweep(sim, problem, integrator, precision, config["ks"], config["repeats"])
