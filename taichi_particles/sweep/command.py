@@ -67,7 +67,8 @@ def sweep_job(args) -> int:
         raise SceneError(("--ray",), f"cannot reach the Ray cluster at {args.ray}: {str(err).splitlines()[0]}") from None
     st = sweep.stats
     if sweep.status:
-        print(f"{args.scene}: interrupted after {st.runs} runs; {sweep.files[0]} has their rows", file=sys.stderr)
+        print(f"{args.scene}: interrupted after {st.runs} run{'s' * (st.runs != 1)}; {sweep.files[0]} has "
+              f"{'its row' if st.runs == 1 else 'their rows'}", file=sys.stderr)
         return sweep.status
     if not args.quiet:
         print(f"{args.scene}: {st.runs} runs ({st.ok} ok, {st.blew_up} blew up, {st.error} errors) with "

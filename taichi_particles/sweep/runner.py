@@ -136,6 +136,10 @@ def processes(tasks, jobs: int):
     try:
         for future in as_completed([pool.submit(run_task, t) for t in tasks]):
             yield future.result()
+    except BaseException:  # Ctrl-C, or the sweep stopped reading: end the workers this pool started
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -186,8 +190,9 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
     plan = make_plan(scene_path, grid_options, overrides)
     out = Path(out_dir)
     check_folder(out, str(scene_path))
-    # serial: a task per combination (a row as each run ends; the group's Simulation is kept between them)
-    parallel = ray_cpus(ray_address) if ray_address else jobs if jobs > 1 else len(plan.combos)
+    # here and on --jobs: a task per combination (a row as each run ends; a process keeps its group's
+    # Simulation between tasks, which come group by group); Ray: each group in at most one task per CPU
+    parallel = ray_cpus(ray_address) if ray_address else len(plan.combos)
     tasks = make_tasks(plan, parallel, uuid.uuid4().hex, steps=steps, every=every, metrics=names,
                        tile=tile, renderer=renderer, arch=plan.scenes[0].simulation.arch)
     runner = on_ray(tasks) if ray_address else processes(tasks, jobs) if jobs > 1 else serial(tasks, plan)
@@ -226,6 +231,7 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
         status, files = err.status, [out / "sweep.csv"]
         manifest.write(out / "sweep.csv", header, rows)
     finally:
+        runner.close()  # an interrupted executor ends its workers / cancels its Ray tasks now
         shutil.rmtree(tiles_dir, ignore_errors=True)
     for result in results.values():
         stats.runs += 1
