@@ -41,7 +41,7 @@ def build(small: bool = False) -> Scene:
     scene.render.trails = 45  # the last 1.5 s of each lower bob (and upper bob)
     scene.render.background = (0.06, 0.06, 0.09)
     scene.render.ground = False
-    scene.render.camera = {"position": [0.0, 2.4, 5.3], "lookat": [0.0, 2.4, 0.0], "fov": 45.0}
+    scene.render.camera = {"position": [0.0, 2.3, 5.9], "lookat": [0.0, 2.3, 0.0], "fov": 45.0}
     return scene
 
 

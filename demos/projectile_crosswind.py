@@ -37,7 +37,7 @@ def build(small: bool = False) -> Scene:
     scene.output.every = 1  # every step into --dump (the test compares each with x(t))
     scene.render.trails = 90  # the whole flight (3 s of frames)
     scene.render.background = (0.55, 0.68, 0.82)  # a sky
-    scene.render.camera = {"position": [0.0, 3.8, 10.5], "lookat": [0.9, 0.8, 1.6], "fov": 45.0}
+    scene.render.camera = {"position": [0.6, 2.8, 7.6], "lookat": [0.9, 1.0, 1.3], "fov": 45.0}
     return scene
 
 
