@@ -149,7 +149,9 @@ def ray_cpus(address: str | None) -> int:
     import ray
 
     if not ray.is_initialized():
-        ray.init(address=address, log_to_driver=False)
+        import logging
+
+        ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
