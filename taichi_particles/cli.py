@@ -10,7 +10,6 @@ import math
 import sys
 import warnings
 
-from .bundled import bundled_scene, bundled_scenes
 from .errors import SceneError, SceneWarning
 from .scene.schema import MAX_STEPS
 from .types import I32_MAX
