@@ -156,6 +156,18 @@ def test_bad_grid_paths_exit_2_with_one_line(scene, tmp_path, capsys, grid, line
     assert not (tmp_path / "bad").exists()
 
 
+def test_an_unreachable_ray_address_is_one_line_at_once(scene, tmp_path, capsys):
+    import socket
+
+    with socket.socket() as probe:  # a port nobody listens on: bound, never listening
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+        assert main(["sweep", str(scene), "--grid", "forces.1.kd=0,1", "--out", str(tmp_path / "r"),
+                     "--ray", f"127.0.0.1:{port}", "--no-sheet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"error: {scene}: --ray: cannot reach the Ray cluster at 127.0.0.1:{port}")
+
+
 def test_interrupted_sweep_writes_the_rows_done(scene, tmp_path, monkeypatch):
     calls = []
 

@@ -144,6 +144,25 @@ def processes(tasks, jobs: int):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+REACH_TIMEOUT_S = 5.0
+"""how long --ray waits for a TCP answer from HOST:PORT before saying it cannot reach it"""
+
+
+def reachable(address: str | None) -> None:
+    """Raise ConnectionError at once when `address` ("HOST:PORT" or "ray://HOST:PORT") answers
+    no TCP connection within REACH_TIMEOUT_S (Ray itself would wait minutes); "auto" and
+    addresses without a port are left to Ray."""
+    import socket
+
+    host, _, port = (address or "").removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S).close()
+    except OSError as err:
+        raise ConnectionError(f"no answer from {host}:{port} ({err.strerror or err})") from None
+
+
 def ray_cpus(address: str | None) -> int:
     """Connect to the Ray cluster at `address` unless this process already is; its CPU count."""
     import ray
@@ -151,6 +170,7 @@ def ray_cpus(address: str | None) -> int:
     if not ray.is_initialized():
         import logging
 
+        reachable(address)
         ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
