@@ -8,7 +8,9 @@ import sys
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
 
-def main(argv=None) -> int:
+def main(argv=None, reports: list | None = None) -> int:
+    """Check each FILE, print its report, return the exit status; `reports` (a list), when given,
+    receives each file's FileReport (a grader calling this from Python keeps the numbers)."""
     parser = argparse.ArgumentParser(prog="python -m taichi_particles.testing",
                                      description="Check your own force (@register_force) or integrator "
                                                  "(@register_integrator) in FILE.")
@@ -24,6 +26,8 @@ def main(argv=None) -> int:
             print(f"error: {err}", file=sys.stderr)
             return 2
         print(report.text())
+        if reports is not None:
+            reports.append(report)
         status = status or (0 if report.passed else 1)
     return status
 

@@ -1,6 +1,6 @@
-"""Checks of an integrator, on the harmonic oscillator (a bank of them, bank.py) and the Kepler
-orbit (e = 0.5, T = 2π, bench/problems.py), each one float64 Simulation reused for every step
-size (`reset()`, `set_dt` and new spring stiffnesses do not recompile).
+"""Checks of an integrator, on the harmonic oscillator (a bank of them) and the Kepler orbit
+(e = 0.5, T = 2π, bench/problems.py), both in one float64 Simulation (bank.py) reused for
+every run (`reset()`, `set_dt`, `set_param` and new spring stiffnesses do not recompile).
 
     order        global error at t = 0.7 T, e = ‖(x − x_exact, (v − v_exact)/ω)‖, for h, h/2, h/4,
                  h/8; the least-squares slope of log e against log h ≈ the declared `order` ± 0.3
@@ -49,37 +49,26 @@ def resolve(integrator) -> type:
     return integrator
 
 
-def _kepler_sim(name):
-    from ..bench.problems import PROBLEMS
-    from ..simulation import Simulation
-
-    problem = PROBLEMS["kepler"]
-    return Simulation(problem.scene(name, "f64", problem.period / 64))
-
-
-def _kepler_error(sim, steps: int) -> float:
+def _kepler_error(bank, steps: int) -> float:
     """e at t = END × T on the Kepler orbit after `steps` steps of h = END·T/steps (nan if it blew up)."""
     from ..bench.problems import PROBLEMS, phase_errors
 
     problem = PROBLEMS["kepler"]
     h = END * problem.period / steps
-    sim.reset()
-    sim.set_dt(h)
     try:
-        sim.step(steps)
+        x, v = bank.kepler(h, steps)
     except SimulationBlowUp:
         return math.nan
-    x, v = sim.positions()[None], sim.velocities()[None]
-    return float(phase_errors(problem, np.array([steps * h]), x, v)[0])
+    return float(phase_errors(problem, np.array([steps * h]), x[None, None], v[None, None])[0])
 
 
 def _oscillator_error(bank, steps: int) -> float:
     """e at t = END × 2π on ẍ = −x from (x, ẋ) = (1, 0) after `steps` steps of h = t/steps: the bank's
-    oscillators at ωh = h (step 1 s, so its velocity is h ẋ): e = ‖(x − cos t, ẋ + sin t)‖."""
+    first oscillator at ωh = h (step 1 s, so its velocity is h ẋ): e = ‖(x − cos t, ẋ + sin t)‖."""
     t = END * 2 * math.pi
     h = t / steps
-    frames = bank.run(np.full(bank.count, h), steps, every=steps)
-    x, v = frames[-1][1]["x"][1, 0], frames[-1][1]["v"][1, 0] / h
+    y, v = bank.y(bank.run(np.full(bank.count, h), steps, every=steps)[-1][1])
+    x, v = y[0, 0], v[0, 0] / h
     return math.hypot(x - math.cos(t), v + math.sin(t))
 
 
@@ -129,8 +118,8 @@ def energy_check(report, bank, cls) -> None:
     h = 2 * math.pi / ENERGY_STEPS
     s = np.full(bank.count, h)
 
-    def energy(frames):  # E = ½ ẋ² + ½ x² of oscillator 1 (ẋ = v/h in the bank), mean over the frames
-        return np.mean([0.5 * (f["v"][1, 0] / h) ** 2 + 0.5 * f["x"][1, 0] ** 2 for _, f in frames])
+    def energy(frames):  # E = ½ ẋ² + ½ x² of the first oscillator (ẋ = v/h in the bank), mean over the frames
+        return np.mean([0.5 * (v[0, 0] / h) ** 2 + 0.5 * y[0, 0] ** 2 for y, v in (bank.y(f) for _, f in frames)])
 
     try:
         first = energy(bank.run(s, ENERGY_STEPS, every=1))
@@ -160,15 +149,13 @@ def check_integrator(integrator) -> Report:
     try:
         bank = OscillatorBank(cls.name, BANK)
         bank.sim.step(1)  # compile now: a student's error shows here
-        kepler = _kepler_sim(cls.name)
-        kepler.step(1)
     except Exception as err:
         first = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
         report.add("evaluates", False, math.nan, "a step", "building and compiling the test problems",
                    note=f"{type(err).__name__}: {first}")
         return report
     order_check(report, lambda n: _oscillator_error(bank, n), "oscillator", "harmonic oscillator (ω = 1)", cls.order)
-    order_check(report, lambda n: _kepler_error(kepler, n), "kepler", "Kepler orbit (e = 0.5)", cls.order)
+    order_check(report, lambda n: _kepler_error(bank, n), "kepler", "Kepler orbit (e = 0.5)", cls.order)
     stability_checks(report, bank, cls.name)
     energy_check(report, bank, cls)
     return report
