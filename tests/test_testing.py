@@ -13,6 +13,7 @@ from taichi_particles.integrators import INTEGRATORS, register_integrator
 from taichi_particles.integrators.explicit_euler import ExplicitEuler
 from taichi_particles.testing import check_force, check_integrator
 from taichi_particles.testing.__main__ import main
+from taichi_particles.testing.bank import oscillator_force
 
 SOLUTIONS = Path(__file__).parent / "assignment_solutions"
 
@@ -78,6 +79,14 @@ def test_an_integrator_whose_order_is_wrong_fails():
     assert report["stability run"].passed and report.numbers["stability run"] == 0.0  # Euler: unstable at any ωh
 
 
+def test_the_oscillators_force_suits_the_integrator():
+    # staged methods see forces only through the derivative: the unary trap (one stage loop);
+    # implicit Euler takes the springs' Jacobian, so it gets springs (bank.py)
+    assert oscillator_force(INTEGRATORS["rk4"]) == "trap"
+    assert oscillator_force(EulerDeclaredSecondOrder) == "trap"
+    assert oscillator_force(INTEGRATORS["implicit_euler"]) == "springs"
+
+
 PACKAGE_FORCES = sorted(name for name, cls in FORCES.items() if cls.__module__.startswith("taichi_particles."))
 
 
@@ -95,15 +104,36 @@ LIMITS = {"explicit_euler": 0.0, "midpoint": 0.0, "symplectic_euler": 2.0, "verl
 """largest stable ωh on the undamped oscillator (closed forms: 2 for the symplectic pair, 2√2 for RK4)"""
 
 
-@pytest.mark.parametrize("name", PACKAGE_INTEGRATORS)
-def test_the_package_integrators_pass(name):
-    report = check_integrator(name)
+@pytest.fixture(scope="module", params=PACKAGE_INTEGRATORS)
+def package_integrator(request):
+    """(name, report) of each package integrator, checked once for the tests below."""
+    return request.param, check_integrator(request.param)
+
+
+def test_the_package_integrators_pass(package_integrator):
+    name, report = package_integrator
     assert report.passed, report.text()
     assert report.numbers["stability limit"] == pytest.approx(LIMITS[name], rel=1e-3)
     assert report.numbers["order (oscillator)"] == pytest.approx(INTEGRATORS[name].order, abs=0.1)
 
 
+def test_the_package_integrators_runs_stay_bounded_where_the_closed_form_says(package_integrator):
+    # a 2000-step run stays bounded (growth ≤ 1.01) where ρ(ωh)^1000 ≤ 1.01: below the stability
+    # limit for the symplectic pair, RK4 and implicit Euler; for explicit Euler ρ² = 1 + (ωh)²
+    # (bound at ωh = 0.0045, below the search's 0.01: reported 0), for midpoint ρ² = 1 + (ωh)⁴/4
+    name, report = package_integrator
+    run = report.numbers["stability run"]
+    if name == "explicit_euler":
+        assert run == 0.0
+    elif name == "midpoint":
+        assert run == pytest.approx((4 * (1.01 ** (1 / 500) - 1)) ** 0.25, rel=0.03)  # 0.0945
+    else:
+        assert run == pytest.approx(LIMITS[name], rel=1e-3)
+
+
 def test_the_command_line_exits_0_1_and_2(tmp_path, capsys):
+    # one subprocess (the exit status and stderr of a real `python -m`); the rest in-process
+    # through the same main(argv) the __main__ runs
     bad = tmp_path / "broken.py"
     bad.write_text("def force(:\n")
     run = subprocess.run([sys.executable, "-m", "taichi_particles.testing", str(bad)], capture_output=True, text=True)
@@ -112,12 +142,17 @@ def test_the_command_line_exits_0_1_and_2(tmp_path, capsys):
     nothing = tmp_path / "nothing.py"
     nothing.write_text("x = 1\n")
     assert main([str(nothing)]) == 2 and "registers no force" in capsys.readouterr().err
-    assert main([str(SOLUTIONS / "planet_gravity.py")]) == 0
+    # the planet assignment's solution and its sign error (test_assignments grades its other mistakes)
+    reports = []
+    assert main([str(SOLUTIONS / "planet_gravity.py")], reports) == 0
     assert "PASS  gradient" in capsys.readouterr().out
+    right = reports[-1].reports[0]
+    assert right.passed and right.numbers["mass"] == pytest.approx(1.0, abs=1e-9)  # f = −GM m r/|r|³: p = 1
     wrong = tmp_path / "planet_wrong.py"
     wrong.write_text((SOLUTIONS / "planet_gravity.py").read_text().replace("-self.gm[None] * m * r", "self.gm[None] * m * r"))
-    assert main([str(wrong)]) == 1
+    assert main([str(wrong)], reports) == 1
     assert "FAIL  gradient" in capsys.readouterr().out
+    assert reports[-1].reports[0].numbers["gradient"] == pytest.approx(2.0, rel=1e-6)  # f of the wrong sign: |f + ∇U| = 2|f|
 
 
 def test_a_package_name_cannot_be_taken_over(tmp_path):
