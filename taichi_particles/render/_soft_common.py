@@ -145,6 +145,19 @@ def vis_write(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, 
 
 
 @ti.func
+def vis_may_win(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x, z_lo, tag, index):
+    """Whether a primitive none of whose pixels is nearer than z_lo could still win pixel (y, x):
+    a cheap test before computing its exact depth there (always 1 in the ID pass, which needs it)."""
+    win = 1
+    if ti.static(vmode == PACKED):
+        key = (ti.cast(depth_bits(z_lo), ti.i64) << 32) | ti.cast((tag << INDEX_BITS) | index, ti.i64)
+        win = ti.cast(key < vis[y, x], ti.i32)
+    elif ti.static(vmode == DEPTH):
+        win = ti.cast(ti.cast(z_lo, ti.f32) < zbuf[y, x], ti.i32)
+    return win
+
+
+@ti.func
 def vis_read(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x):
     """-> (hit 0/1, depth, tag, index) of the nearest opaque primitive at pixel (y, x)."""
     hit = 0

@@ -7,7 +7,7 @@ import taichi as ti
 
 from ._soft_common import (rgb_row, xyz_row, MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
                            nd_f32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
-                           vis_write)
+                           vis_may_win, vis_write)
 
 
 @ti.kernel
@@ -29,7 +29,10 @@ def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
                  offset: ti.i32, pos: nd_any2, col: nd_any2, col_stride: ti.i32, rad: nd_any1, rad_stride: ti.i32,
                  scr: nd_vec4, scol: nd_vec3):
     """Splat n lit spheres with per-pixel sphere depth; stores (screen x, y, radius [px],
-    depth [m]) and the colour of sphere offset + i for shading."""
+    depth [m]) and the colour of sphere offset + i for shading.  A pixel already held by
+    something nearer than the sphere's front, z_front = max(z_centre − r, near), is skipped
+    before the sphere's depth there, z = max(z_centre − r·sqrt(1 − d²/r_px²), near) ≥ z_front,
+    is computed."""
     w, h = vis.shape[1], vis.shape[0]
     near = cam[3, 3]
     for i in range(n):
@@ -43,15 +46,17 @@ def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), 
             rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
             scr[offset + i] = ti.Vector([s[0], s[1], rc, v[2]])
             inv = 1.0 / (rc * rc)
+            z_front = ti.max(v[2] - r, near)
             y0, y1 = centre_span(s[1], rc, h)
             for y in range(y0, y1 + 1):  # each row visits only the pixels inside the disc
                 dy = y + 0.5 - s[1]
                 x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
                 for x in range(x0, x1 + 1):
-                    dx = x + 0.5 - s[0]
-                    d2 = (dx * dx + dy * dy) * inv
-                    z = ti.max(v[2] - r * ti.sqrt(ti.max(1.0 - d2, 0.0)), near)
-                    vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, offset + i)
+                    if vis_may_win(vmode, vis, zbuf, y, x, z_front, TAG_PARTICLE, offset + i):
+                        dx = x + 0.5 - s[0]
+                        d2 = (dx * dx + dy * dy) * inv
+                        z = ti.max(v[2] - r * ti.sqrt(ti.max(1.0 - d2, 0.0)), near)
+                        vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, offset + i)
 
 
 @ti.kernel

@@ -19,7 +19,9 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
   light (``shadows``; algorithm in ``_soft_shadow``);
 - supersampling (``aa`` = 1 .. 4): every buffer is (aa·H, aa·W), the camera sees
   the same view at aa× the focal length in pixels, lines are aa× wider, and the
-  compose pass averages each output pixel's aa × aa samples (a box filter).
+  compose pass averages each output pixel's aa × aa samples (a box filter);
+  pixels whose samples all see the same ball, triangle, floor tile or sky are
+  shaded with less work (``adaptive``, the default; see ``_soft_shade``).
 
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
@@ -64,15 +66,19 @@ class SoftwareRenderer(Renderer):
             position and radius arrays are read again at ``end_frame``: keep them unchanged
             until then).
         aa: supersampling factor 1 .. 4 (aa × aa samples per pixel; cost ≈ aa² per pixel).
+        adaptive: with aa > 1, shade a pixel whose samples all see the same triangle, floor
+            tile or sky once at its centre, and skip the floor where one ball covers it
+            (False: shade every sample, the reference the adaptive pass is tested against).
     """
 
     name = "software"
 
-    def __init__(self, width: int, height: int, visibility: str = "auto", shadows: bool = False, aa: int = 1):
+    def __init__(self, width: int, height: int, visibility: str = "auto", shadows: bool = False, aa: int = 1,
+                 adaptive: bool = True):
         super().__init__(width, height)
         if aa not in (1, 2, 3, 4):
             raise ValueError(f"aa must be 1, 2, 3 or 4, got {aa!r}")
-        self.aa, self.shadows = int(aa), bool(shadows)
+        self.aa, self.shadows, self.adaptive = int(aa), bool(shadows), bool(adaptive)
         from .. import runtime
 
         if not runtime.is_initialised():
@@ -229,7 +235,7 @@ class SoftwareRenderer(Renderer):
                   self._lines.col,
                   self._ground is not None, g.height, ti.Vector(list(g.color)), int(g.checker), g.tile,
                   layered, *trans, shadowed[0], self._shadow.tau if shadowed[0] else self._vis, *shadowed[1:],
-                  self.aa)
+                  self.aa, self.adaptive)
         self._layer.composed()
         self._dirty = False
         return out
