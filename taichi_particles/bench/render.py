@@ -15,8 +15,10 @@ ADDITIVE_N = 100_000
 """particles of the additive cases (issue 9: the render cost of 100k additive particles)"""
 SHADING = ((False, 1), (True, 1), (False, 2), (True, 2))
 """(shadows, aa) of the shading cases, opaque balls over a floor (issue 10: 100k with shadows and aa 2 ≤ 60 ms)"""
-TRAILS_N = (10_000, 100_000)
-"""particles of the trails rows (issue 10: trails = 30 at 10k and 100k)"""
+TRAILS_N = (10_000, 100_000, 1_000_000)
+"""particles of the trails rows (issue 10: trails = 30 at 10k, 100k and 1M)"""
+TRAILS_BIG, TRAILS_BIG_REPEATS = 1_000_000, 2
+"""from this many particles the trails rows time only this many warm frames (30M segments: seconds each)"""
 
 
 def demo_share() -> dict:
@@ -64,7 +66,9 @@ def main(args) -> int:
     for streaks in (False, True):  # 100k additive particles: soft discs (fire), streaks (sparks)
         rows += bench_render(sizes=(ADDITIVE_N,), width=args.width, height=args.height, repeats=args.repeats,
                              blend="additive", streaks=streaks)
-    rows += bench_trails(sizes=TRAILS_N, width=args.width, height=args.height, repeats=args.repeats)  # [render] trails = 30
+    for n in TRAILS_N:  # [render] trails = 30
+        rows += bench_trails(sizes=(n,), width=args.width, height=args.height,
+                             repeats=min(args.repeats, TRAILS_BIG_REPEATS) if n >= TRAILS_BIG else args.repeats)
     for shadows, aa in SHADING:  # software only: GGUI has neither
         rows += bench_render(sizes=sizes, width=args.width, height=args.height, repeats=args.repeats,
                              renderers=("software",), ground=True, shadows=shadows, aa=aa)
