@@ -15,8 +15,21 @@ call reads the 0-d field, so single-world kernels are unchanged. Spring paramete
 spring already: `set_springs(world=w, ks=...)` writes world w's slice. Other forces keep
 one value shared by every world.
 
+Stepping: parallel over worlds, serial over steps inside a world. A world's particles are
+slots [w·n, (w+1)·n) and, replicated in world order, its springs are the contiguous CSR range
+of those first ends, so one launch runs `for w in range(K): for k in range(count): one step
+of world w` (system.steps_by_world; the outer loop over both cores, every inner loop over
+world w's slots and springs only): a 1k-particle cloth's ~200 KB stay in cache for the whole
+chunk of steps, where a pass over all K worlds streams K times that from memory. Recorded
+frames go to the history buffer world by world; the watchdog's keys are the same. A scene
+with a pass that spans the system (the device clock: turbulence) steps every world per
+pass instead (StagedIntegrator.step's world loop), with the same results.
+
 Worlds never interact, so world w of a batch equals a `Simulation` of the scene with world
-w's tunables, bit for bit (same precision and integrator). Refused, with a one-line error:
+w's tunables, bit for bit (same precision and integrator; the separate run on its serial
+path, which scenes of up to ~20k particles take; on its parallel path velocity Verlet and
+explicit Euler can differ in a last bit: 1 coordinate of 192 after 40 steps of an 8 × 8
+cloth). Refused, with a one-line error:
 emitters (their pools and random draws are per slot), n-ary `[[forces]]` entries (they may
 couple every particle: aerodynamic), strain limiting (`max_stretch`), implicit Euler (its
 conjugate-gradient solve sums over all worlds) and `substeps = "auto"`.

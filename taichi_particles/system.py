@@ -70,7 +70,12 @@ class ParticleSystem:
         """min over (step·n + particle) with a NaN/inf in x or v"""
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
-        self.serial = integrator.fused and serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0))
+        self.layout = arena.layout
+        self.by_world = runs_by_world(model, integrator, arena.layout, clock)
+        """batched worlds (batch.py) stepped in parallel over the worlds, each world's chunk of
+        steps serially while its data stay in cache (steps_serial)"""
+        self.serial = integrator.fused and (self.by_world or
+                                            serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
         self.step_kernels = self.parallel_kernels()
         self.history_frames = 0
         if self.serial:
@@ -242,20 +247,48 @@ class ParticleSystem:
         """`count` steps of `substeps` substeps of length h in one launch, the watchdog on each
         step's last substep (as in the parallel path; on every substep it cost ~10% of a cloth
         step); copies the recorded fields into the history buffer after every step whose
-        number is a multiple of `every`."""
-        ti.loop_config(serialize=True)
-        for k in range(count):
-            for _ in range(substeps - 1):
-                self.one_step(first + k, h, False)
-            self.one_step(first + k, h, True)
-            if every > 0 and (first + k + 1) % every == 0:
-                for part in ti.static(self.model.looks):
-                    part.looks(self.state)
-                slot = self.history_count[None]
-                for b in ti.static(range(len(self.history))):
-                    for i in range(self.state.n):
-                        self.history[b][slot, i] = self.history_src[b][i]
-                self.history_count[None] = slot + 1
+        number is a multiple of `every`. Batched worlds (`by_world`): the same, world by world,
+        in parallel over the worlds (`steps_by_world`)."""
+        if ti.static(self.by_world):
+            self.steps_by_world(first, count, every, h, substeps)
+        else:
+            ti.loop_config(serialize=True)
+            for k in range(count):
+                for _ in range(substeps - 1):
+                    self.one_step(first + k, h, False)
+                self.one_step(first + k, h, True)
+                if every > 0 and (first + k + 1) % every == 0:
+                    for part in ti.static(self.model.looks):
+                        part.looks(self.state)
+                    slot = self.history_count[None]
+                    for b in ti.static(range(len(self.history))):
+                        for i in range(self.state.n):
+                            self.history[b][slot, i] = self.history_src[b][i]
+                    self.history_count[None] = slot + 1
+
+    @ti.func
+    def steps_by_world(self, first, count, every, h, substeps):
+        """K worlds of n slots: for w in range(K) (parallel, a world per task), world w's
+        `count` steps, each step's passes over its slots w·n … (w+1)·n − 1 only (its springs
+        and particles, ~200 KB for a 1k-particle cloth, stay in cache for the whole chunk,
+        instead of all K worlds streaming from memory every pass). A frame is history slot
+        (first + k + 1) // every − first // every − 1 of the chunk."""
+        worlds, size = ti.static(self.layout.worlds, self.layout.size)
+        ti.loop_config(block_dim=1)  # one world per task: the cores take even shares of the worlds
+        for w in range(worlds):
+            ti.static(self.layout.enter(w))  # world w's parameters: kd[w], invariant in its loops
+            for k in range(count):
+                for _ in range(substeps - 1):
+                    self.one_step(first + k, h, False)
+                self.one_step(first + k, h, True)
+                if every > 0 and (first + k + 1) % every == 0:
+                    slot = (first + k + 1) // every - first // every - 1
+                    for b in ti.static(range(len(self.history))):
+                        for i in range(w * size, (w + 1) * size):
+                            self.history[b][slot, i] = self.history_src[b][i]
+            ti.static(self.layout.leave())
+        if every > 0:
+            self.history_count[None] = ti.cast((first + count) // every - first // every, ti.i32)
 
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
@@ -361,6 +394,19 @@ def serial_is_cheaper(model, state, integrator, launch_ns: float) -> bool:
         gain = 0.0  # measured: the passes' hand-offs cost what the second core would give
     passes = integrator.stages * (1 + len(model.nary)) + len(model.pre_step) + len(model.post_step)
     return gain < launch_ns + c["pass"] * passes
+
+
+def runs_by_world(model, integrator, layout, clock) -> bool:
+    """Whether batched worlds (layout.worlds > 1) can be stepped one world at a time: the
+    staged explicit step (integrators/base.py), n-ary forces that walk one world (springs,
+    `by_world`), and no pass that spans the system (pre- and post-step passes, emitters'
+    looks and hits, the clock)."""
+    from .integrators.base import StagedIntegrator
+
+    return (layout.worlds > 1 and isinstance(integrator, StagedIntegrator) and integrator.fused
+            and type(integrator).step is StagedIntegrator.step and getattr(integrator, "launch", None) is None
+            and all(getattr(force, "by_world", False) for force in model.nary) and clock is None
+            and not (model.pre_step or model.post_step or model.looks or model.hit_listeners))
 
 
 def gathered(force) -> bool:

@@ -4,7 +4,7 @@ import pytest
 
 from taichi_particles.batch import BatchedSimulation
 from taichi_particles.bench import sweep
-from taichi_particles.errors import ParameterError, SceneError
+from taichi_particles.errors import ParameterError, SceneError, SimulationBlowUp
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 
@@ -106,6 +106,66 @@ def test_set_param_with_world_changes_only_that_world():
         Simulation(free_scene()).set_param("forces.1.kd", 0.1, world=0)
 
 
+def test_frames_across_launches_and_midpoint_equal_separate_runs():
+    """One world at a time (system.steps_by_world): frames at multiples of `every` from a step
+    count that is not one (history slot (first+k+1)//every − first//every − 1), over several
+    launches (history_frames = 2: a launch per 2 frames), equal a separate run's frames."""
+    scene = cloth_scene()
+    scene.simulation.integrator = "midpoint"  # two stages: two walks of world w's springs per step
+    kds = [0.0, 0.4, 0.9]
+    batch = BatchedSimulation(scene, worlds=3)
+    assert batch.system.by_world and batch.system.serial
+    batch.system.history_frames = 2
+    for w, kd in enumerate(kds):
+        batch.set_param("forces.1.kd", kd, world=w)
+    batch.step(7)
+    frames = batch.step(STEPS - 7, every=10)
+    assert [k for k, _ in frames] == [10, 20, 30, 40, 50, 60]
+    sim = Simulation(scene)
+    for w, kd in enumerate(kds):
+        sim.reset()
+        sim.set_param("forces.1.kd", kd)
+        sim.step(7)
+        alone = sim.step(STEPS - 7, every=10)
+        for (k, frame), (j, own) in zip(frames, alone):
+            mine = batch.split(frame)[w]
+            assert k == j and np.array_equal(mine["x"], own["x"]) and np.array_equal(mine["v"], own["v"]), (w, k)
+        assert np.array_equal(batch.positions(w), sim.positions()), w
+
+
+def test_watchdog_names_the_first_bad_step_and_slot_and_the_other_worlds_run_on():
+    """World 1 under g_x = 10⁹ m/s² leaves |x| ≤ 10⁵ m after ~7 steps (x ≈ g h² k²/2): the batch
+    reports the step a separate run does and slot n + i for its particle i; worlds 0 and 2
+    still equal separate runs of all 20 steps."""
+    batch = BatchedSimulation(free_scene(), worlds=3)
+    batch.set_param("forces.0.g.0", 1e9, world=1)
+    with pytest.raises(SimulationBlowUp) as err:
+        batch.step(20)
+    sim = Simulation(free_scene())
+    sim.set_param("forces.0.g.0", 1e9)
+    with pytest.raises(SimulationBlowUp) as own:
+        sim.step(20)
+    assert 5 <= own.value.step <= 9
+    assert err.value.step == own.value.step
+    assert batch.world_of(err.value.particle) == (1, own.value.particle)
+    sim.reset()
+    sim.set_param("forces.0.g.0", 0.0)
+    sim.step(20)
+    assert np.array_equal(batch.positions(0), sim.positions()) and np.array_equal(batch.positions(2), sim.positions())
+
+
+def test_a_clock_reading_force_falls_back_to_every_world_per_pass():
+    """Turbulence reads the device clock (one for the whole system): the batch runs each pass
+    over all worlds (no steps_by_world) and still equals separate runs."""
+    scene = free_scene().add_force("turbulence", amplitude=2.0, scale=0.5, speed=1.0, k=0.1)
+    batch = BatchedSimulation(scene, worlds=2)
+    assert not batch.system.by_world
+    batch.set_param("forces.1.kd", 0.5, world=1)
+    batch.step(30)
+    for w, (x, v) in enumerate(separate(scene, [{"forces.1.kd": 0.2}, {"forces.1.kd": 0.5}], steps=30)):
+        assert np.array_equal(batch.positions(w), x) and np.array_equal(batch.velocities(w), v), w
+
+
 def test_refusals_name_the_key():
     scene = free_scene()
     scene.simulation.integrator = "implicit_euler"
@@ -124,3 +184,4 @@ def test_bench_quick_mode_runs_and_its_worlds_agree():
     assert r["particles"] == 16 and r["springs"] == 2 * 12 + 2 * 9 + 2 * 8  # structural + shear + bend of 4×4
     text = sweep.table(r)
     assert "| one BatchedSimulation of 3 worlds |" in text and "bit for bit: True" in text
+    assert r["by_world"] is True and "parallel over the worlds: True" in text

@@ -3,11 +3,13 @@
 1. separate runs, a new Simulation each (builds its fields and compiles its kernels, the offline
    cache warm after the first);
 2. separate runs reusing one Simulation (`reset()` + `set_param`: compiled once);
-3. one BatchedSimulation of V worlds (`set_param(..., world=w)`; one launch steps them all).
+3. one BatchedSimulation of V worlds (`set_param(..., world=w)`; one launch steps them all,
+   in parallel over the worlds, each world's steps in a row while its data stay in cache).
 
 runs/min = 60 · V / (wall seconds for all V runs, building and compiling included); the
 first build's compile (the first step) is reported apart. Every way runs the same steps; the
-batched worlds are checked to equal the separate runs bit for bit. Goal: batched ≥ 20× (1).
+batched worlds are checked to equal the separate runs bit for bit. Goals: batched ≥ 20× (1)
+(the issue's), and batched at least as fast as (2).
 """
 from __future__ import annotations
 
@@ -108,6 +110,7 @@ def measure(variants: int = 100, dim: int = 32, steps: int = 200, repeats: int =
             "build_s": {"single": build_single, "batched": build_batch},
             "compile_s": {"single": compile_single, "batched": compile_batch},
             "serial": {"single": single.system.serial, "batched": batch.system.serial},
+            "by_world": batch.system.by_world,
             "rebuild_runs": rebuild_runs, "equal": equal, "repeats": repeats}
 
 
@@ -130,9 +133,11 @@ def table(r: dict) -> str:
     lines += ["", f"Building: one Simulation {r['build_s']['single']:.2f} s, the BatchedSimulation "
                   f"{r['build_s']['batched']:.2f} s (only in the last column); first step (JIT) "
                   f"{r['compile_s']['single']:.2f} s / {r['compile_s']['batched']:.2f} s. Serial path: "
-                  f"single {r['serial']['single']}, batched {r['serial']['batched']}.",
+                  f"single {r['serial']['single']}, batched {r['serial']['batched']} (one world at a time, "
+                  f"parallel over the worlds: {r.get('by_world', False)}).",
               f"Worlds equal the separate runs bit for bit: {r['equal']}. Goal batched ≥ {GOAL:.0f}× rebuilding: "
-              f"{ratio:.1f}× ({'met' if ratio >= GOAL else 'missed'})."]
+              f"{ratio:.1f}× ({'met' if ratio >= GOAL else 'missed'}). Batched against reusing one Simulation: "
+              f"{sec['reuse'] / sec['batched']:.2f}× as fast ({'met' if sec['batched'] <= sec['reuse'] else 'missed'})."]
     return "\n".join(lines) + "\n"
 
 

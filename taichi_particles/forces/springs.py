@@ -89,6 +89,8 @@ class Springs(NaryForce):
     in_offsets), where the walk leaves what the second end gets."""
 
     type_name = "springs"
+    by_world = True
+    """its step passes (precompute, gather) can run one batched world at a time (`walk`)"""
     conservative = True
     """U = ½ k_s (L − r)² per spring; its damping k_d (Δv·d) has none (energy.py notes it)"""
 
@@ -196,17 +198,28 @@ class Springs(NaryForce):
         """One pass over the springs, each once, from its first end: c = the `kind` term
         ("force", "jacobian" or "diagonal") of slot k's spring (zero where an end is dead);
         the first end gets c (summed into own), the second end −c (+c for the diagonal),
-        left in incoming at its slot."""
-        for i in range(state.n):
-            total = ti.Vector.zero(state.real, 3)
-            for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
-                j = self.other[k]
-                c = ti.Vector.zero(state.real, 3)
-                if state.is_alive(i) and state.is_alive(j):
-                    c = self.term(state, kind, k, i, j, u, a, b)
-                total += c
-                self.incoming[self.incoming_slot[k]] = c if ti.static(kind == "diagonal") else -c
-            self.own[i] = total
+        left in incoming at its slot. Inside a loop over batched worlds (fields.WorldLayout):
+        world w's first ends only, w·n ≤ i < (w+1)·n (a world's springs never leave it)."""
+        if ti.static(self.layout.in_world_loop):
+            w = self.layout.current
+            for i in range(w * self.layout.size, (w + 1) * self.layout.size):
+                self.walk_from(state, kind, u, a, b, i)
+        else:
+            for i in range(state.n):
+                self.walk_from(state, kind, u, a, b, i)
+
+    @ti.func
+    def walk_from(self, state, kind: ti.template(), u: ti.template(), a, b, i):
+        """The walk's springs whose first end is particle i (slots out_offsets[i] … out_offsets[i+1] − 1)."""
+        total = ti.Vector.zero(state.real, 3)
+        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+            j = self.other[k]
+            c = ti.Vector.zero(state.real, 3)
+            if state.is_alive(i) and state.is_alive(j):
+                c = self.term(state, kind, k, i, j, u, a, b)
+            total += c
+            self.incoming[self.incoming_slot[k]] = c if ti.static(kind == "diagonal") else -c
+        self.own[i] = total
 
     @ti.func
     def term(self, state, kind: ti.template(), k, i, j, u: ti.template(), a, b):

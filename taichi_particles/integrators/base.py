@@ -67,6 +67,10 @@ class StagedIntegrator(Integrator):
             if ti.static(self.layout.worlds == 1):
                 for i in range(state.n):
                     self.particle_stage(system, k, i, step, h, check)
+            elif ti.static(self.layout.in_world_loop):  # inside a loop over worlds (system.steps_serial):
+                w = self.layout.current                   # world w's slots only
+                for i in range(w * self.layout.size, (w + 1) * self.layout.size):
+                    self.particle_stage(system, k, i, step, h, check)
             else:  # batched worlds: world by world, each world's parameters fixed in the inner loop
                 for w in range(self.layout.worlds):
                     ti.static(self.layout.enter(w))
