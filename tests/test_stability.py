@@ -80,8 +80,7 @@ def test_measured_limits_within_3_percent_of_theory(measured, name, zeta):
 
 def test_methods_without_a_stable_range_depend_on_the_number_of_steps(measured):
     short = {r["integrator"]: r["measured_1000"] for r in measured if r["zeta"] == 0.0}
-    longer = {r["integrator"]: r["measured_10000"] for r in spring_limits([0.0], [10000])
-              if r["integrator"] in ("explicit_euler", "midpoint")}
+    longer = {r["integrator"]: r["measured_10000"] for r in spring_limits([0.0], [10000], names=["explicit_euler", "midpoint"])}
     for name in ("explicit_euler", "midpoint"):
         assert theory_limit(name, 0.0) == 0.0
         assert 0 < longer[name] < 0.7 * short[name]

@@ -79,11 +79,11 @@ def spring_unstable(sim, h: float, steps: int) -> bool:
     return bool(energy.max() > ENERGY_FACTOR * energy[0])
 
 
-def spring_limits(zetas, steps_list) -> list[dict]:
+def spring_limits(zetas, steps_list, names=None) -> list[dict]:
     """Rows: integrator, zeta, theory (h·ω), measured_<N> (h·ω) for each N; theory-only rows for
-    integrators with a linear model but no engine implementation."""
+    integrators with a linear model but no engine implementation. `names`: only these integrators."""
     rows = []
-    for name in integrator_names() + [n for n in PREFERRED if n in ONE_STEP and n not in INTEGRATORS]:
+    for name in names or integrator_names() + [n for n in PREFERRED if n in ONE_STEP and n not in INTEGRATORS]:
         sim = Simulation(spring_scene(name)) if name in INTEGRATORS else None
         for zeta in zetas:
             row = dict(integrator=name, zeta=zeta, theory=theory_limit(name, zeta) if name in ONE_STEP else math.nan)
