@@ -106,10 +106,10 @@ def test_same_seed_same_bits_whatever_the_path_or_the_split(monkeypatch):
     one.step(60)
     reference = final_state(one)
     assert reference["alive"].sum() > 100
-    split = Simulation(determinism_scene())
-    split.step(25)
-    split.step(35)
-    assert_same(reference, final_state(split))
+    one.reset()  # the same kernels, from the start again, in two calls (reset restores the pools too)
+    one.step(25)
+    one.step(35)
+    assert_same(reference, final_state(one))
     monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)  # the parallel path, two threads
     parallel = Simulation(determinism_scene())
     assert not parallel.system.serial
@@ -122,7 +122,6 @@ def test_same_seed_same_bits_whatever_the_path_or_the_split(monkeypatch):
 
 def test_one_thread_gives_the_same_bits_as_two(tmp_path):
     here = Simulation(determinism_scene())
-    assert not here.system.serial or True
     script = textwrap.dedent(f"""
         import math, sys, numpy as np
         sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
