@@ -370,10 +370,13 @@ def test_looks_are_taken_with_the_frames_and_change_no_physics(monkeypatch):
         s = determinism_scene(steps=40)
         s.emitters[0].color_over_life = [[0, 1, 0, 0], [1, 0, 0, 1]]
         return s
-    dense, sparse = Simulation(scene()), Simulation(scene())
-    a, b = dense.run(every=1), sparse.run(every=10)
+    sim = Simulation(scene())  # one set of kernels: recorded every step, then (after reset) every 10th
+    a = sim.run(every=1)
+    dense = {key: sim.state.values(key) for key in ("x", "v", "alive", "age")}
+    sim.reset()
+    b = sim.run(every=10)
     for key in ("x", "v", "alive", "age"):
-        assert np.array_equal(dense.state.values(key), sparse.state.values(key)), key
+        assert np.array_equal(dense[key], sim.state.values(key)), key
     alive = b.stacked("alive")  # (a dead slot keeps the look it last had: it is not drawn)
     assert np.array_equal(a.stacked("alive")[::10], alive)
     for key in ("x", "color", "radius"):
