@@ -165,3 +165,34 @@ def test_render_keys_are_validated_and_reach_the_renderer():
         validated(RenderSpec, {"aa": 5})
     with pytest.raises(ValueError, match="aa must be"):
         SoftwareRenderer(W, H, aa=5)
+
+
+def arc_mesh(n: int = 12):
+    """A curved strip, a third of a cylinder of radius 0.8 m and length 1.2 m along z (vertices (2n, 3)
+    [m], triangles (2n − 2, 3)): its interpolated normals turn across every face."""
+    th = np.linspace(-1.2, 1.2, n)
+    top = np.stack([1.2 + 0.8 * np.sin(th), 0.2 + 0.8 * np.cos(th), np.full(n, -0.8)], 1)
+    tris = [[i, i + 1, n + i] for i in range(n - 1)] + [[i + 1, n + i + 1, n + i] for i in range(n - 1)]
+    return np.concatenate([top, top + [0.0, 0.0, 1.2]]), np.array(tris)
+
+
+def test_adaptive_aa_matches_full_supersampling_within_two_levels():
+    # the adaptive pass shades a pixel whose 4 samples see one triangle or one floor tile once at its
+    # centre: it may differ from the mean of the 4 shaded samples (adaptive=False) only by the
+    # shading's variation across one pixel (here the checker's distance fade and the arc's turning
+    # normals); balls, edges and tile borders are shaded per sample in both
+    full = SoftwareRenderer(W, H, shadows=True, aa=2, adaptive=False)
+    fast = SoftwareRenderer(W, H, shadows=True, aa=2)
+    balls, radii = np.array([[-1.0, 1.0, 0.0], [-0.3, 0.5, 0.8]]), np.array([0.4, 0.25])
+    images = []
+    for r in (full, fast):
+        r.begin_frame(CAM, background=BG)
+        r.ground(0.0, color=GREY, checker=True, tile=0.5)
+        r.mesh(*arc_mesh(), color=(0.2, 0.5, 0.9))
+        r.particles(balls, (0.9, 0.3, 0.2), radii)
+        images.append(r.end_frame().astype(int))
+    a, b = images
+    assert len({tuple(c) for c in a.reshape(-1, 3)}) > 200  # a scene with many shades: checker, fade, shadows
+    d = np.abs(a - b).max(-1)
+    assert d.max() <= 2  # ≤ 2/255: measured 1 (7 of 14,400 pixels differ)
+    assert (d > 0).mean() < 0.01

@@ -160,7 +160,11 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                 kind = 1 if (items[0] >> INDEX_BITS) == TAG_PARTICLE else 2
             elif all_floor:
                 kind = 3 if zc < ti.math.inf else 0
-                if ground_checker and kind == 3:
+                # no checker left at any sample where the fade's footprint |dh|·|ray|²/(f·ry²) per tile
+                # is ≥ 1.5 everywhere: |ray|² ≥ 1 and |ry| ≤ |ry_c| + half·(|∂ry/∂x| + |∂ry/∂y|)
+                ry_max = ti.abs(ray_c[1]) + half * (ti.abs(dxr[1]) + ti.abs(dyr[1]))
+                faded = ti.abs(dh) * inv_tile >= 1.5 * cam[0, 3] * ry_max * ry_max
+                if ground_checker and kind == 3 and not faded:
                     # every sample in the centre's tile [k, k + 1)·tile along x and z: the ground point's
                     # g − X = N / ry with N = (eye − X)·ry + dh·r affine in the sample's offset, so N's
                     # extremes over the samples are at the corners, N_c ± half·(|∂N/∂x| + |∂N/∂y|)
@@ -214,9 +218,10 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                     if ti.static(ground_on):
                         ray = pixel_ray(cam, x, y)
                         zg, seen = zgs[sample], floors[sample]
-                        if ti.static(adaptive and aa > 1):  # exactly as the full pass
-                            zg = ground_depth(cam, ray, ground_h)
-                            seen = ti.cast(zg < z, ti.i32)
+                        if ti.static(adaptive and aa > 1):  # the floor's depth where the classification saw it
+                            if seen:
+                                zg = ground_depth(cam, ray, ground_h)
+                                seen = ti.cast(zg < z, ti.i32)
                         if seen:
                             c = _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, light,
                                        shadow_on, tau_g)
