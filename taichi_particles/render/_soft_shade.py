@@ -82,9 +82,9 @@ def _tile(eye, ray, zg, inv_tile):
 
 
 @ti.func
-def _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, light, shadow_on: ti.template(), tau_g):
+def _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, light, shadow_on: ti.template(), sun):
     """Shade of the ground point eye + zg·ray: checker faded where a pixel covers about a tile,
-    lit through the shadows' optical depth tau_g, e^(−tau_g) of the key light arrives."""
+    lit through the shadows: the fraction sun = e^(−tau) of the key light arrives."""
     gc = ground_c
     if ground_checker:
         t = _tile(eye, ray, zg, inv_tile)
@@ -97,7 +97,7 @@ def _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, ligh
     gn = vec3(0.0, 1.0 if eye[1] >= ground_h else -1.0, 0.0)
     c = vec3(0.0)
     if ti.static(shadow_on):  # the key light reaches the ground through e^(-tau)
-        c = gc * (AMBIENT + DIFFUSE * ti.max(0.0, gn.dot(light)) * ti.exp(-tau_g))
+        c = gc * (AMBIENT + DIFFUSE * ti.max(0.0, gn.dot(light)) * sun)
     else:
         c = _lambert(gc, gn, light)
     return c
@@ -180,10 +180,10 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                                 kind = 0
             elif no_floor and not any_hit:
                 kind = 4
-        tau_g = 0.0  # the shadow's optical depth, read once per output pixel at its centre (shadows are soft)
+        sun = 1.0  # e^(−τ) of the shadow's optical depth τ, read once per output pixel at its centre (shadows are soft)
         if ti.static(shadow_on):
             if zc < ti.math.inf and kind != 1 and kind != 2 and kind != 4 and floors.sum() > 0:
-                tau_g = read_map(tau, smap, snx, snz, eye[0] + zc * ray_c[0], eye[2] + zc * ray_c[2])
+                sun = ti.exp(-read_map(tau, smap, snx, snz, eye[0] + zc * ray_c[0], eye[2] + zc * ray_c[2]))
         once = bg  # the shade of a uniform pixel (kinds 2, 3, 4)
         if kind == 2:
             idx = items[0] & (MAX_ITEMS - 1)
@@ -192,7 +192,7 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
             else:
                 once = lcol[idx]
         elif kind == 3:
-            once = _floor(cam, eye, ray_c, zc, ground_h, ground_c, ground_checker, inv_tile, light, shadow_on, tau_g)
+            once = _floor(cam, eye, ray_c, zc, ground_h, ground_c, ground_checker, inv_tile, light, shadow_on, sun)
         total = vec3(0.0)
         done = 0
         if ti.static(not trans_on):
@@ -224,7 +224,7 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                                 seen = ti.cast(zg < z, ti.i32)
                         if seen:
                             c = _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, light,
-                                       shadow_on, tau_g)
+                                       shadow_on, sun)
                 if ti.static(trans_on):
                     c = over_layer(c, acc, add, logt, y, x)
                 total += ti.math.clamp(c, 0.0, 1.0)
