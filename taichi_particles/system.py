@@ -55,6 +55,16 @@ data outgrow COUPLED_SERIAL_BYTES). ±inf forces a path."""
 WATCH_EVERY = 100
 MAX_LAUNCH_STEPS = 2**30  # steps per serial launch (an i32 kernel argument)
 HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
+WORLD_LOOP_CONFIG = {"make_cpu_multithreading_loop": False, "cpu_block_dim_adaptive": False,
+                     "default_cpu_block_dim": 1}
+"""Taichi settings while the batched worlds' kernel compiles. By default Taichi's CPU backend
+gives each thread one contiguous block of at least 512 iterations of a parallel loop
+(transforms/make_cpu_multithreaded_range_for.cpp) and ignores loop_config's block_dim, so a
+loop over 100 worlds runs on one thread; with these, the thread pool hands out a world per
+task. The block dim is also in the offline cache's key (the other two are not): a kernel
+compiled with Taichi's defaults is never loaded for this one. (Spreading the worlds over a
+longer loop, w = t // s, ran in parallel too, but fast math then grouped a spring's damping
+term differently: the worlds no longer equalled separate runs bit for bit.)"""
 
 
 @ti.data_oriented
@@ -268,14 +278,14 @@ class ParticleSystem:
 
     @ti.func
     def steps_by_world(self, first, count, every, h, substeps):
-        """K worlds of n slots: for w in range(K) (parallel, a world per task), world w's
+        """K worlds of n slots: for each world w (in parallel, a world per task), world w's
         `count` steps, each step's passes over its slots w·n … (w+1)·n − 1 only (its springs
         and particles, ~200 KB for a 1k-particle cloth, stay in cache for the whole chunk,
         instead of all K worlds streaming from memory every pass). A frame is history slot
         (first + k + 1) // every − first // every − 1 of the chunk."""
-        worlds, size = ti.static(self.layout.worlds, self.layout.size)
-        ti.loop_config(block_dim=1)  # one world per task: the cores take even shares of the worlds
-        for w in range(worlds):
+        size = ti.static(self.layout.size)
+        ti.loop_config(block_dim=1)  # a world per task (honoured: see WORLD_LOOP_CONFIG)
+        for w in range(ti.static(self.layout.worlds)):
             ti.static(self.layout.enter(w))  # world w's parameters: kd[w], invariant in its loops
             for k in range(count):
                 for _ in range(substeps - 1):
@@ -289,6 +299,21 @@ class ParticleSystem:
             ti.static(self.layout.leave())
         if every > 0:
             self.history_count[None] = ti.cast((first + count) // every - first // every, ti.i32)
+
+    def launch_serial(self, *args) -> None:
+        """steps_serial(first, count, every, h, substeps); batched worlds compile it (at the
+        first call: the settings are read only then) under WORLD_LOOP_CONFIG."""
+        if not self.by_world:
+            return self.steps_serial(*args)
+        config = ti.lang.impl.current_cfg()
+        saved = {name: getattr(config, name) for name in WORLD_LOOP_CONFIG}
+        try:
+            for name, value in WORLD_LOOP_CONFIG.items():
+                setattr(config, name, value)
+            self.steps_serial(*args)
+        finally:
+            for name, value in saved.items():
+                setattr(config, name, value)
 
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
@@ -344,7 +369,7 @@ class ParticleSystem:
             chunk = min(count, every * self.history_frames - (first_step % every)) if every else count
             chunk = min(chunk, MAX_LAUNCH_STEPS)
             self.history_count[None] = 0
-            self.steps_serial(first_step, chunk, every, h, substeps)
+            self.launch_serial(first_step, chunk, every, h, substeps)
             recorded = self.history_count[None] if every else 0
             if recorded:
                 last = (first_step + chunk) // every * every

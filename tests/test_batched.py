@@ -1,6 +1,7 @@
 """Batched worlds (batch.py): K worlds of one scene equal K separate Simulations bit for bit."""
 import numpy as np
 import pytest
+import taichi as ti
 
 from taichi_particles.batch import BatchedSimulation
 from taichi_particles.bench import sweep
@@ -121,6 +122,9 @@ def test_frames_across_launches_and_midpoint_equal_separate_runs():
     batch.step(7)
     frames = batch.step(STEPS - 7, every=10)
     assert [k for k, _ in frames] == [10, 20, 30, 40, 50, 60]
+    config = ti.lang.impl.current_cfg()  # the world loop's compile settings (WORLD_LOOP_CONFIG) were put back
+    assert (config.make_cpu_multithreading_loop, config.cpu_block_dim_adaptive,
+            config.default_cpu_block_dim) == (True, True, 32)
     sim = Simulation(scene)
     for w, kd in enumerate(kds):
         sim.reset()
