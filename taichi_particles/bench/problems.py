@@ -4,36 +4,16 @@ Each `Problem` builds a scene for an integrator, precision and step, and gives t
 state of one tracked particle at any time. Errors are measured in phase space with the
 norm e(t) = ‖(x − x_exact, (v − v_exact)/ω)‖₂ [m], ω = 2π/T the problem's frequency scale.
 
-Importing this module registers the force `point_gravity` (Kepler's attractor).
+Kepler's attractor is the package's `central_gravity` force (forces/central.py).
 """
 import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import taichi as ti
 
 from ..errors import SimulationBlowUp
-from ..forces import ParamsModel, UnaryForce, register_force
 from ..scene import Scene
-from ..scene.schema import Vec3
-
-
-@register_force("point_gravity")
-class PointGravity(UnaryForce):
-    """Attraction to a fixed point: f = −GM m r/|r|³, r = x − center."""
-
-    class Params(ParamsModel):
-        gm: float = 1.0
-        """GM of the attractor [m³/s²]"""
-        center: Vec3 = (0.0, 0.0, 0.0)
-        """position of the attractor [m]"""
-
-    @ti.func
-    def force(self, i, x, v, m):
-        r = x - self.center[None]
-        r2 = r.dot(r)
-        return -self.gm[None] * m * r / (r2 * ti.sqrt(r2))
 
 
 @dataclass(frozen=True)
@@ -133,7 +113,7 @@ def _kepler_scene(integrator, precision, dt):
     scene = _create(integrator, precision, dt)
     v_peri = math.sqrt(K_GM / K_A * (1 + K_E) / (1 - K_E))
     scene.add_particles(position=[[K_A * (1 - K_E), 0.0, 0.0]], velocity=[0.0, v_peri, 0.0])
-    scene.add_force("point_gravity", gm=K_GM)
+    scene.add_force("central_gravity", gm=K_GM)
     return scene
 
 

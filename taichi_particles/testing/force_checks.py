@@ -40,7 +40,7 @@ KNOWN = {
     "buoyancy": {"mass_power": 1, "params": {"ambient": -50.0}},  # T = 0 K, 50 K above ambient
     "turbulence": {"mass_power": 0},
     "vortex": {"mass_power": 0},
-    "point_gravity": {"mass_power": 1},
+    "central_gravity": {"mass_power": 1},
     "springs": {"mass_power": 0},
     "aerodynamic": {"mass_power": 0, "external": True},  # the air pushes: Σ f ≠ 0
 }
