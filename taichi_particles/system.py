@@ -264,17 +264,27 @@ class ParticleSystem:
         else:
             ti.loop_config(serialize=True)
             for k in range(count):
-                for _ in range(substeps - 1):
-                    self.one_step(first + k, h, False)
-                self.one_step(first + k, h, True)
+                self.substeps_of(first + k, h, substeps)
                 if every > 0 and (first + k + 1) % every == 0:
                     for part in ti.static(self.model.looks):
                         part.looks(self.state)
                     slot = self.history_count[None]
-                    for b in ti.static(range(len(self.history))):
-                        for i in range(self.state.n):
-                            self.history[b][slot, i] = self.history_src[b][i]
+                    self.copy_to_history(slot, 0, self.state.n)
                     self.history_count[None] = slot + 1
+
+    @ti.func
+    def substeps_of(self, step, h, substeps):
+        """Step `step` as `substeps` substeps of h, the watchdog on the last one."""
+        for _ in range(substeps - 1):
+            self.one_step(step, h, False)
+        self.one_step(step, h, True)
+
+    @ti.func
+    def copy_to_history(self, slot, lo, hi):
+        """The recorded fields of slots lo … hi − 1 into history frame `slot`."""
+        for b in ti.static(range(len(self.history))):
+            for i in range(lo, hi):
+                self.history[b][slot, i] = self.history_src[b][i]
 
     @ti.func
     def steps_by_world(self, first, count, every, h, substeps):
@@ -288,14 +298,9 @@ class ParticleSystem:
         for w in range(ti.static(self.layout.worlds)):
             ti.static(self.layout.enter(w))  # world w's parameters: kd[w], invariant in its loops
             for k in range(count):
-                for _ in range(substeps - 1):
-                    self.one_step(first + k, h, False)
-                self.one_step(first + k, h, True)
+                self.substeps_of(first + k, h, substeps)
                 if every > 0 and (first + k + 1) % every == 0:
-                    slot = (first + k + 1) // every - first // every - 1
-                    for b in ti.static(range(len(self.history))):
-                        for i in range(w * size, (w + 1) * size):
-                            self.history[b][slot, i] = self.history_src[b][i]
+                    self.copy_to_history((first + k + 1) // every - first // every - 1, w * size, (w + 1) * size)
             ti.static(self.layout.leave())
         if every > 0:
             self.history_count[None] = ti.cast((first + count) // every - first // every, ti.i32)
