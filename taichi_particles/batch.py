@@ -161,15 +161,7 @@ class BatchedSimulation(Simulation):
     def tunables(self, world: int = 0) -> list[tuple[str, float]]:
         """(path, value) of every force and collider parameter in world w."""
         self.check_world(world)
-        rows = []
-        for key, objects in (("forces", self.forces), ("colliders", self.colliders)):
-            for k, obj in enumerate(objects):
-                for name, value in obj.world_params[world if obj.worlds > 1 else 0].model_dump().items():
-                    if isinstance(value, (list, tuple)):
-                        rows += [(f"{key}.{k}.{name}.{c}", float(x)) for c, x in enumerate(value)]
-                    else:
-                        rows.append((f"{key}.{k}.{name}", float(value)))
-        return rows
+        return self.parameter_rows(lambda obj: obj.world_params[world if obj.worlds > 1 else 0])
 
     # -- state, per world -----------------------------------------------------------
     def positions(self, world: int | None = None) -> np.ndarray:

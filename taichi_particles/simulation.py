@@ -258,16 +258,22 @@ class Simulation:
     def tunables(self) -> list[tuple[str, float]]:
         """(path, value) for every force/collider parameter (vector components as
         "forces.0.g.1"), for sliders and sweeps."""
+        rows = self.parameter_rows(lambda obj: obj.params)
+        for k, emitter in enumerate(self.emitters):
+            rows += emitter.tunable_rows(f"emitters.{k}")
+        return rows
+
+    def parameter_rows(self, params_of) -> list[tuple[str, float]]:
+        """(path, value) of every force and collider parameter, each object's values read
+        from `params_of(obj)` (a validated parameter model)."""
         rows = []
         for key, objects in (("forces", self.forces), ("colliders", self.colliders)):
             for k, obj in enumerate(objects):
-                for name, value in obj.params.model_dump().items():
+                for name, value in params_of(obj).model_dump().items():
                     if isinstance(value, (list, tuple)):
                         rows += [(f"{key}.{k}.{name}.{c}", float(x)) for c, x in enumerate(value)]
                     else:
                         rows.append((f"{key}.{k}.{name}", float(value)))
-        for k, emitter in enumerate(self.emitters):
-            rows += emitter.tunable_rows(f"emitters.{k}")
         return rows
 
     # -- running ------------------------------------------------------------------
