@@ -11,7 +11,16 @@ each spring once: a's share is summed per particle, b's (−f_a) left in a slot
 of b's own list. `gather(i)` then sums particle i's shares inside the system's
 per-particle loop (the integrator's stage), so spring forces never go through
 the accumulator field; `accumulate` does both, for code that wants it filled.
-The Jacobian products take the same walk.
+The Jacobian products take the same walk. A spring's "first end" is its lower
+slot (a spring's force is odd in the order of its ends, so which end is called
+a changes nothing but the order of the sums).
+
+One pass on the serial path (`sweep`, system.py): the per-particle loop runs in
+slot order, so when particle i's turn comes, its springs to higher slots j > i
+still see j at the start of the substep. i computes them there, keeps f_a, and
+leaves −f_a in `pending[j]`, which j reads on its own turn: x and v are read
+once per particle and substep, nothing is stored per spring (at dim 256 the
+walk's per-spring slots are ~5 MB; `pending`'s live part is two grid rows).
 
 Jacobians (Baraff & Witkin 1998), for implicit solvers, per spring and end a:
 
@@ -100,8 +109,10 @@ class Springs(NaryForce):
         self.count, self.n, self.real = len(pairs), n, real
         self.pairs = pairs
         self.initial = {"ks": ks, "kd": kd, "rest": rest}
-        by_first, out_offsets = grouped(pairs[:, 0], n)  # the spring in each slot
-        by_second, in_offsets = grouped(pairs[:, 1], n)
+        first, second = pairs.min(axis=1), pairs.max(axis=1)  # the lower slot first (see the module docstring)
+        by_first, out_offsets = grouped(first, n)  # the spring in each slot
+        # each slot's place among its second end's springs: in slot order, the order the sweep leaves them
+        by_second, in_offsets = grouped(second[by_first], n)
         incoming_slot = np.empty(self.count, np.int64)
         incoming_slot[by_second] = np.arange(self.count)
         self.slot_spring = by_first
@@ -111,8 +122,8 @@ class Springs(NaryForce):
         self.spring_slot[by_first] = np.arange(self.count)
         self.adjacency = {
             "out_offsets": out_offsets,
-            "other": pairs[by_first, 1],
-            "incoming_slot": incoming_slot[by_first],
+            "other": second[by_first],
+            "incoming_slot": incoming_slot,
             "in_offsets": in_offsets,
         }
         self.slot_ks = arena.scalar(real, self.count)
@@ -129,6 +140,8 @@ class Springs(NaryForce):
         """per particle: the sum over the springs it is the first end of, from the last walk"""
         self.incoming = arena.vector(3, real, self.count)
         """per spring, at its second end's slot: what that end gets, from the last walk"""
+        self.pending = arena.vector(3, real, n)
+        """per particle, during a sweep: the sum of what its springs from lower slots left it [N]"""
         self.ks, self.kd, self.rest = (SpringValues(self, name) for name in ("ks", "kd", "rest"))
         """the parameters in the original spring order (S,): .to_numpy(), .from_numpy(values), .fill(value)"""
         self.slots = {"ks": self.slot_ks, "kd": self.slot_kd, "rest": self.slot_rest}
@@ -227,14 +240,11 @@ class Springs(NaryForce):
         "force": f_i [N] = −[k_s (1 − r/L) + k_d (Δv·l)/L²] l  (= −[k_s (L − r) + k_d (Δv·d)] d);
         "jacobian": a·∂f_i/∂x_i (u_i − u_j) + b·∂f_i/∂v_i (u_i − u_j);
         "diagonal": the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i."""
-        l = state.x[i] - state.x[j]
         c = ti.Vector.zero(state.real, 3)
         if ti.static(kind == "force"):
-            # L² floored at 1e-30 m²: coincident ends give 0 (c ∝ l) without a branch (6% of a cloth step)
-            w = 1 / ti.sqrt(ti.max(l.dot(l), 1e-30))
-            dv = state.v[i] - state.v[j]
-            c = -(self.param("ks", k) * (1 - self.param("rest", k) * w) + self.param("kd", k) * dv.dot(l) * w * w) * l
+            c = self.force_term(k, state.x[i], state.v[i], state.x[j], state.v[j])
         else:
+            l = state.x[i] - state.x[j]
             length = l.norm()
             if length > 0:
                 stretch = ti.max(1 - self.param("rest", k) / length, 0.0)  # compressed: 0 (see the docstring)
@@ -247,6 +257,37 @@ class Springs(NaryForce):
                     d2 = (l / length) ** 2
                     c = -a * self.param("ks", k) * (d2 + stretch * (1 - d2)) - b * self.param("kd", k) * d2
         return c
+
+    @ti.func
+    def force_term(self, k, xi, vi, xj, vj):
+        """f_i [N] of slot k's spring between i at (xi, vi) and j at (xj, vj), l = xi − xj:
+        −[k_s (1 − r/L) + k_d (Δv·l)/L²] l  (= −[k_s (L − r) + k_d (Δv·d)] d)."""
+        l = xi - xj
+        # L² floored at 1e-30 m²: coincident ends give 0 (c ∝ l) without a branch (6% of a cloth step)
+        w = 1 / ti.sqrt(ti.max(l.dot(l), 1e-30))
+        dv = vi - vj
+        return -(self.param("ks", k) * (1 - self.param("rest", k) * w) + self.param("kd", k) * dv.dot(l) * w * w) * l
+
+    @ti.func
+    def sweep(self, state, i):
+        """Particle i's spring force [N] in a sweep: the particle loop visits the slots in
+        ascending order, one at a time (system.py), and i is at its start-of-substep state.
+        Its springs to higher slots j are computed now (j's turn is still to come: it is at its
+        start-of-substep state too), −f_i left in pending[j]; plus what i's springs from lower
+        slots left in pending[i], which is emptied for the next sweep. The same springs as
+        `precompute` + `gather`, summed in another order."""
+        f = ti.Vector.zero(state.real, 3)
+        xi, vi = state.x[i], state.v[i]  # read once: the springs' stores below may not touch them
+        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+            j = self.other[k]
+            c = ti.Vector.zero(state.real, 3)
+            if state.is_alive(j):  # i is alive: the particle loop skips dead slots
+                c = self.force_term(k, xi, vi, state.x[j], state.v[j])
+            f += c
+            self.pending[j] -= c
+        f += self.pending[i]
+        self.pending[i] = ti.Vector.zero(state.real, 3)
+        return f
 
     @ti.func
     def gather(self, state, i):
