@@ -86,6 +86,10 @@ class ParticleSystem:
         steps serially while its data stay in cache (steps_serial)"""
         self.serial = integrator.fused and (self.by_world or
                                             serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
+        self.swept = [force for force in model.nary if self.serial and sweeps(model, integrator, force)]
+        """n-ary forces that the serial launch computes in its particle loop (`sweep`), not in passes"""
+        self.sweeping = False
+        """True while the serial launch's substeps are compiled (trace time only, as layout.enter)"""
         self.step_kernels = self.parallel_kernels()
         self.history_frames = 0
         if self.serial:
@@ -109,10 +113,16 @@ class ParticleSystem:
         """Every n-ary force adds into state.f (each with its own loop), or precomputes what its
         `gather` reads in the per-particle loop (springs)."""
         for force in ti.static(self.model.nary):
-            if ti.static(gathered(force)):
+            if ti.static(self.in_sweep(force)):
+                pass  # computed in the particle loop (total_force)
+            elif ti.static(gathered(force)):
                 force.precompute(self.state)
             else:
                 force.accumulate(self.state)
+
+    def in_sweep(self, force) -> bool:
+        """Whether `force` is computed in the particle loop now being compiled (a serial sweep)."""
+        return self.sweeping and any(force is swept for swept in self.swept)
 
     def uses_accumulator(self) -> bool:
         """Whether some n-ary force adds into state.f (the others are gathered)."""
@@ -128,7 +138,9 @@ class ParticleSystem:
         if ti.static(self.uses_accumulator()):
             f = s.f[i]
         for force in ti.static(m.nary):
-            if ti.static(gathered(force)):
+            if ti.static(self.in_sweep(force)):
+                f += force.sweep(s, i)
+            elif ti.static(gathered(force)):
                 f += force.gather(s, i)
         for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
@@ -274,10 +286,16 @@ class ParticleSystem:
 
     @ti.func
     def substeps_of(self, step, h, substeps):
-        """Step `step` as `substeps` substeps of h, the watchdog on the last one."""
+        """Step `step` as `substeps` substeps of h, the watchdog on the last one; the forces
+        in `swept` computed in the particle loop (which runs serially here, slot by slot)."""
+        ti.static(self.set_sweeping(True))
         for _ in range(substeps - 1):
             self.one_step(step, h, False)
         self.one_step(step, h, True)
+        ti.static(self.set_sweeping(False))
+
+    def set_sweeping(self, on: bool) -> None:
+        self.sweeping = on
 
     @ti.func
     def copy_to_history(self, slot, lo, hi):
@@ -437,6 +455,17 @@ def runs_by_world(model, integrator, layout, clock) -> bool:
             and type(integrator).step is StagedIntegrator.step and getattr(integrator, "launch", None) is None
             and all(getattr(force, "by_world", False) for force in model.nary) and clock is None
             and not (model.pre_step or model.post_step or model.looks or model.hit_listeners))
+
+
+def sweeps(model, integrator, force) -> bool:
+    """Whether the serial path computes `force` in its particle loop (`force.sweep(state, i)`,
+    springs), which needs that loop to visit the slots in order with each particle's stage
+    touching only that particle: the staged explicit step, no pre- or post-step pass (their
+    scenes keep the passes, whose results the parallel path equals bit for bit)."""
+    from .integrators.base import StagedIntegrator
+
+    return (getattr(force, "sweep", None) is not None and isinstance(integrator, StagedIntegrator)
+            and type(integrator).step is StagedIntegrator.step and not (model.pre_step or model.post_step))
 
 
 def gathered(force) -> bool:
