@@ -22,6 +22,7 @@ float64 scenes stay exact whatever Taichi's default float is.
 
 import taichi as ti
 
+from ..lanes import narrow, widen
 from ..registry import registry
 
 INTEGRATORS, register_integrator = registry("name")
@@ -83,7 +84,9 @@ class StagedIntegrator(Integrator):
         """Stage k for particle i, in registers from load to store (one read and one write of
         x and v per stage); after the last stage, collisions, after-step passes, the watchdog."""
         state = system.state
-        if state.is_alive(i):
+        if ti.static(system.sweeps_now()):
+            self.swept_stage(system, i, step, h, check)
+        elif state.is_alive(i):
             x, v = state.x[i], state.v[i]
             dx, dv = system.derivative(i, x, v)
             system.clear_force(i)
@@ -91,6 +94,20 @@ class StagedIntegrator(Integrator):
             if ti.static(k == self.stages - 1):
                 x, v = system.after_step(i, x, v, h, step, check)
             state.x[i], state.v[i] = x, v
+
+    @ti.func
+    def swept_stage(self, system, i, step, h, check: ti.template()):
+        """The stage of particle i in a sweep (system.py; one-stage methods): x and v as
+        4-vectors (x, y, z, 0) (lanes.py), read from and stored to the swept forces' copies."""
+        if system.state.is_alive(i):
+            x, v = system.swept_state(i)
+            dx, dv = system.swept_derivative(i, x, v)
+            system.clear_force(i)
+            x, v = self.stage(0, i, x, v, dx, dv, h)
+            if ti.static(system.has_after_step(check)):
+                x3, v3 = system.after_step(i, narrow(x), narrow(v), h, step, check)
+                x, v = widen(x3), widen(v3)
+            system.swept_store(i, x, v, check)
 
     @ti.func
     def stage(self, k: ti.template(), i, x, v, dx, dv, h):
