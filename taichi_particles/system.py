@@ -22,6 +22,7 @@ import weakref
 import numpy as np
 import taichi as ti
 
+from .lanes import narrow, widen
 from .record import RECORD
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
@@ -124,6 +125,10 @@ class ParticleSystem:
         """Whether `force` is computed in the particle loop now being compiled (a serial sweep)."""
         return self.sweeping and any(force is swept for swept in self.swept)
 
+    def sweeps_now(self) -> bool:
+        """Whether the particle loop now being compiled is a sweep (StagedIntegrator.swept_stage)."""
+        return self.sweeping and bool(self.swept)
+
     def uses_accumulator(self) -> bool:
         """Whether some n-ary force adds into state.f (the others are gathered)."""
         return self.state.is_field("f") and not all(gathered(force) for force in self.model.nary)
@@ -132,21 +137,64 @@ class ParticleSystem:
     def total_force(self, i, x, v):
         """The force [N] on particle i at position x, velocity v: the n-ary forces
         accumulated in state.f[i] or gathered, the unary forces and the colliders' contact forces."""
+        return self.contact_forces(i, x, v, self.free_force(i, x, v))
+
+    @ti.func
+    def free_force(self, i, x, v):
+        """total_force before the colliders' contact forces (and without the swept forces)."""
         s, m = self.state, self.model
         mass = s.get("mass", i)
         f = ti.Vector.zero(s.real, 3)
         if ti.static(self.uses_accumulator()):
             f = s.f[i]
         for force in ti.static(m.nary):
-            if ti.static(self.in_sweep(force)):
-                f += force.sweep(s, i)
-            elif ti.static(gathered(force)):
+            if ti.static(gathered(force) and not self.in_sweep(force)):
                 f += force.gather(s, i)
         for force in ti.static(m.unary):
             f += force.force(i, x, v, mass)
-        for collider in ti.static(m.colliders):
+        return f
+
+    @ti.func
+    def contact_forces(self, i, x, v, f):
+        """The force f [N] on particle i after each collider's contact force (which reads it)."""
+        for collider in ti.static(self.model.colliders):
             f = collider.contact_force(i, x, v, f, self.particle_radius(i))
         return f
+
+    # -- the sweep's solver interface: x, v as (x, y, z, 0) (lanes.py) ------------------
+    @ti.func
+    def swept_state(self, i):
+        """Particle i's (x, v) as 4-vectors, from the swept forces' copies."""
+        x4, v4 = ti.static(self.swept[0].x4, self.swept[0].v4)
+        return x4[i], v4[i]
+
+    @ti.func
+    def swept_derivative(self, i, x, v):
+        """(dx, dv) = (v, f/m) for particle i at x, v (4-vectors) in a sweep: the swept forces in
+        four lanes, the others as in total_force (the colliders' contact forces on the sum)."""
+        f = ti.Vector.zero(self.state.real, 4)
+        for force in ti.static(self.swept):
+            f += force.sweep(self.state, i, x, v)
+        x3, v3 = narrow(x), narrow(v)
+        if ti.static(self.model.colliders):
+            f = widen(self.contact_forces(i, x3, v3, narrow(f) + self.free_force(i, x3, v3)))
+        else:
+            f += widen(self.free_force(i, x3, v3))
+        return v, f * self.state.get("inv_mass", i)
+
+    @ti.func
+    def swept_store(self, i, x, v, last: ti.template()):
+        """Particle i's new (x, v) (4-vectors) into the swept forces' copies, and into the state
+        on the step's `last` substep (where the watchdog and the history read it), or on every
+        substep when some other n-ary force reads it."""
+        for force in ti.static(self.swept):
+            force.moved(i, x, v)
+        if ti.static(last or len(self.swept) < len(self.model.nary)):
+            self.state.x[i], self.state.v[i] = narrow(x), narrow(v)
+
+    def has_after_step(self, check: bool) -> bool:
+        """Whether after_step does anything (collisions, after-step passes, or the watchdog)."""
+        return bool(check or self.model.colliders or self.model.after_step)
 
     @ti.func
     def particle_radius(self, i):
@@ -271,6 +319,8 @@ class ParticleSystem:
         step); copies the recorded fields into the history buffer after every step whose
         number is a multiple of `every`. Batched worlds (`by_world`): the same, world by world,
         in parallel over the worlds (`steps_by_world`)."""
+        for force in ti.static(self.swept):
+            force.start_sweeps(self.state)
         if ti.static(self.by_world):
             self.steps_by_world(first, count, every, h, substeps)
         else:
@@ -458,14 +508,16 @@ def runs_by_world(model, integrator, layout, clock) -> bool:
 
 
 def sweeps(model, integrator, force) -> bool:
-    """Whether the serial path computes `force` in its particle loop (`force.sweep(state, i)`,
+    """Whether the serial path computes `force` in its particle loop (`force.sweep(state, i, x, v)`,
     springs), which needs that loop to visit the slots in order with each particle's stage
-    touching only that particle: the staged explicit step, no pre- or post-step pass (their
-    scenes keep the passes, whose results the parallel path equals bit for bit)."""
+    touching only that particle: the staged explicit step of a one-stage method without scratch
+    fields (explicit and symplectic Euler), no pre- or post-step pass (their scenes keep the
+    passes, whose results the parallel path equals bit for bit)."""
     from .integrators.base import StagedIntegrator
 
     return (getattr(force, "sweep", None) is not None and isinstance(integrator, StagedIntegrator)
-            and type(integrator).step is StagedIntegrator.step and not (model.pre_step or model.post_step))
+            and type(integrator).step is StagedIntegrator.step and integrator.stages == 1
+            and not integrator.scratch and not (model.pre_step or model.post_step or model.looks))
 
 
 def gathered(force) -> bool:
