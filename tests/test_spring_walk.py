@@ -70,6 +70,32 @@ def test_forces_on_a_random_network_match_numpy_in_both_paths(monkeypatch, path)
     assert np.array_equal(sim.velocities()[net["dead"]], net["v"][net["dead"]])  # the dead slot is untouched
 
 
+def test_the_serial_sweep_equals_the_parallel_passes(monkeypatch, integrator="symplectic_euler"):
+    # the serial path computes the springs in its particle loop, in four lanes (system.sweeps);
+    # the parallel one in a walk and a gather: the same springs summed in another order (f64)
+    net = network(seed=3)
+    runs = {}
+    for path in ("serial", "parallel"):
+        monkeypatch.setitem(system.SERIAL_BELOW, "cpu", float("inf") if path == "serial" else -float("inf"))
+        scene, alive = network_scene(net, integrator=integrator, dt=2e-3)
+        scene.simulation.substeps = 4
+        scene.add_force("gravity", g=[0, -9.81, 0])
+        scene.add_collider("plane", point=[0, -0.8, 0], restitution=0.5, friction=0.2)
+        sim = Simulation(scene)
+        assert bool(sim.system.swept) == (path == "serial")
+        frames = sim.run(steps=30, every=10).x  # the state is written on each step's last substep
+        sim.reset()  # Python-side state change between launches: the sweep's copies follow
+        sim.step(30)
+        runs[path] = frames, sim.positions(), sim.velocities()
+    (frames_s, x_s, v_s), (frames_p, x_p, v_p) = runs["serial"], runs["parallel"]
+    assert np.abs(x_p - net["x"]).max() > 1e-2  # it moved; the plane cuts the network: contacts
+    np.testing.assert_allclose(frames_s, frames_p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x_s, frames_s[-1], rtol=0, atol=1e-12)  # reset, then the same 30 steps
+    np.testing.assert_allclose(x_s, x_p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v_s, v_p, rtol=0, atol=1e-9 * np.abs(v_p).max())
+    assert np.array_equal(x_s[net["dead"]], net["x"][net["dead"]])  # the dead slot is untouched
+
+
 def dense_jacobians(net, alive):
     """∂f/∂x and ∂f/∂v (3n × 3n) from Baraff & Witkin's per-spring blocks (damping's x-dependence left
     out; the transverse factor 1 − r/L clamped at 0 for compressed springs, as springs.py does)."""
