@@ -12,6 +12,11 @@ One step (Witkin & Baraff's loop), each pass compiled in only when the scene use
                      collide, after-step passes (aging), watchdog
     post_step      global passes                                          [model.post_step]
 
+On the serial path, one-stage methods compute the springs inside the particle
+loop instead of in passes before it (a sweep, `sweeps`, forces/springs.py): it
+visits the slots in order, so particle i computes its springs to higher slots
+in its own turn, on 4-lane copies of x and v (lanes.py).
+
 Everything a scene does not use is removed at compile time with `ti.static`,
 so a gravity-only scene compiles to one loop doing `v += g h; x += v h` plus
 the watchdog's compare on checked steps. Dead slots are skipped by every pass.
@@ -115,7 +120,7 @@ class ParticleSystem:
         `gather` reads in the per-particle loop (springs)."""
         for force in ti.static(self.model.nary):
             if ti.static(self.in_sweep(force)):
-                pass  # computed in the particle loop (total_force)
+                pass  # computed in the particle loop (swept_derivative)
             elif ti.static(gathered(force)):
                 force.precompute(self.state)
             else:
