@@ -326,16 +326,9 @@ class Emitter:
         slot, tau = self.birth_slot[j], self.birth_time[j]
         i = self.offset + slot
         birth = birth_hash(ti.static(self.key), slot, tick)
-        a = self.vec("direction", 0)
-        e1, e2 = basis(a)
-        offset, ray = sample(self.shape, self.surface, self.val("radius"), self.vec("half_extents", 0), self.val("angle"),
-                             a, e1, e2, uniform(birth, 0), uniform(birth, 1),
-                             uniform(birth, 2))
-        r1, r2 = basis(ray)
-        spread = self.lerp("spread", uniform(birth, 3))
-        direction = in_cone(ray, r1, r2, spread, uniform(birth, 4), uniform(birth, 5))
+        offset, direction = self.shape_sample(birth, state.real)
         p, pv = self.where_at(tau)
-        v = self.lerp("speed", uniform(birth, 6)) * direction + self.val("inherit_velocity") * pv
+        v = self.lerp("speed", uniform(birth, 6, ti.f64)) * direction + self.val("inherit_velocity") * pv
         age = t0 - tau  # ≤ 0: the step brings it to t1 − tau
         x = p + offset + v * age
         real = state.real
@@ -343,18 +336,18 @@ class Emitter:
         state.x[i] = ti.cast(x, real)
         state.v[i] = ti.cast(v, real)
         state.age[i] = ti.cast(age, real)
-        state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(birth, 7)), real)
-        mass = self.lerp("mass", uniform(birth, 8))
+        state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(birth, 7, ti.f64)), real)
+        mass = self.lerp("mass", uniform(birth, 8, ti.f64))
         state.mass[i] = ti.cast(mass, real)
         state.inv_mass[i] = ti.cast(1.0 / mass, real)
-        size = self.lerp("size", uniform(birth, 9))
+        size = self.lerp("size", uniform(birth, 9, ti.f64))
         state.radius[i] = ti.cast(size, ti.f32)
-        u = uniform(birth, 10)
+        u = uniform(birth, 10, ti.f64)
         state.color[i] = ti.cast(self.vec("color", 0) + u * (self.vec("color", 3) - self.vec("color", 0)), ti.f32)
         if ti.static(self.translucent):
             state.opacity[i] = ti.cast(self.val("opacity"), ti.f32)
         if ti.static(self.hot):  # T0 at τ, warmed back to t0 (the step then cools it to T0 exp(−cooling (t1 − τ)))
-            t_birth = self.lerp("temperature", uniform(birth, 11))
+            t_birth = self.lerp("temperature", uniform(birth, 11, ti.f64))
             state.temperature[i] = ti.cast(t_birth * ti.exp(-self.val("cooling") * age), real)
         if ti.static(len(self.rules) > 0):
             state.hits[i] = ti.cast(0, ti.i8)
@@ -362,6 +355,22 @@ class Emitter:
             self.size0[slot] = ti.cast(size, ti.f32)
         if ti.static(self.fades):
             self.opacity0[slot] = ti.cast(self.val("opacity"), ti.f32)
+
+    @ti.func
+    def shape_sample(self, birth, real: ti.template()):
+        """(offset [m], unit direction), float64, of the birth whose hash is `birth`: a point of
+        the shape and its direction tilted within `spread`, computed in float type `real` (the
+        scene's precision: an f32 scene stores f32 positions and velocities, so f64 sines and
+        cosines would buy it nothing and cost about as much as the rest of the birth)."""
+        a = ti.cast(self.vec("direction", 0), real)
+        e1, e2 = basis(a, real)
+        offset, ray = sample(self.shape, self.surface, real, ti.cast(self.val("radius"), real),
+                             ti.cast(self.vec("half_extents", 0), real), ti.cast(self.val("angle"), real),
+                             a, e1, e2, uniform(birth, 0, real), uniform(birth, 1, real), uniform(birth, 2, real))
+        r1, r2 = basis(ray, real)
+        spread = ti.cast(self.lerp("spread", uniform(birth, 3, ti.f64)), real)
+        direction = in_cone(ray, r1, r2, spread, uniform(birth, 4, real), uniform(birth, 5, real))
+        return ti.cast(offset, ti.f64), ti.cast(direction, ti.f64)
 
     @ti.func
     def owns(self, i):

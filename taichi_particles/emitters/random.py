@@ -55,7 +55,8 @@ def birth_hash(key: ti.template(), slot, tick):
 
 
 @ti.func
-def uniform(birth, draw: ti.template()):
-    """Uniform float64 number `draw` in [0, 1) (24 random bits) of the birth whose hash is `birth`."""
+def uniform(birth, draw: ti.template(), real: ti.template()):
+    """Uniform number `draw` in [0, 1) (24 random bits) of the birth whose hash is `birth`, of
+    float type `real` (f32 or f64: 24 bits are exact in both, so both give the same number)."""
     h = mix32(birth + ti.u32(draw * GOLDEN & MASK32))
-    return ti.cast(h >> 8, ti.f64) * (1.0 / 16777216.0)
+    return ti.cast(h >> 8, real) * (1.0 / 16777216.0)

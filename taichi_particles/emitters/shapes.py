@@ -14,6 +14,10 @@ then tilts that direction at random within `spread` (a cone about it).
 - cone (half-angle α, base radius R): a point on the base disk at fraction ρ = √u1
   of R, leaving along the cone's ray through it, tilted ρα outwards (Unity's cone);
   with R = 0, a direction uniform in the solid angle of the cone.
+
+Every function computes in the float type `real` it is given (the emitter passes the
+scene's precision): float32 sines and cosines cost about half of float64 ones, and an
+f32 scene stores its positions and velocities in f32 anyway.
 """
 import math
 
@@ -21,11 +25,11 @@ import taichi as ti
 
 
 @ti.func
-def basis(a):
-    """Unit vectors e1, e2 with (a, e1, e2) orthonormal, for a unit vector a (f64)."""
-    helper = ti.Vector([1.0, 0.0, 0.0], dt=ti.f64)
+def basis(a, real: ti.template()):
+    """Unit vectors e1, e2 with (a, e1, e2) orthonormal, for a unit vector a (float type `real`)."""
+    helper = ti.Vector([1.0, 0.0, 0.0], dt=real)
     if ti.abs(a[0]) > 0.9:
-        helper = ti.Vector([0.0, 1.0, 0.0], dt=ti.f64)
+        helper = ti.Vector([0.0, 1.0, 0.0], dt=real)
     e1 = a.cross(helper).normalized()
     return e1, a.cross(e1)
 
@@ -41,21 +45,22 @@ def in_cone(a, e1, e2, half_angle, u1, u2):
 
 
 @ti.func
-def sample(kind: ti.template(), surface: ti.template(), radius, half_extents, angle, a, e1, e2, u1, u2, u3):
-    """(offset [m], unit direction) for a particle of a `kind` shape (see the module docstring)."""
-    offset = ti.Vector.zero(ti.f64, 3)
+def sample(kind: ti.template(), surface: ti.template(), real: ti.template(), radius, half_extents, angle, a, e1, e2, u1, u2, u3):
+    """(offset [m], unit direction) for a particle of a `kind` shape (see the module docstring),
+    in float type `real` (that of every argument)."""
+    offset = ti.Vector.zero(real, 3)
     direction = a
     phi = 2.0 * math.pi * u2
     if ti.static(kind == "sphere"):
         z = 1.0 - 2.0 * u1
         s = ti.sqrt(ti.max(0.0, 1.0 - z * z))
-        unit = ti.Vector([s * ti.cos(phi), s * ti.sin(phi), z], dt=ti.f64)
+        unit = ti.Vector([s * ti.cos(phi), s * ti.sin(phi), z], dt=real)
         r = radius if ti.static(surface) else radius * ti.pow(u3, 1.0 / 3.0)
         offset = r * unit
     elif ti.static(kind == "disk"):
         offset = radius * ti.sqrt(u1) * (ti.cos(phi) * e1 + ti.sin(phi) * e2)
     elif ti.static(kind == "box"):
-        offset = (2.0 * ti.Vector([u1, u2, u3], dt=ti.f64) - 1.0) * half_extents
+        offset = (2.0 * ti.Vector([u1, u2, u3], dt=real) - 1.0) * half_extents
     elif ti.static(kind == "cone"):
         if radius > 0:
             rho = ti.sqrt(u1)
