@@ -24,9 +24,12 @@ class State:
     Read either kind in a @ti.func with `state.get("mass", i)`.
 
     When slots can be dead (`alive` is a field: emitters' pools, lifespans, dead groups) the
-    state keeps an `occupancy` (occupancy.py): the step skips blocks without a living slot."""
+    state keeps an `occupancy` (occupancy.py): the step skips blocks without a living slot.
+    `blocks=False` turns that off (a pass from outside writes `alive` and would not count its
+    births)."""
 
-    def __init__(self, capacity: int, real, arena, initial: dict[str, np.ndarray], written: set[str]):
+    def __init__(self, capacity: int, real, arena, initial: dict[str, np.ndarray], written: set[str],
+                 blocks: bool = True):
         self.n, self.real = capacity, real
         self.initial = initial
         self.written = frozenset(written) | {"x", "v"}
@@ -45,7 +48,8 @@ class State:
                 first = values[0] if len(values) else np.asarray(attribute.default)
                 self.constants[name] = tuple(float(c) for c in first) if attribute.width == 3 else float(first)
                 self.frozen[name] = Frozen(self.constants[name], taichi_type(attribute, real))
-        self.occupancy = Occupancy(arena, capacity) if "alive" in self.fields and arena.layout.worlds == 1 else None
+        self.occupancy = Occupancy(arena, capacity) if blocks and "alive" in self.fields and \
+            arena.layout.worlds == 1 else None
         """blocks of slots that can hold a living particle (one world, some slots dead), else None"""
         self.skips_blocks = self.occupancy is not None
         self.frame_keys = tuple(name for name, a in RECORD.items()
