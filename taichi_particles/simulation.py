@@ -118,8 +118,7 @@ class Simulation:
                                position_limit=sim.position_limit, dt=sim.dt)
             self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
             """the scene's Springs (an n-ary force), or None"""
-            self.state = State(len(initial["x"]), real, arena, initial, self.model.writes(),
-                               blocks=not any("alive" in getattr(p, "writes", ()) for p in passes))
+            self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
             self.clock = Clock(arena) if any(getattr(p, "uses_clock", False) for p in self.model.parts()) else None
             """the device clock (clock.py), made when some pass or force reads the time"""
             for part in self.model.parts():

@@ -5,7 +5,6 @@ import numpy as np
 import taichi as ti
 
 from .constants import Frozen
-from .occupancy import Occupancy
 from .record import RECORD, field_dtype, numpy_dtype, storage_dtype, taichi_type
 
 
@@ -21,15 +20,9 @@ class State:
     `written` names the attributes some pass changes during a run. An attribute
     that is written, or differs between slots, becomes a field (`state.x`,
     `state.mass`, ...); any other one is a constant compiled into the kernels.
-    Read either kind in a @ti.func with `state.get("mass", i)`.
+    Read either kind in a @ti.func with `state.get("mass", i)`."""
 
-    When slots can be dead (`alive` is a field: emitters' pools, lifespans, dead groups) the
-    state keeps an `occupancy` (occupancy.py): the step skips blocks without a living slot.
-    `blocks=False` turns that off (a pass from outside writes `alive` and would not count its
-    births)."""
-
-    def __init__(self, capacity: int, real, arena, initial: dict[str, np.ndarray], written: set[str],
-                 blocks: bool = True):
+    def __init__(self, capacity: int, real, arena, initial: dict[str, np.ndarray], written: set[str]):
         self.n, self.real = capacity, real
         self.initial = initial
         self.written = frozenset(written) | {"x", "v"}
@@ -48,10 +41,6 @@ class State:
                 first = values[0] if len(values) else np.asarray(attribute.default)
                 self.constants[name] = tuple(float(c) for c in first) if attribute.width == 3 else float(first)
                 self.frozen[name] = Frozen(self.constants[name], taichi_type(attribute, real))
-        self.occupancy = Occupancy(arena, capacity) if blocks and "alive" in self.fields and \
-            arena.layout.worlds == 1 else None
-        """blocks of slots that can hold a living particle (one world, some slots dead), else None"""
-        self.skips_blocks = self.occupancy is not None
         self.frame_keys = tuple(name for name, a in RECORD.items()
                                 if a.recorded == "always" or (a.recorded == "changed" and name in self.written))
         """attributes in every recorded frame (x, v, alive, and those a pass changes)"""
@@ -85,8 +74,6 @@ class State:
             return  # an empty scene's fields are padded to one unused slot
         for name, field in self.fields.items():
             field.from_numpy(np.ascontiguousarray(self.initial[name], dtype=field_dtype(RECORD[name], self.real)))
-        if self.occupancy is not None:
-            self.occupancy.reset()
 
     def values(self, name: str) -> np.ndarray:
         """Current values of one attribute as numpy, (n,) or (n, 3); copied off the device when a field."""

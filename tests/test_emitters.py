@@ -425,37 +425,3 @@ def test_the_bundled_campfire_offers_an_artists_sliders():
     assert f"forces.{buoyancy}.beta" in paths
     sim.set_param(f"forces.{buoyancy}.beta", 0.01)
     sim.set_param(f"emitters.{fire}.rate", 123.0)
-
-
-def test_skipping_dead_blocks_changes_no_bit(monkeypatch):
-    # occupancy.py: the step visits only blocks of 256 slots that can hold a living particle.
-    # Against the plain loop over every slot (blocks=False), on the parallel path, with a
-    # ring that has a dead arc (a lap of 1.33 s outlasts the longest life, 0.9 s) and deaths
-    # by a collision rule; kill_oldest (living slots scattered) in a 256-slot pool of its own.
-    import taichi_particles.simulation as simulation
-    from taichi_particles.occupancy import BLOCK
-
-    def scene():
-        s = Scene.create(dt=DT, steps=200, precision="f32", seed=1)
-        s.add_emitter(capacity=2000, rate=1500, lifespan=[0.3, 0.9], speed=[1, 3], spread=[10, 45],
-                      on_collision=[{"kill_after": 2, "life_loss": 0.1}])
-        s.add_emitter(capacity=256, rate=800, overflow="kill_oldest", lifespan=1.0, speed=2, spread=90)
-        s.add_force("gravity")
-        s.add_collider("plane", point=[0, -0.2, 0], normal=[0, 1, 0], restitution=0.5)
-        return s
-
-    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)
-    skipping = Simulation(scene())
-    skipping.step(150)
-    skipping.step(50)
-    plain_state = simulation.State
-    monkeypatch.setattr(simulation, "State", lambda *a, **k: plain_state(*a, **{**k, "blocks": False}))
-    plain = Simulation(scene())
-    assert plain.state.occupancy is None and skipping.state.occupancy is not None
-    plain.step(200)
-    assert_same(final_state(plain), final_state(skipping))
-    alive = skipping.state.values("alive")
-    padded = np.concatenate([alive, np.zeros(-len(alive) % BLOCK, bool)]).reshape(-1, BLOCK)
-    live = skipping.state.occupancy.live.to_numpy()
-    assert np.array_equal(live, padded.sum(axis=1))  # after a step the bounds are the exact counts
-    assert (live == 0).any() and alive.sum() > 500  # some block was skipped, many particles live

@@ -89,16 +89,12 @@ EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base
 
 
 def load_from(src: Simulation, dst: Simulation, age_shift: float = 0.0) -> None:
-    """Copy src's record fields that dst also has (and its block occupancy; both being emitter
-    scenes, the pool's counters and the clock) into dst; ages − age_shift [s] (so nothing dies
-    for that long)."""
+    """Copy src's record fields that dst also has (and, both being emitter scenes, the pool's
+    counters and the clock) into dst; ages − age_shift [s] (so nothing dies for that long)."""
     for name, field in dst.state.fields.items():
         if name in src.state.fields:
             values = src.state.fields[name].to_numpy()
             field.from_numpy(values - age_shift if name == "age" and age_shift else values)
-    a, b = src.state.occupancy, dst.state.occupancy
-    if b is not None:  # the blocks that can hold living slots: src's bounds when they cover the same slots
-        b.live.copy_from(a.live) if a is not None and a.blocks == b.blocks else b.reset()
     if src.emitters and dst.emitters:
         a, b = src.emitters[0], dst.emitters[0]
         for name in EMITTER_STATE:

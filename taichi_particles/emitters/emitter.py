@@ -296,8 +296,6 @@ class Emitter:
                 self.cursor[None] = (c + 1) % self.capacity
         if slot >= 0:
             state.alive[self.offset + slot] = ti.cast(TAKEN, ti.i8)  # the birth pass fills it in
-            if ti.static(state.skips_blocks):
-                state.occupancy.born(self.offset + slot)  # its block is visited from now on
             n = self.births[None]
             self.birth_slot[n] = slot
             self.birth_time[n] = tau

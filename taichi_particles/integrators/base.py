@@ -64,9 +64,7 @@ class StagedIntegrator(Integrator):
         state = system.state
         for k in ti.static(range(self.stages)):
             system.accumulate_forces()
-            if ti.static(self.layout.worlds == 1 and state.skips_blocks):
-                self.stage_living_blocks(system, k, step, h, check)
-            elif ti.static(self.layout.worlds == 1):
+            if ti.static(self.layout.worlds == 1):
                 for i in range(state.n):
                     self.particle_stage(system, k, i, step, h, check)
             elif ti.static(self.layout.in_world_loop):  # inside a loop over worlds (system.steps_serial):
@@ -79,22 +77,6 @@ class StagedIntegrator(Integrator):
                     for i in range(w * self.layout.size, (w + 1) * self.layout.size):
                         self.particle_stage(system, k, i, step, h, check)
                     ti.static(self.layout.leave())
-
-    @ti.func
-    def stage_living_blocks(self, system, k: ti.template(), step, h, check: ti.template()):
-        """Stage k over the blocks of slots that can hold a living particle (state.occupancy:
-        emitters' pools); the last stage counts each visited block's survivors."""
-        state = system.state
-        occupancy = state.occupancy
-        for o in range(occupancy.blocks):
-            b = occupancy.block(o)
-            if occupancy.live[b] > 0:
-                living = 0
-                for i in range(occupancy.first(b), occupancy.end(b)):
-                    self.particle_stage(system, k, i, step, h, check)
-                    living += ti.cast(state.alive[i] != 0, ti.i32)
-                if ti.static(k == self.stages - 1):
-                    occupancy.live[b] = living
 
     @ti.func
     def particle_stage(self, system, k: ti.template(), i, step, h, check: ti.template()):
