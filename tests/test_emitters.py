@@ -425,3 +425,27 @@ def test_the_bundled_campfire_offers_an_artists_sliders():
     assert f"forces.{buoyancy}.beta" in paths
     sim.set_param(f"forces.{buoyancy}.beta", 0.01)
     sim.set_param(f"emitters.{fire}.rate", 123.0)
+
+
+def test_f32_scenes_sample_in_f32_to_within_rounding_of_f64(monkeypatch):
+    # shapes.py computes in the scene's precision; an f32 scene's births then differ from the
+    # same births sampled in float64 only by float32 rounding (the random numbers are the same).
+    import taichi as ti
+    from taichi_particles.emitters.emitter import Emitter
+
+    scene = emitter_scene(steps=1, precision="f32", capacity=2000, bursts=[{"time": 0, "count": 2000}], speed=[1, 3],
+                          spread=30.0, lifespan=10.0, direction=[1, 2, 2], shape={"type": "sphere", "radius": 0.3})
+    f32 = Simulation(scene)
+    f32.step(1)
+    in_f32 = Emitter.shape_sample
+
+    @ti.func
+    def in_f64(self, birth, real: ti.template()):
+        return in_f32(self, birth, ti.f64)
+
+    monkeypatch.setattr(Emitter, "shape_sample", in_f64)
+    f64 = Simulation(scene)
+    f64.step(1)
+    for name, scale in (("x", 1.0), ("v", 3.0)):  # |x| ≲ 1 m, |v| ≤ 3 m/s
+        a, b = f32.state.values(name), f64.state.values(name)
+        assert 0 < np.abs(a - b).max() < 8 * np.finfo(np.float32).eps * scale

@@ -17,7 +17,9 @@ then tilts that direction at random within `spread` (a cone about it).
 
 Every function computes in the float type `real` it is given (the emitter passes the
 scene's precision): float32 sines and cosines cost about half of float64 ones, and an
-f32 scene stores its positions and velocities in f32 anyway.
+f32 scene stores its positions and velocities in f32 anyway. Sines of polar angles are
+written without cancellation (√((1 − z)(1 + z)), not √(1 − z²)), so f32 directions are
+good to float32 rounding even near the axis.
 """
 import math
 
@@ -37,9 +39,12 @@ def basis(a, real: ti.template()):
 @ti.func
 def in_cone(a, e1, e2, half_angle, u1, u2):
     """A direction uniform in the solid angle of the cone of `half_angle` [rad] about a:
-    cos θ = 1 − u1 (1 − cos α), φ = 2π u2."""
-    cos_t = 1.0 - u1 * (1.0 - ti.cos(half_angle))
-    sin_t = ti.sqrt(ti.max(0.0, 1.0 - cos_t * cos_t))
+    cos θ = 1 − d with d = u1 (1 − cos α) = 2 u1 sin²(α/2), φ = 2π u2. sin θ = √(d (2 − d)):
+    √(1 − cos²θ) would cancel near the axis (in f32, errors ~1e-5 rad for small θ)."""
+    half = ti.sin(0.5 * half_angle)
+    d = 2.0 * u1 * half * half  # 1 − cos θ, without cancellation
+    cos_t = 1.0 - d
+    sin_t = ti.sqrt(ti.max(0.0, d * (2.0 - d)))
     phi = 2.0 * math.pi * u2
     return cos_t * a + sin_t * (ti.cos(phi) * e1 + ti.sin(phi) * e2)
 
@@ -53,7 +58,7 @@ def sample(kind: ti.template(), surface: ti.template(), real: ti.template(), rad
     phi = 2.0 * math.pi * u2
     if ti.static(kind == "sphere"):
         z = 1.0 - 2.0 * u1
-        s = ti.sqrt(ti.max(0.0, 1.0 - z * z))
+        s = 2.0 * ti.sqrt(ti.max(0.0, u1 * (1.0 - u1)))  # √(1 − z²) = √((1 − z)(1 + z)), no cancellation
         unit = ti.Vector([s * ti.cos(phi), s * ti.sin(phi), z], dt=real)
         r = radius if ti.static(surface) else radius * ti.pow(u3, 1.0 / 3.0)
         offset = r * unit
