@@ -14,7 +14,7 @@ Each substep [t0, t1) (the device clock, clock.py):
    ring order: the oldest particle when all share a lifespan), `error` drops it
    and the run stops at the end of the chunk (PoolOverflow).
 2. **Birth** (parallel over this substep's births): every random number is
-   `uniform(birth_hash(key, slot, tick), draw)` (random.py), so the result does not depend on
+   `uniform(birth_hash(key, slot, tick), draw, type)` (random.py), so the result does not depend on
    threads or on how the run is split. A particle born at τ starts at the
    emitter's position at τ plus its shape's offset, moved back by v·(τ − t0),
    with age t0 − τ, so after the step it is where and as old as it would be had
@@ -359,7 +359,7 @@ class Emitter:
         """(offset [m], unit direction), float64, of the birth whose hash is `birth`: a point of
         the shape and its direction tilted within `spread`, computed in float type `real` (the
         scene's precision: an f32 scene stores f32 positions and velocities, so f64 sines and
-        cosines would buy it nothing and cost about as much as the rest of the birth)."""
+        cosines buy it nothing; in f32 the bench's birth pass took 0.32 ms instead of 0.42)."""
         a = ti.cast(self.vec("direction", 0), real)
         e1, e2 = basis(a, real)
         offset, ray = sample(self.shape, self.surface, real, ti.cast(self.val("radius"), real),

@@ -16,8 +16,8 @@ then tilts that direction at random within `spread` (a cone about it).
   with R = 0, a direction uniform in the solid angle of the cone.
 
 Every function computes in the float type `real` it is given (the emitter passes the
-scene's precision): float32 sines and cosines cost about half of float64 ones, and an
-f32 scene stores its positions and velocities in f32 anyway. Sines of polar angles are
+scene's precision): an f32 scene stores its positions and velocities in f32, and
+float32 sines, cosines and roots are cheaper (README, bench emitters). Sines of polar angles are
 written without cancellation (√((1 − z)(1 + z)), not √(1 − z²)), so f32 directions are
 good to float32 rounding even near the axis.
 """
