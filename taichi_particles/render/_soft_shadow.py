@@ -119,18 +119,26 @@ def splat_balls(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti
                 o = ti.min(o0 * math.pi * r * r / (light[1] * texel * texel), MAX_OCCLUSION)
                 ti.atomic_add(tau[iu, iv], -ti.log(1.0 - o))
             else:
-                i0 = ti.max(0, ti.cast(ti.ceil(u - m * inv), ti.i32))
-                i1 = ti.min(nx - 1, ti.cast(ti.floor(u + m * inv), ti.i32))
-                j0 = ti.max(0, ti.cast(ti.ceil(v - m * inv), ti.i32))
-                j1 = ti.min(nz - 1, ti.cast(ti.floor(v + m * inv), ti.i32))
+                # the ellipse ρ ≤ r_out: ρ² = dᵀ(I − l_h l_hᵀ)d for a ground offset d = (dx, dz), l_h = (l_x, l_z);
+                # the inverse form is I + l_h l_hᵀ / l_y², so its bounding box has the half-widths
+                # r_out·sqrt(1 + l_x²/l_y²) and r_out·sqrt(1 + l_z²/l_y²) (≤ m = r_out / l_y; l is a unit
+                # vector; padded by 1e-4 against rounding)
+                ex = r_out * ti.sqrt(1.0 + light[0] * light[0] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
+                ez = r_out * ti.sqrt(1.0 + light[2] * light[2] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
+                i0 = ti.max(0, ti.cast(ti.ceil(u - ex), ti.i32))
+                i1 = ti.min(nx - 1, ti.cast(ti.floor(u + ex), ti.i32))
+                j0 = ti.max(0, ti.cast(ti.ceil(v - ez), ti.i32))
+                j1 = ti.min(nz - 1, ti.cast(ti.floor(v + ez), ti.i32))
+                out2 = r_out * r_out * (1.0 + 1e-4)  # beyond this ρ² > r_out² surely: t = 0 there
                 for a in range(i0, i1 + 1):
                     for b in range(j0, j1 + 1):
                         d = ti.Vector([x0 + (a + 0.5) * texel - q[0], 0.0, z0 + (b + 0.5) * texel - q[2]])
                         dl = d.dot(light)
-                        rho = ti.sqrt(ti.max(d.dot(d) - dl * dl, 0.0))  # distance to the shadow's axis
-                        t = ti.math.clamp((r_out - rho) / width, 0.0, 1.0)
-                        if t > 0.0:
-                            ti.atomic_add(tau[a, b], tau0 * t * t * (3.0 - 2.0 * t))
+                        rho2 = d.dot(d) - dl * dl  # squared distance to the shadow's axis
+                        if rho2 < out2:  # (a texel outside costs no square root)
+                            t = ti.math.clamp((r_out - ti.sqrt(ti.max(rho2, 0.0))) / width, 0.0, 1.0)
+                            if t > 0.0:
+                                ti.atomic_add(tau[a, b], tau0 * t * t * (3.0 - 2.0 * t))
 
 
 @ti.func
