@@ -94,6 +94,12 @@ class ParticleSystem:
                                             serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
         self.swept = [force for force in model.nary if self.serial and sweeps(model, integrator, force)]
         """n-ary forces that the serial launch computes in its particle loop (`sweep`), not in passes"""
+        if self.swept:
+            self.x4, self.v4 = arena.vector(4, state.real, state.n), arena.vector(4, state.real, state.n)
+            """during a serial launch: each particle's x [m] and v [m/s] as (x, y, z, 0), the copy the
+            sweep reads and the particle loop writes (the state's x and v follow on the last substep)"""
+            for force in self.swept:
+                force.prepare_sweep(arena)
         self.sweeping = False
         """True while the serial launch's substeps are compiled (trace time only, as layout.enter)"""
         self.step_kernels = self.parallel_kernels()
@@ -169,9 +175,8 @@ class ParticleSystem:
     # -- the sweep's solver interface: x, v as (x, y, z, 0) (lanes.py) ------------------
     @ti.func
     def swept_state(self, i):
-        """Particle i's (x, v) as 4-vectors, from the swept forces' copies."""
-        x4, v4 = ti.static(self.swept[0].x4, self.swept[0].v4)
-        return x4[i], v4[i]
+        """Particle i's (x, v) as 4-vectors, from the sweep's copies."""
+        return self.x4[i], self.v4[i]
 
     @ti.func
     def swept_derivative(self, i, x, v):
@@ -179,7 +184,7 @@ class ParticleSystem:
         four lanes, the others as in total_force (the colliders' contact forces on the sum)."""
         f = ti.Vector.zero(self.state.real, 4)
         for force in ti.static(self.swept):
-            f += force.sweep(self.state, i, x, v)
+            f += force.sweep(self.state, i, x, v, self.x4, self.v4)
         x3, v3 = narrow(x), narrow(v)
         if ti.static(self.model.colliders):
             f = widen(self.contact_forces(i, x3, v3, narrow(f) + self.free_force(i, x3, v3)))
@@ -189,13 +194,21 @@ class ParticleSystem:
 
     @ti.func
     def swept_store(self, i, x, v, last: ti.template()):
-        """Particle i's new (x, v) (4-vectors) into the swept forces' copies, and into the state
+        """Particle i's new (x, v) (4-vectors) into the sweep's copies, and into the state
         on the step's `last` substep (where the watchdog and the history read it), or on every
         substep when some other n-ary force reads it."""
-        for force in ti.static(self.swept):
-            force.moved(i, x, v)
+        self.x4[i], self.v4[i] = x, v
         if ti.static(last or len(self.swept) < len(self.model.nary)):
             self.state.x[i], self.state.v[i] = narrow(x), narrow(v)
+
+    @ti.func
+    def start_sweeps(self):
+        """Before a serial launch's sweeps: x4, v4 from the state (Python may have changed it
+        since the last launch), every swept force's pending sums empty."""
+        for i in range(self.state.n):
+            self.x4[i], self.v4[i] = widen(self.state.x[i]), widen(self.state.v[i])
+            for force in ti.static(self.swept):
+                force.clear_pending(i)
 
     def has_after_step(self, check: bool) -> bool:
         """Whether after_step does anything (collisions, after-step passes, or the watchdog)."""
@@ -324,8 +337,8 @@ class ParticleSystem:
         step); copies the recorded fields into the history buffer after every step whose
         number is a multiple of `every`. Batched worlds (`by_world`): the same, world by world,
         in parallel over the worlds (`steps_by_world`)."""
-        for force in ti.static(self.swept):
-            force.start_sweeps(self.state)
+        if ti.static(self.swept):
+            self.start_sweeps()
         if ti.static(self.by_world):
             self.steps_by_world(first, count, every, h, substeps)
         else:

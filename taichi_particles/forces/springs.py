@@ -21,7 +21,7 @@ still see j at the start of the substep. i computes them there, keeps f_a, and
 leaves −f_a in `pending[j]`, which j reads on its own turn: x and v are read
 once per particle and substep, nothing is stored per spring (at dim 256 the
 walk's per-spring slots are ~5 MB; `pending`'s live part is two grid rows).
-The sweep runs on 4-lane copies of x and v (x4, v4, lanes.py).
+The sweep runs on the system's 4-lane copies of x and v (x4, v4, lanes.py).
 
 Jacobians (Baraff & Witkin 1998), for implicit solvers, per spring and end a:
 
@@ -38,7 +38,6 @@ import numpy as np
 import taichi as ti
 
 from ..constants import Frozen
-from ..lanes import widen
 from ..params import ParamsModel
 from ..record import numpy_dtype
 from .base import NaryForce, grouped
@@ -142,14 +141,9 @@ class Springs(NaryForce):
         """per particle: the sum over the springs it is the first end of, from the last walk"""
         self.incoming = arena.vector(3, real, self.count)
         """per spring, at its second end's slot: what that end gets, from the last walk"""
-        self.pending = arena.vector(4, real, n)
+        self.pending = None
         """per particle, during a sweep: the sum of what its springs from lower slots left it [N],
-        as (x, y, z, 0) (lanes.py)"""
-        self.x4 = arena.vector(4, real, n)
-        """during a serial launch that sweeps: each particle's position [m] as (x, y, z, 0), the
-        copy the sweep reads and its particle loop writes (the state's x follows on the last substep)"""
-        self.v4 = arena.vector(4, real, n)
-        """likewise its velocity [m/s]"""
+        as (x, y, z, 0) (lanes.py); made by `prepare_sweep` only when the system sweeps"""
         self.ks, self.kd, self.rest = (SpringValues(self, name) for name in ("ks", "kd", "rest"))
         """the parameters in the original spring order (S,): .to_numpy(), .from_numpy(values), .fill(value)"""
         self.slots = {"ks": self.slot_ks, "kd": self.slot_kd, "rest": self.slot_rest}
@@ -276,12 +270,17 @@ class Springs(NaryForce):
         dv = vi - vj
         return -(self.param("ks", k) * (1 - self.param("rest", k) * w) + self.param("kd", k) * dv.dot(l) * w * w) * l
 
+    def prepare_sweep(self, arena) -> None:
+        """Make the sweep's per-particle sums (system.py calls this when its serial launch sweeps)."""
+        self.pending = arena.vector(4, self.real, self.n)
+
     @ti.func
-    def sweep(self, state, i, x, v):
+    def sweep(self, state, i, x, v, x4: ti.template(), v4: ti.template()):
         """Particle i's spring force [N] in a sweep, x [m] and v [m/s] its start-of-substep state
-        as (x, y, z, 0); returns (fx, fy, fz, 0). The particle loop visits the slots in ascending
-        order, one at a time (system.py): i's springs to higher slots j are computed now (j's
-        turn is still to come: x4[j], v4[j] are its start-of-substep state too), −f_i left in
+        as (x, y, z, 0); returns (fx, fy, fz, 0). x4, v4: every particle's (x, v) as 4-vectors,
+        which the particle loop updates as it goes. The loop visits the slots in ascending order,
+        one at a time (system.py): i's springs to higher slots j are computed now (j's turn is
+        still to come: x4[j], v4[j] are its start-of-substep state too), −f_i left in
         pending[j]; plus what i's springs from lower slots left in pending[i], which is emptied
         for the next sweep. The same springs as `precompute` + `gather`, summed in another order."""
         f = ti.Vector.zero(state.real, 4)
@@ -289,7 +288,7 @@ class Springs(NaryForce):
             j = self.other[k]
             c = ti.Vector.zero(state.real, 4)
             if state.is_alive(j):  # i is alive: the particle loop skips dead slots
-                c = self.force_term(k, x, v, self.x4[j], self.v4[j])  # the 4th lane: (0 − 0)·… = 0
+                c = self.force_term(k, x, v, x4[j], v4[j])  # the 4th lane: (0 − 0)·… = 0
             f += c
             self.pending[j] -= c
         f += self.pending[i]
@@ -297,17 +296,9 @@ class Springs(NaryForce):
         return f
 
     @ti.func
-    def start_sweeps(self, state):
-        """Before a serial launch's sweeps: x4, v4 from the state (Python may have changed it
-        since the last launch), pending empty."""
-        for i in range(state.n):
-            self.moved(i, widen(state.x[i]), widen(state.v[i]))
-            self.pending[i] = ti.Vector.zero(state.real, 4)
-
-    @ti.func
-    def moved(self, i, x, v):
-        """Particle i's new x [m] and v [m/s] as (x, y, z, 0), from the sweep's particle loop."""
-        self.x4[i], self.v4[i] = x, v
+    def clear_pending(self, i):
+        """Before a serial launch's sweeps: nothing left for particle i."""
+        self.pending[i] = ti.Vector.zero(self.real, 4)
 
     @ti.func
     def gather(self, state, i):
