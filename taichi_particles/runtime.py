@@ -78,6 +78,32 @@ def real_type(precision: str):
     return PRECISIONS[precision]
 
 
+TASK_LOOP_CONFIG = {"make_cpu_multithreading_loop": False, "cpu_block_dim_adaptive": False,
+                    "default_cpu_block_dim": 1}
+"""Taichi settings under which a kernel's parallel loops honour ``ti.loop_config(block_dim=1)``:
+one iteration per task. By default Taichi's CPU backend gives each thread one contiguous block
+of at least 512 iterations of a parallel loop (transforms/make_cpu_multithreaded_range_for.cpp)
+and ignores loop_config's block_dim, so a loop over 100 worlds, or 180 bands of rows, runs on
+one thread. The block dim is also in the offline cache's key (the other two are not): a kernel
+compiled with Taichi's defaults is never loaded for one compiled under these."""
+
+
+@contextlib.contextmanager
+def task_per_iteration():
+    """Compile (and launch) kernels under TASK_LOOP_CONFIG, then put Taichi's settings back.
+    The settings are read when a kernel compiles, at its first call with given template
+    arguments: wrap every call of such a kernel, so that any compile happens under them."""
+    config = ti.lang.impl.current_cfg()
+    saved = {name: getattr(config, name) for name in TASK_LOOP_CONFIG}
+    try:
+        for name, value in TASK_LOOP_CONFIG.items():
+            setattr(config, name, value)
+        yield
+    finally:
+        for name, value in saved.items():
+            setattr(config, name, value)
+
+
 SOFTWARE_VULKAN = ("llvmpipe", "lavapipe", "swiftshader", "softpipe")
 """Vulkan device names of CPU emulations (no GPU behind them)"""
 

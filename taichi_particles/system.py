@@ -29,6 +29,7 @@ import taichi as ti
 
 from .lanes import narrow, widen
 from .record import RECORD
+from .runtime import task_per_iteration
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
 # Serial or parallel, by the estimated cost of a substep on each path (not a particle
@@ -61,16 +62,10 @@ data outgrow COUPLED_SERIAL_BYTES). ±inf forces a path."""
 WATCH_EVERY = 100
 MAX_LAUNCH_STEPS = 2**30  # steps per serial launch (an i32 kernel argument)
 HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
-WORLD_LOOP_CONFIG = {"make_cpu_multithreading_loop": False, "cpu_block_dim_adaptive": False,
-                     "default_cpu_block_dim": 1}
-"""Taichi settings while the batched worlds' kernel compiles. By default Taichi's CPU backend
-gives each thread one contiguous block of at least 512 iterations of a parallel loop
-(transforms/make_cpu_multithreaded_range_for.cpp) and ignores loop_config's block_dim, so a
-loop over 100 worlds runs on one thread; with these, the thread pool hands out a world per
-task. The block dim is also in the offline cache's key (the other two are not): a kernel
-compiled with Taichi's defaults is never loaded for this one. (Spreading the worlds over a
-longer loop, w = t // s, ran in parallel too, but fast math then grouped a spring's damping
-term differently: the worlds no longer equalled separate runs bit for bit.)"""
+# The batched worlds' kernel compiles under runtime.TASK_LOOP_CONFIG, so that the thread
+# pool hands out a world per task. (Spreading the worlds over a longer loop, w = t // s, ran in
+# parallel too, but fast math then grouped a spring's damping term differently: the worlds no
+# longer equalled separate runs bit for bit.)
 
 
 @ti.data_oriented
@@ -380,7 +375,7 @@ class ParticleSystem:
         instead of all K worlds streaming from memory every pass). A frame is history slot
         (first + k + 1) // every − first // every − 1 of the chunk."""
         size = ti.static(self.layout.size)
-        ti.loop_config(block_dim=1)  # a world per task (honoured: see WORLD_LOOP_CONFIG)
+        ti.loop_config(block_dim=1)  # a world per task (honoured: see runtime.TASK_LOOP_CONFIG)
         for w in range(ti.static(self.layout.worlds)):
             ti.static(self.layout.enter(w))  # world w's parameters: kd[w], invariant in its loops
             for k in range(count):
@@ -393,18 +388,11 @@ class ParticleSystem:
 
     def launch_serial(self, *args) -> None:
         """steps_serial(first, count, every, h, substeps); batched worlds compile it (at the
-        first call: the settings are read only then) under WORLD_LOOP_CONFIG."""
+        first call: the settings are read only then) under runtime.TASK_LOOP_CONFIG."""
         if not self.by_world:
             return self.steps_serial(*args)
-        config = ti.lang.impl.current_cfg()
-        saved = {name: getattr(config, name) for name in WORLD_LOOP_CONFIG}
-        try:
-            for name, value in WORLD_LOOP_CONFIG.items():
-                setattr(config, name, value)
+        with task_per_iteration():
             self.steps_serial(*args)
-        finally:
-            for name, value in saved.items():
-                setattr(config, name, value)
 
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""

@@ -122,7 +122,7 @@ def test_frames_across_launches_and_midpoint_equal_separate_runs():
     batch.step(7)
     frames = batch.step(STEPS - 7, every=10)
     assert [k for k, _ in frames] == [10, 20, 30, 40, 50, 60]
-    config = ti.lang.impl.current_cfg()  # the world loop's compile settings (WORLD_LOOP_CONFIG) were put back
+    config = ti.lang.impl.current_cfg()  # the world loop's compile settings (runtime.TASK_LOOP_CONFIG) were put back
     assert (config.make_cpu_multithreading_loop, config.cpu_block_dim_adaptive,
             config.default_cpu_block_dim) == (True, True, 32)
     sim = Simulation(scene)

@@ -276,3 +276,53 @@ def test_abandoned_frame_leaves_nothing_behind(sr):
     sr.particles([[0, 0, 0]], colors=(1, 1, 1), radii=0.5, blend="additive")
     sr.begin_frame(CAM, background=BLACK)  # no end_frame for the first one
     assert sr.end_frame().max() == 0
+
+
+def overlapping_balls(r, cam):
+    """A frame of heavily overlapping, intersecting balls (~100 deep; 3–11 px radii, a few big ones
+    reaching past the screen's edge or the near plane) drawn in two calls, over a floor, with a mesh
+    and lines."""
+    rng = np.random.default_rng(11)
+    r.begin_frame(cam, background=(0.1, 0.1, 0.12))
+    r.ground(-1.2, tile=0.5)
+    r.mesh(np.array([[-1.0, -0.8, -0.3], [1.0, -0.8, -0.3], [0.0, 0.9, 0.2]]), np.array([[0, 1, 2]]), (0.2, 0.5, 0.9))
+    r.particles(rng.uniform(-0.8, 0.8, (1500, 3)), rng.uniform(0.2, 1, (1500, 3)), rng.uniform(0.12, 0.35, 1500))
+    big = np.array([[0.0, 0.0, 2.5], [-1.6, 0.4, 0.0], [0.3, -0.2, 0.4], [1.9, 1.0, -0.5]])
+    r.particles(big, (0.9, 0.8, 0.3), np.array([0.6, 0.5, 0.3, 0.4]))
+    r.lines(rng.uniform(-1, 1, (50, 3)), rng.uniform(-1, 1, (50, 3)), (1.0, 1.0, 1.0))
+    return r.end_frame()
+
+
+@pytest.mark.parametrize("aa", [1, 2])
+def test_banded_splat_changes_no_pixel(aa):
+    """The banded splat draws bands of sample rows, one thread each, without atomics: the picture
+    is the atomic splat's, bit for bit (a minimum does not depend on the order), also in a frame
+    after one seen from elsewhere (nothing lingers)."""
+    cam = Camera(position=(0.0, 0.3, 3.2), lookat=(0.0, 0.0, 0.0), fov=50.0)
+    banded = SoftwareRenderer(W, H, visibility="packed", shadows=True, aa=aa)
+    overlapping_balls(banded, Camera(position=(1.5, 0.3, 2.5), lookat=(0.3, 0.0, 0.0)))
+    image = overlapping_balls(banded, cam)
+    assert banded.splat_path == "bands"
+    atomic = SoftwareRenderer(W, H, visibility="packed", shadows=True, aa=aa, bands=False)
+    reference = overlapping_balls(atomic, cam)
+    assert atomic.splat_path == "atomic"
+    assert len({tuple(c) for c in image.reshape(-1, 3)}) > 300  # many balls and shades on screen
+    assert np.array_equal(image, reference)
+    two_pass = overlapping_balls(SoftwareRenderer(W, H, visibility="two_pass", shadows=True, aa=aa), cam)
+    assert np.mean(np.any(two_pass != reference, axis=2)) < 0.01  # (ties of depth may resolve apart)
+
+
+def test_banded_splat_puts_taichis_loop_settings_back():
+    """The band loops are compiled under runtime.TASK_LOOP_CONFIG (one band per task: Taichi's CPU
+    default gives a thread at least 512 iterations, so the bands would all run on one thread);
+    Taichi's settings are restored after every call, for the kernels compiled next."""
+    import taichi as ti
+
+    r = SoftwareRenderer(W, H, aa=2)
+    r.begin_frame(CAM, background=BLACK)
+    r.particles(np.zeros((3, 3)), colors=(1, 1, 1), radii=0.2)
+    r.end_frame()
+    assert r.splat_path == "bands"
+    config = ti.lang.impl.current_cfg()
+    assert (config.make_cpu_multithreading_loop, config.cpu_block_dim_adaptive,
+            config.default_cpu_block_dim) == (True, True, 32)

@@ -129,10 +129,24 @@ def depth_bits(z):
 
 
 @ti.func
+def packed_key(z, tag, index):
+    """The PACKED visibility key (depth bits << 32) | (tag << INDEX_BITS) | index."""
+    return (ti.cast(depth_bits(z), ti.i64) << 32) | ti.cast((tag << INDEX_BITS) | index, ti.i64)
+
+
+@ti.func
+def vis_write_owned(vis: ti.template(), y, x, z, tag, index):
+    """``vis_write`` (PACKED) of a sample no other thread writes meanwhile: a plain store keeps the minimum."""
+    key = packed_key(z, tag, index)
+    if key < vis[y, x]:
+        vis[y, x] = key
+
+
+@ti.func
 def vis_write(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y, x, z, tag, index):
     """Offer a primitive's pixel at view depth z to the visibility buffer."""
     if ti.static(vmode == PACKED):
-        key = (ti.cast(depth_bits(z), ti.i64) << 32) | ti.cast((tag << INDEX_BITS) | index, ti.i64)
+        key = packed_key(z, tag, index)
         if key < vis[y, x]:  # plain read first: most covered pixels lose, skip the atomic
             ti.atomic_min(vis[y, x], key)
     elif ti.static(vmode == DEPTH):
@@ -150,8 +164,7 @@ def vis_may_win(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), y
     a cheap test before computing its exact depth there (always 1 in the ID pass, which needs it)."""
     win = 1
     if ti.static(vmode == PACKED):
-        key = (ti.cast(depth_bits(z_lo), ti.i64) << 32) | ti.cast((tag << INDEX_BITS) | index, ti.i64)
-        win = ti.cast(key < vis[y, x], ti.i32)
+        win = ti.cast(packed_key(z_lo, tag, index) < vis[y, x], ti.i32)
     elif ti.static(vmode == DEPTH):
         win = ti.cast(ti.cast(z_lo, ti.f32) < zbuf[y, x], ti.i32)
     return win

@@ -7,7 +7,7 @@ import taichi as ti
 
 from ._soft_common import (rgb_row, xyz_row, MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
                            nd_f32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
-                           vis_may_win, vis_write)
+                           vis_may_win, vis_write, vis_write_owned)
 
 
 @ti.kernel
@@ -24,39 +24,72 @@ def append_values(n: ti.i32, offset: ti.i32, src: nd_any1, stride: ti.i32, dst: 
         dst[offset + i] = ti.cast(src[i * stride], ti.f32)
 
 
+@ti.func
+def _project(cam, i, offset, pos: ti.template(), col: ti.template(), col_stride, rad: ti.template(), rad_stride,
+             scr: ti.template(), scol: ti.template()):
+    """Store the colour of ball offset + i and its screen data s = (screen x, y, radius ρ [px],
+    depth z_c [m]) for the splat and the shading ((0, 0, 1, −1) when it is not drawn: behind the
+    near plane, or r ≤ 0); returns (drawn 0/1, s, r [m])."""
+    p = xyz_row(pos, i)
+    r = ti.cast(rad[i * rad_stride], ti.f32)
+    scol[offset + i] = rgb_row(col, i, col_stride)
+    v = to_view(cam, p)
+    s = ti.Vector([0.0, 0.0, 1.0, -1.0])
+    drawn = 0
+    if v[2] > cam[3, 3] and r > 0.0:
+        c = to_screen(cam, v)
+        s = ti.Vector([c[0], c[1], ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX), v[2]])
+        drawn = 1
+    scr[offset + i] = s
+    return drawn, s, r
+
+
+@ti.kernel
+def project_balls(cam: cam_t, n: ti.i32, offset: ti.i32, pos: nd_any2, col: nd_any2, col_stride: ti.i32,
+                  rad: nd_any1, rad_stride: ti.i32, scr: nd_vec4, scol: nd_vec3):
+    """Project balls offset .. offset + n − 1 (:func:`_project`), for the banded splat (``_soft_bands``)."""
+    for i in range(n):
+        _project(cam, i, offset, pos, col, col_stride, rad, rad_stride, scr, scol)
+
+
 @ti.kernel
 def splat_opaque(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, n: ti.i32,
                  offset: ti.i32, pos: nd_any2, col: nd_any2, col_stride: ti.i32, rad: nd_any1, rad_stride: ti.i32,
                  scr: nd_vec4, scol: nd_vec3):
-    """Splat n lit spheres with per-pixel sphere depth; stores (screen x, y, radius [px],
-    depth [m]) and the colour of sphere offset + i for shading.  A pixel already held by
-    something nearer than the sphere's front, z_front = max(z_centre − r, near), is skipped
-    before the sphere's depth there, z = max(z_centre − r·sqrt(1 − d²/r_px²), near) ≥ z_front,
-    is computed."""
+    """Splat n lit spheres with per-pixel sphere depth, as balls offset .. offset + n − 1; stores
+    their screen data and colours for shading (:func:`_project`), and offers their samples to the
+    visibility buffer (:func:`splat_row`)."""
     w, h = vis.shape[1], vis.shape[0]
-    near = cam[3, 3]
     for i in range(n):
-        p = xyz_row(pos, i)
-        r = ti.cast(rad[i * rad_stride], ti.f32)
-        scol[offset + i] = rgb_row(col, i, col_stride)
-        v = to_view(cam, p)
-        scr[offset + i] = ti.Vector([0.0, 0.0, 1.0, -1.0])
-        if v[2] > near and r > 0.0:
-            s = to_screen(cam, v)
-            rc = ti.max(r / v[2] * cam[0, 3], MIN_SPLAT_PX)
-            scr[offset + i] = ti.Vector([s[0], s[1], rc, v[2]])
-            inv = 1.0 / (rc * rc)
-            z_front = ti.max(v[2] - r, near)
-            y0, y1 = centre_span(s[1], rc, h)
-            for y in range(y0, y1 + 1):  # each row visits only the pixels inside the disc
-                dy = y + 0.5 - s[1]
-                x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
-                for x in range(x0, x1 + 1):
-                    if vis_may_win(vmode, vis, zbuf, y, x, z_front, TAG_PARTICLE, offset + i):
-                        dx = x + 0.5 - s[0]
-                        d2 = (dx * dx + dy * dy) * inv
-                        z = ti.max(v[2] - r * ti.sqrt(ti.max(1.0 - d2, 0.0)), near)
-                        vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, offset + i)
+        drawn, s, r = _project(cam, i, offset, pos, col, col_stride, rad, rad_stride, scr, scol)
+        if drawn:
+            y0, y1 = centre_span(s[1], s[2], h)
+            for y in range(y0, y1 + 1):
+                splat_row(vmode, vis, zbuf, cam[3, 3], s, r, y, w, offset + i, False)
+
+
+@ti.func
+def splat_row(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), near, s, r, y, w, index,
+              owned: ti.template()):
+    """Offer row y's samples inside the disc of ball ``index`` (s = (x, y, ρ [px], z_c [m]), radius
+    r [m]) to the visibility buffer, w samples wide. A sample already held by something nearer than
+    the sphere's front, z_front = max(z_c − r, near), is skipped before the sphere's depth there,
+    z = max(z_c − r·sqrt(1 − d²/ρ²), near) ≥ z_front, is computed. ``owned``: the row is this
+    thread's alone (``_soft_bands``), so a plain store replaces the atomic minimum."""
+    rc = s[2]
+    inv = 1.0 / (rc * rc)
+    z_front = ti.max(s[3] - r, near)
+    dy = y + 0.5 - s[1]
+    x0, x1 = centre_span(s[0], ti.sqrt(ti.max(rc * rc - dy * dy, 0.0)), w)
+    for x in range(x0, x1 + 1):
+        if vis_may_win(vmode, vis, zbuf, y, x, z_front, TAG_PARTICLE, index):
+            dx = x + 0.5 - s[0]
+            d2 = (dx * dx + dy * dy) * inv
+            z = ti.max(s[3] - r * ti.sqrt(ti.max(1.0 - d2, 0.0)), near)
+            if ti.static(owned):
+                vis_write_owned(vis, y, x, z, TAG_PARTICLE, index)
+            else:
+                vis_write(vmode, vis, zbuf, y, x, z, TAG_PARTICLE, index)
 
 
 @ti.kernel

@@ -105,7 +105,7 @@ def _floor(cam, eye, ray, zg, ground_h, ground_c, ground_checker, inv_tile, ligh
 
 @ti.kernel
 def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: cam_t, bg: vec3, light: vec3,
-            out: ti.types.ndarray(dtype=ti.u8, ndim=3), scr: nd_vec4, scol: nd_vec3, mv: nd_vec3, mn: nd_vec3,
+            out: ti.types.ndarray(dtype=ti.types.vector(3, ti.u8), ndim=2), scr: nd_vec4, scol: nd_vec3, mv: nd_vec3, mn: nd_vec3,
             mc: nd_vec3, mt: nd_ivec3, mb: nd_vec3, lcol: nd_vec3, ground_on: ti.template(), ground_h: ti.f32,
             ground_c: vec3, ground_checker: ti.i32, ground_tile: ti.f32, trans_on: ti.template(),
             acc: ti.template(), add: ti.template(), logt: ti.template(), shadow_on: ti.template(),
@@ -228,5 +228,4 @@ def compose(vmode: ti.template(), vis: ti.template(), zbuf: ti.template(), cam: 
                 if ti.static(trans_on):
                     c = over_layer(c, acc, add, logt, y, x)
                 total += ti.math.clamp(c, 0.0, 1.0)
-        for k in ti.static(range(3)):
-            out[yo, xo, k] = ti.cast(total[k] * (255.0 / n_s) + 0.5, ti.u8)
+        out[yo, xo] = ti.cast(total * (255.0 / n_s) + 0.5, ti.u8)

@@ -23,6 +23,8 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
   pixels whose samples all see the same ball, triangle, floor tile or sky are
   shaded with less work (``adaptive``, the default; see ``_soft_shade``).
 
+On the CPU the opaque balls of a draw call (up to ``_soft_bands.MAX_BALLS``) are splatted by
+bands of sample rows, one thread per band, without atomics (``bands``; see ``_soft_bands``).
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
 rasterised twice at ``end_frame`` (depth pass, then id pass).  Transparent
@@ -43,6 +45,7 @@ from . import _soft_common as C
 from . import _soft_raster as R
 from . import _soft_shade as S
 from . import _soft_shadow as SH
+from . import _soft_bands as SB
 from ._soft_common import Buffers as _Buffers
 from ._trans_layer import TransparentLayer
 from .base import Ground, Renderer, light_world
@@ -69,16 +72,20 @@ class SoftwareRenderer(Renderer):
         adaptive: with aa > 1, shade a pixel whose samples all see the same triangle, floor
             tile or sky once at its centre, and skip the floor where one ball covers it
             (False: shade every sample, the reference the adaptive pass is tested against).
+        bands: on the CPU with "packed" visibility, splat up to ``_soft_bands.MAX_BALLS`` balls
+            per draw call by bands of sample rows, one thread per band, without atomics; the
+            same picture (False: the atomic splat, the reference it is tested against).
     """
 
     name = "software"
 
     def __init__(self, width: int, height: int, visibility: str = "auto", shadows: bool = False, aa: int = 1,
-                 adaptive: bool = True):
+                 adaptive: bool = True, bands: bool = True):
         super().__init__(width, height)
         if aa not in (1, 2, 3, 4):
             raise ValueError(f"aa must be 1, 2, 3 or 4, got {aa!r}")
         self.aa, self.shadows, self.adaptive = int(aa), bool(shadows), bool(adaptive)
+        self.splat_path = ""  # how the last opaque balls were splatted: "bands" or "atomic"
         from .. import runtime
 
         if not runtime.is_initialised():
@@ -101,6 +108,8 @@ class SoftwareRenderer(Renderer):
             self._q_points = _Buffers(pos=(ti.f32, 3), col=(ti.f32, 3), rad=ti.f32)
             self._q_lines = _Buffers(a=(ti.f32, 3), b=(ti.f32, 3), col=(ti.f32, 3), width=ti.f32)
         C.clear_vis(self._vmode, self._vis, self._zbuf)
+        cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+        self._bands = SB.Bands(h) if bands and cpu and visibility == "packed" else None
         self._layer = TransparentLayer(h, w)  # transparent discs and streaks
         self._dirty = False
         self._opaque = _Buffers(scr=C.vec4, col=C.vec3)
@@ -156,8 +165,14 @@ class SoftwareRenderer(Renderer):
             R.append_values(n, off, rad, rs, q.rad)
         else:
             off = self._opaque.reserve(n)
-            R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs,
-                           self._opaque.scr, self._opaque.col)
+            o = self._opaque
+            if self._bands is not None and n <= SB.MAX_BALLS:
+                self.splat_path = "bands"
+                R.project_balls(self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col)
+                self._bands.splat(self._vis, self._cam, n, off, rad, rs, o.scr)
+            else:
+                self.splat_path = "atomic"
+                R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col)
 
     def _draw_streaks(self, a, b, col, rad, blend, alpha) -> None:
         self._layer.add_streaks(a, b, col, rad, blend, alpha)
