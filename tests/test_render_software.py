@@ -326,3 +326,22 @@ def test_banded_splat_puts_taichis_loop_settings_back():
     config = ti.lang.impl.current_cfg()
     assert (config.make_cpu_multithreading_loop, config.cpu_block_dim_adaptive,
             config.default_cpu_block_dim) == (True, True, 32)
+
+
+def test_banded_shadow_map_equals_the_atomic_one():
+    """The shadow map splatted by bands of texel rows without atomics holds the atomic splat's
+    optical depths up to the order of the sums (float32 rounding), for balls big and small."""
+    rng = np.random.default_rng(5)
+    pos = np.concatenate([rng.uniform(-1, 1, (3000, 3)), [[0.0, 0.5, 0.0], [0.5, -0.9, 0.2]]]).astype(np.float32)
+    rad = np.concatenate([rng.uniform(0.003, 0.05, 3000), [0.4, 0.1]]).astype(np.float32)
+    maps = []
+    for bands in (True, False):
+        r = SoftwareRenderer(W, H, shadows=True, bands=bands)
+        r.begin_frame(Camera(position=(0.0, 1.5, 4.0), lookat=(0.0, -0.5, 0.0)), background=BLACK)
+        r.ground(-1.0)
+        r.particles(pos, colors=(1, 1, 1), radii=rad)
+        r.end_frame()
+        maps.append(r._shadow.tau.to_numpy())
+    banded, atomic = maps
+    assert banded.max() > 1.0 and (banded > 0).sum() > 10_000  # deep and wide shadows
+    assert np.allclose(banded, atomic, rtol=1e-5, atol=1e-6)

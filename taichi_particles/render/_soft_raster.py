@@ -5,8 +5,9 @@ dtype; a per-item attribute given once uses stride 0.
 """
 import taichi as ti
 
-from ._soft_common import (rgb_row, xyz_row, MIN_SPLAT_PX, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
-                           nd_f32, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
+from ._soft_bands import BAND_ROWS
+from ._soft_common import (rgb_row, xyz_row, MIN_SPLAT_PX, PACKED, TAG_LINE, TAG_PARTICLE, TAG_TRIANGLE, cam_t, centre_span, nd_any1, nd_any2,
+                           nd_f32, nd_i32, nd_ivec2, nd_ivec3, nd_vec3, nd_vec4, pixel_span, to_screen, to_view, vec3,
                            vis_may_win, vis_write, vis_write_owned)
 
 
@@ -46,10 +47,30 @@ def _project(cam, i, offset, pos: ti.template(), col: ti.template(), col_stride,
 
 @ti.kernel
 def project_balls(cam: cam_t, n: ti.i32, offset: ti.i32, pos: nd_any2, col: nd_any2, col_stride: ti.i32,
-                  rad: nd_any1, rad_stride: ti.i32, scr: nd_vec4, scol: nd_vec3):
-    """Project balls offset .. offset + n − 1 (:func:`_project`), for the banded splat (``_soft_bands``)."""
+                  rad: nd_any1, rad_stride: ti.i32, scr: nd_vec4, scol: nd_vec3, h: ti.i32, spans: nd_ivec2):
+    """Project balls offset .. offset + n − 1 (:func:`_project`) and store the sample rows each
+    covers, spans[i] = (first, last) of h rows ((0, −1) when not drawn), for the band lists."""
     for i in range(n):
-        _project(cam, i, offset, pos, col, col_stride, rad, rad_stride, scr, scol)
+        drawn, s, _ = _project(cam, i, offset, pos, col, col_stride, rad, rad_stride, scr, scol)
+        y0, y1 = centre_span(s[1], s[2], h)
+        spans[i] = ti.Vector([y0, y1]) if drawn else ti.Vector([0, -1])
+
+
+@ti.kernel
+def splat_bands(vis: ti.template(), cam: cam_t, offset: ti.i32, rad: nd_any1, rad_stride: ti.i32, scr: nd_vec4,
+                start: ti.template(), items: nd_i32):
+    """The banded opaque splat (CPU, PACKED; ``_soft_bands``): each band's balls (offset + k,
+    projected by :func:`project_balls`) offer the samples of the band's rows with plain stores;
+    the same keys as :func:`splat_opaque`'s (a minimum does not depend on the order)."""
+    w, h = vis.shape[1], vis.shape[0]
+    ti.loop_config(block_dim=1)  # a band per task: their loads differ a lot
+    for b in range(start.shape[0] - 1):
+        for j in range(start[b], start[b + 1]):
+            k = items[j]
+            s = scr[offset + k]
+            y0, y1 = centre_span(s[1], s[2], h)
+            for y in range(ti.max(y0, b * BAND_ROWS), ti.min(y1, b * BAND_ROWS + BAND_ROWS - 1) + 1):
+                splat_row(PACKED, vis, vis, cam[3, 3], s, ti.cast(rad[k * rad_stride], ti.f32), y, w, offset + k, True)
 
 
 @ti.kernel

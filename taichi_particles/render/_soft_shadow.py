@@ -38,7 +38,9 @@ import math
 import numpy as np
 import taichi as ti
 
-from ._soft_common import nd_any1, nd_any2, nd_ivec3, nd_vec3, vec3
+from ..runtime import task_per_iteration
+from ._soft_bands import BAND_ROWS, MAX_BANDED, Bands
+from ._soft_common import nd_any1, nd_any2, nd_i32, nd_ivec2, nd_ivec3, nd_vec3, vec3
 
 LIGHT_TAN = 0.04
 """tan of the key light's angular radius (≈ 2.3°): penumbra half-width per metre from ball to ground"""
@@ -100,45 +102,108 @@ def clear_map(tau: ti.template(), nx: ti.i32, nz: ti.i32):
         tau[i, j] = 0.0
 
 
+@ti.func
+def _footprint(light, ground_h, x0, z0, texel, nx, nz, p, r):
+    """Where the shadow of a ball at p [m] of radius r [m] goes in the map: (kind, i0, i1, j0, j1,
+    q, r_out, width, τ_0) with kind 0: none (below the ground, or r ≤ 0), 1: narrower than a
+    texel (its core's area into texel (i0, j0)), 2: the texels i0..i1 × j0..j1 around its
+    ellipse (see :func:`_add_ball`)."""
+    kind, i0, i1, j0, j1 = 0, 0, -1, 0, -1
+    q, r_out, width, tau0 = ti.Vector([0.0, 0.0, 0.0]), 0.0, 1.0, 0.0
+    if r > 0.0 and p[1] - ground_h > -r:
+        q, r_out, width, tau0 = _ball(light, ground_h, p, r)
+        inv = 1.0 / texel
+        u, v = (q[0] - x0) * inv - 0.5, (q[2] - z0) * inv - 0.5  # in texel centres
+        if 2.0 * (r_out / light[1]) < texel:
+            kind = 1
+            i0 = ti.math.clamp(ti.cast(ti.round(u), ti.i32), 0, nx - 1)
+            j0 = ti.math.clamp(ti.cast(ti.round(v), ti.i32), 0, nz - 1)
+            i1, j1 = i0, j0
+        else:
+            # the ellipse ρ ≤ r_out: ρ² = dᵀ(I − l_h l_hᵀ)d for a ground offset d = (dx, dz), l_h = (l_x, l_z);
+            # the inverse form is I + l_h l_hᵀ / l_y², so its bounding box has the half-widths
+            # r_out·sqrt(1 + l_x²/l_y²) and r_out·sqrt(1 + l_z²/l_y²) (≤ r_out / l_y; l is a unit
+            # vector; padded by 1e-4 against rounding)
+            kind = 2
+            ex = r_out * ti.sqrt(1.0 + light[0] * light[0] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
+            ez = r_out * ti.sqrt(1.0 + light[2] * light[2] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
+            i0 = ti.max(0, ti.cast(ti.ceil(u - ex), ti.i32))
+            i1 = ti.min(nx - 1, ti.cast(ti.floor(u + ex), ti.i32))
+            j0 = ti.max(0, ti.cast(ti.ceil(v - ez), ti.i32))
+            j1 = ti.min(nz - 1, ti.cast(ti.floor(v + ez), ti.i32))
+    return kind, i0, i1, j0, j1, q, r_out, width, tau0
+
+
+@ti.func
+def _add(tau: ti.template(), a, b, value, owned: ti.template()):
+    if ti.static(owned):  # the row is this thread's alone (_soft_bands)
+        tau[a, b] += value
+    else:
+        ti.atomic_add(tau[a, b], value)
+
+
+@ti.func
+def _add_ball(light, x0, z0, texel, fp, r, a_lo, a_hi, tau: ti.template(), owned: ti.template()):
+    """Add the shadow of a ball of radius r [m] with footprint fp (:func:`_footprint`) to the
+    map's rows a_lo .. a_hi (see module)."""
+    kind, i0, i1, j0, j1, q, r_out, width, tau0 = fp
+    if kind == 1:  # narrower than a texel: its core's area into the nearest texel
+        if a_lo <= i0 <= a_hi:
+            o0 = 1.0 - ti.exp(-tau0)
+            o = ti.min(o0 * math.pi * r * r / (light[1] * texel * texel), MAX_OCCLUSION)
+            _add(tau, i0, j0, -ti.log(1.0 - o), owned)
+    elif kind == 2:
+        out2 = r_out * r_out * (1.0 + 1e-4)  # beyond this ρ² > r_out² surely: t = 0 there
+        for a in range(ti.max(i0, a_lo), ti.min(i1, a_hi) + 1):
+            for b in range(j0, j1 + 1):
+                d = ti.Vector([x0 + (a + 0.5) * texel - q[0], 0.0, z0 + (b + 0.5) * texel - q[2]])
+                dl = d.dot(light)
+                rho2 = d.dot(d) - dl * dl  # squared distance to the shadow's axis
+                if rho2 < out2:  # (a texel outside costs no square root)
+                    t = ti.math.clamp((r_out - ti.sqrt(ti.max(rho2, 0.0))) / width, 0.0, 1.0)
+                    if t > 0.0:
+                        _add(tau, a, b, tau0 * t * t * (3.0 - 2.0 * t), owned)
+
+
+@ti.func
+def _caster(pos: ti.template(), rad: ti.template(), rad_stride, i):
+    return ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32), ti.cast(rad[i * rad_stride], ti.f32)
+
+
 @ti.kernel
 def splat_balls(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti.f32, nx: ti.i32, nz: ti.i32,
                 n: ti.i32, pos: nd_any2, rad: nd_any1, rad_stride: ti.i32, tau: ti.template()):
-    """Add the soft shadows of n balls (centres (n, 3) [m], radii [m]) to the map ``tau`` (see module)."""
-    inv = 1.0 / texel
+    """Add the soft shadows of n balls (centres (n, 3) [m], radii [m]) to the map ``tau`` (see
+    module), ball by ball in parallel with atomic adds."""
     for i in range(n):
-        p = ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32)
-        r = ti.cast(rad[i * rad_stride], ti.f32)
-        if r > 0.0 and p[1] - ground_h > -r:
-            q, r_out, width, tau0 = _ball(light, ground_h, p, r)
-            m = r_out / light[1]
-            u, v = (q[0] - x0) * inv - 0.5, (q[2] - z0) * inv - 0.5  # in texel centres
-            if 2.0 * m < texel:  # narrower than a texel: its core's area into the nearest texel
-                iu = ti.math.clamp(ti.cast(ti.round(u), ti.i32), 0, nx - 1)
-                iv = ti.math.clamp(ti.cast(ti.round(v), ti.i32), 0, nz - 1)
-                o0 = 1.0 - ti.exp(-tau0)
-                o = ti.min(o0 * math.pi * r * r / (light[1] * texel * texel), MAX_OCCLUSION)
-                ti.atomic_add(tau[iu, iv], -ti.log(1.0 - o))
-            else:
-                # the ellipse ρ ≤ r_out: ρ² = dᵀ(I − l_h l_hᵀ)d for a ground offset d = (dx, dz), l_h = (l_x, l_z);
-                # the inverse form is I + l_h l_hᵀ / l_y², so its bounding box has the half-widths
-                # r_out·sqrt(1 + l_x²/l_y²) and r_out·sqrt(1 + l_z²/l_y²) (≤ m = r_out / l_y; l is a unit
-                # vector; padded by 1e-4 against rounding)
-                ex = r_out * ti.sqrt(1.0 + light[0] * light[0] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
-                ez = r_out * ti.sqrt(1.0 + light[2] * light[2] / (light[1] * light[1])) * (1.0 + 1e-4) * inv
-                i0 = ti.max(0, ti.cast(ti.ceil(u - ex), ti.i32))
-                i1 = ti.min(nx - 1, ti.cast(ti.floor(u + ex), ti.i32))
-                j0 = ti.max(0, ti.cast(ti.ceil(v - ez), ti.i32))
-                j1 = ti.min(nz - 1, ti.cast(ti.floor(v + ez), ti.i32))
-                out2 = r_out * r_out * (1.0 + 1e-4)  # beyond this ρ² > r_out² surely: t = 0 there
-                for a in range(i0, i1 + 1):
-                    for b in range(j0, j1 + 1):
-                        d = ti.Vector([x0 + (a + 0.5) * texel - q[0], 0.0, z0 + (b + 0.5) * texel - q[2]])
-                        dl = d.dot(light)
-                        rho2 = d.dot(d) - dl * dl  # squared distance to the shadow's axis
-                        if rho2 < out2:  # (a texel outside costs no square root)
-                            t = ti.math.clamp((r_out - ti.sqrt(ti.max(rho2, 0.0))) / width, 0.0, 1.0)
-                            if t > 0.0:
-                                ti.atomic_add(tau[a, b], tau0 * t * t * (3.0 - 2.0 * t))
+        p, r = _caster(pos, rad, rad_stride, i)
+        _add_ball(light, x0, z0, texel, _footprint(light, ground_h, x0, z0, texel, nx, nz, p, r), r, 0, nx - 1,
+                  tau, False)
+
+
+@ti.kernel
+def shadow_spans(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti.f32, nx: ti.i32, nz: ti.i32,
+                 n: ti.i32, pos: nd_any2, rad: nd_any1, rad_stride: ti.i32, spans: nd_ivec2):
+    """spans[i] = the map rows (first, last) the shadow of ball i reaches, for the band lists."""
+    for i in range(n):
+        p, r = _caster(pos, rad, rad_stride, i)
+        kind, i0, i1, _, _, _, _, _, _ = _footprint(light, ground_h, x0, z0, texel, nx, nz, p, r)
+        spans[i] = ti.Vector([i0, i1]) if kind != 0 else ti.Vector([0, -1])
+
+
+@ti.kernel
+def splat_bands(light: vec3, ground_h: ti.f32, x0: ti.f32, z0: ti.f32, texel: ti.f32, nx: ti.i32, nz: ti.i32,
+                pos: nd_any2, rad: nd_any1, rad_stride: ti.i32, tau: ti.template(), start: ti.template(),
+                items: nd_i32):
+    """:func:`splat_balls` by bands of map rows (``_soft_bands``), one band per task, plain adds;
+    each texel sums its balls in ball order (the atomic splat's order depends on the threads)."""
+    ti.loop_config(block_dim=1)
+    for band in range(start.shape[0] - 1):
+        for j in range(start[band], start[band + 1]):
+            k = items[j]
+            p, r = _caster(pos, rad, rad_stride, k)
+            _add_ball(light, x0, z0, texel, _footprint(light, ground_h, x0, z0, texel, nx, nz, p, r), r,
+                      band * BAND_ROWS, band * BAND_ROWS + BAND_ROWS - 1, tau, True)
 
 
 @ti.func
@@ -198,8 +263,10 @@ class ShadowMap:
     """The ground's shadow map (a MAP_TEXELS² f32 field, allocated once) and the frame's
     casters: ``add_balls`` keeps references to the arrays until ``splat``."""
 
-    def __init__(self):
+    def __init__(self, bands: bool = False):
         self.tau = ti.field(ti.f32, shape=(MAP_TEXELS, MAP_TEXELS))
+        self.bands = Bands(MAP_TEXELS) if bands else None
+        """band lists for splatting without atomics (CPU), or None: the atomic splat"""
         self._chunks = np.zeros((CHUNKS, 5), np.float32)
         self.balls: list = []
         self.layout = (0.0, 0.0, 1.0, 1, 1)
@@ -233,7 +300,14 @@ class ShadowMap:
         x0, z0 = float(lo[0]) - texel, float(lo[1]) - texel
         clear_map(self.tau, nx, nz)
         for pos, rad in self.balls:
-            splat_balls(lv, ground_h, x0, z0, texel, nx, nz, len(pos), pos, rad, int(len(rad) > 1), self.tau)
+            args = (lv, ground_h, x0, z0, texel, nx, nz)
+            if self.bands is not None and len(pos) <= MAX_BANDED:
+                shadow_spans(*args, len(pos), pos, rad, int(len(rad) > 1), self.bands.spans(len(pos)))
+                self.bands.list(len(pos))
+                with task_per_iteration():
+                    splat_bands(*args, pos, rad, int(len(rad) > 1), self.tau, self.bands.start, self.bands.items)
+            else:
+                splat_balls(*args, len(pos), pos, rad, int(len(rad) > 1), self.tau)
         if nt:
             raster_triangles(lv, ground_h, x0, z0, texel, nx, nz, nt, verts, tris, self.tau)
         self.balls = []

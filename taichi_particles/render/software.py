@@ -23,7 +23,7 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
   pixels whose samples all see the same ball, triangle, floor tile or sky are
   shaded with less work (``adaptive``, the default; see ``_soft_shade``).
 
-On the CPU the opaque balls of a draw call (up to ``_soft_bands.MAX_BALLS``) are splatted by
+On the CPU the opaque balls of a draw call (up to ``_soft_bands.MAX_BANDED``) are splatted by
 bands of sample rows, one thread per band, without atomics (``bands``; see ``_soft_bands``).
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
@@ -48,6 +48,7 @@ from . import _soft_shadow as SH
 from . import _soft_bands as SB
 from ._soft_common import Buffers as _Buffers
 from ._trans_layer import TransparentLayer
+from ..runtime import task_per_iteration
 from .base import Ground, Renderer, light_world
 from .camera import Camera
 
@@ -72,7 +73,7 @@ class SoftwareRenderer(Renderer):
         adaptive: with aa > 1, shade a pixel whose samples all see the same triangle, floor
             tile or sky once at its centre, and skip the floor where one ball covers it
             (False: shade every sample, the reference the adaptive pass is tested against).
-        bands: on the CPU with "packed" visibility, splat up to ``_soft_bands.MAX_BALLS`` balls
+        bands: on the CPU with "packed" visibility, splat up to ``_soft_bands.MAX_BANDED`` balls
             per draw call by bands of sample rows, one thread per band, without atomics; the
             same picture (False: the atomic splat, the reference it is tested against).
     """
@@ -116,7 +117,7 @@ class SoftwareRenderer(Renderer):
         self._verts = _Buffers(pos=C.vec3, nrm=C.vec3, col=C.vec3)
         self._tris = _Buffers(idx=ti.math.ivec3, back=C.vec3)
         self._lines = _Buffers(col=C.vec3)
-        self._shadow = SH.ShadowMap() if self.shadows else None
+        self._shadow = SH.ShadowMap(bands=bands and cpu) if self.shadows else None
         self._mesh_pts: list = []  # this frame's mesh vertices (numpy), to fit the shadow map
         self._ground: Ground | None = None
         self._bg = np.zeros(3, np.float32)
@@ -166,10 +167,13 @@ class SoftwareRenderer(Renderer):
         else:
             off = self._opaque.reserve(n)
             o = self._opaque
-            if self._bands is not None and n <= SB.MAX_BALLS:
+            if self._bands is not None and n <= SB.MAX_BANDED:
                 self.splat_path = "bands"
-                R.project_balls(self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col)
-                self._bands.splat(self._vis, self._cam, n, off, rad, rs, o.scr)
+                bands = self._bands
+                R.project_balls(self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col, bands.rows, bands.spans(n))
+                bands.list(n)
+                with task_per_iteration():
+                    R.splat_bands(self._vis, self._cam, off, rad, rs, o.scr, bands.start, bands.items)
             else:
                 self.splat_path = "atomic"
                 R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col)
