@@ -23,6 +23,8 @@ What it draws (algorithms in ``_soft_common``, ``_soft_raster``, ``_soft_shade``
   pixels whose samples all see the same ball, triangle, floor tile or sky are
   shaded with less work (``adaptive``, the default; see ``_soft_shade``).
 
+On the CPU the opaque balls of a draw call (up to ``_soft_bands.MAX_BANDED``) are splatted by
+bands of sample rows, one thread per band, without atomics (``bands``; see ``_soft_bands``).
 On archs with 64-bit atomics (CPU, CUDA, AMDGPU) opaque primitives are
 rasterised as soon as they are drawn; elsewhere they are queued and
 rasterised twice at ``end_frame`` (depth pass, then id pass).  Transparent
@@ -43,8 +45,10 @@ from . import _soft_common as C
 from . import _soft_raster as R
 from . import _soft_shade as S
 from . import _soft_shadow as SH
+from . import _soft_bands as SB
 from ._soft_common import Buffers as _Buffers
 from ._trans_layer import TransparentLayer
+from ..runtime import task_per_iteration
 from .base import Ground, Renderer, light_world
 from .camera import Camera
 
@@ -69,16 +73,20 @@ class SoftwareRenderer(Renderer):
         adaptive: with aa > 1, shade a pixel whose samples all see the same triangle, floor
             tile or sky once at its centre, and skip the floor where one ball covers it
             (False: shade every sample, the reference the adaptive pass is tested against).
+        bands: on the CPU with "packed" visibility, splat up to ``_soft_bands.MAX_BANDED`` balls
+            per draw call by bands of sample rows, one thread per band, without atomics; the
+            same picture (False: the atomic splat, the reference it is tested against).
     """
 
     name = "software"
 
     def __init__(self, width: int, height: int, visibility: str = "auto", shadows: bool = False, aa: int = 1,
-                 adaptive: bool = True):
+                 adaptive: bool = True, bands: bool = True):
         super().__init__(width, height)
         if aa not in (1, 2, 3, 4):
             raise ValueError(f"aa must be 1, 2, 3 or 4, got {aa!r}")
         self.aa, self.shadows, self.adaptive = int(aa), bool(shadows), bool(adaptive)
+        self.splat_path = ""  # how the last opaque balls were splatted: "bands" or "atomic"
         from .. import runtime
 
         if not runtime.is_initialised():
@@ -101,13 +109,15 @@ class SoftwareRenderer(Renderer):
             self._q_points = _Buffers(pos=(ti.f32, 3), col=(ti.f32, 3), rad=ti.f32)
             self._q_lines = _Buffers(a=(ti.f32, 3), b=(ti.f32, 3), col=(ti.f32, 3), width=ti.f32)
         C.clear_vis(self._vmode, self._vis, self._zbuf)
+        cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+        self._bands = SB.Bands(h) if bands and cpu and visibility == "packed" else None
         self._layer = TransparentLayer(h, w)  # transparent discs and streaks
         self._dirty = False
         self._opaque = _Buffers(scr=C.vec4, col=C.vec3)
         self._verts = _Buffers(pos=C.vec3, nrm=C.vec3, col=C.vec3)
         self._tris = _Buffers(idx=ti.math.ivec3, back=C.vec3)
         self._lines = _Buffers(col=C.vec3)
-        self._shadow = SH.ShadowMap() if self.shadows else None
+        self._shadow = SH.ShadowMap(bands=bands and cpu) if self.shadows else None
         self._mesh_pts: list = []  # this frame's mesh vertices (numpy), to fit the shadow map
         self._ground: Ground | None = None
         self._bg = np.zeros(3, np.float32)
@@ -156,8 +166,17 @@ class SoftwareRenderer(Renderer):
             R.append_values(n, off, rad, rs, q.rad)
         else:
             off = self._opaque.reserve(n)
-            R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs,
-                           self._opaque.scr, self._opaque.col)
+            o = self._opaque
+            if self._bands is not None and n <= SB.MAX_BANDED:
+                self.splat_path = "bands"
+                bands = self._bands
+                R.project_balls(self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col, bands.rows, bands.spans(n))
+                bands.list(n)
+                with task_per_iteration():
+                    R.splat_bands(self._vis, self._cam, off, rad, rs, o.scr, bands.start, bands.items)
+            else:
+                self.splat_path = "atomic"
+                R.splat_opaque(*self._vargs(), self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col)
 
     def _draw_streaks(self, a, b, col, rad, blend, alpha) -> None:
         self._layer.add_streaks(a, b, col, rad, blend, alpha)
