@@ -32,6 +32,19 @@ x is left out, as in Baraff & Witkin, which keeps the matrices symmetric. The
 transverse factor (1 − r/L) is clamped at 0 for compressed springs (L < r), as
 Choi & Ko (2002) do: unclamped, a crumpled cloth (a drape, a fold) makes
 M − h²∂f/∂x indefinite and CG breaks down; clamped, it stays positive definite.
+
+Precomputed blocks (`prepare_blocks`, once per Newton step): a spring's share of the step's
+matrix A = M − h ∂f/∂v − h² ∂f/∂x is (e_a − e_b)(e_a − e_b)ᵀ ⊗ K with
+
+    K = −h² ∂f_a/∂x_a − h ∂f_a/∂v_a = β I + e eᵀ,
+    β = h² k_s s,   e = √(h² k_s (1 − s) + h k_d) d,   s = max(1 − r/L, 0),
+
+four numbers (e, β) per spring, kept in the spring's incoming slot (grouped by its second,
+higher, end). A product is then c = K (u_b − u_a) = β Δu + (e·Δu) e per spring: no length,
+direction or division per CG iteration. (k_s, k_d, r ≥ 0, as the scene schema requires,
+make h² k_s (1 − s) + h k_d ≥ 0; it is clamped at 0 for the square root.) On the serial path
+`block_sweep` handles each spring at its higher end b in the particle loop (slot order), where
+a < b has already been visited: b's share is summed, a's subtracted from a's running sum.
 """
 
 import numpy as np
@@ -121,11 +134,14 @@ class Springs(NaryForce):
         self.spring_slot = np.empty(self.count, np.int64)
         """the slot of each spring, (S,)"""
         self.spring_slot[by_first] = np.arange(self.count)
+        lower = np.empty(self.count, np.int64)
+        lower[incoming_slot] = first[by_first]
         self.adjacency = {
             "out_offsets": out_offsets,
             "other": second[by_first],
             "incoming_slot": incoming_slot,
             "in_offsets": in_offsets,
+            "lower": lower,
         }
         self.slot_ks = arena.scalar(real, self.count)
         """k_s [N/m] per slot (S,), in slot order"""
@@ -137,6 +153,11 @@ class Springs(NaryForce):
         self.other = arena.scalar(ti.i32, self.count)
         self.incoming_slot = arena.scalar(ti.i32, self.count)
         self.in_offsets = arena.scalar(ti.i32, n + 1)
+        self.lower = arena.scalar(ti.i32, self.count)
+        """per incoming slot (a spring among its second end's): its first end, the lower slot"""
+        self.block = None
+        """per incoming slot, for implicit solvers: the spring's 3×3 block (e, β) of the Newton
+        step's matrix, made by `make_blocks` and written by `prepare_blocks`"""
         self.own = arena.vector(3, real, n)
         """per particle: the sum over the springs it is the first end of, from the last walk"""
         self.incoming = arena.vector(3, real, self.count)
@@ -338,6 +359,104 @@ class Springs(NaryForce):
         for i in range(state.n):
             if state.is_alive(i):
                 out[i] += self.gather(state, i)
+
+    # -- precomputed blocks of the Newton step's matrix (implicit solvers) --------------
+    def make_blocks(self, arena) -> None:
+        """Make the per-spring blocks (an implicit solver calls this before the arena is finalised)."""
+        if self.block is None:
+            self.block = arena.vector(4, self.real, self.count)
+
+    @ti.func
+    def prepare_blocks(self, state, h, u: ti.template()):
+        """At x now: every spring's block (e, β) of K = −h² ∂f_a/∂x_a − h ∂f_a/∂v_a (module
+        docstring) into its incoming slot, zero where an end is dead or the ends coincide; and
+        the walk's shares of ∂f/∂x u (read by `gather`, as `apply_jacobian(u, ·, 1, 0)`)."""
+        for i in range(state.n):
+            total = ti.Vector.zero(state.real, 3)
+            for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+                j = self.other[k]
+                c = ti.Vector.zero(state.real, 3)
+                blk = ti.Vector.zero(state.real, 4)
+                if state.is_alive(i) and state.is_alive(j):
+                    l = state.x[i] - state.x[j]
+                    length = l.norm()
+                    if length > 0:
+                        ks = self.param("ks", k)
+                        stretch = ti.max(1 - self.param("rest", k) / length, 0.0)  # compressed: 0
+                        d = l / length
+                        du = u[i] - u[j]
+                        along = d.dot(du) * d
+                        c = -ks * (along + stretch * (du - along))
+                        e = ti.sqrt(ti.max(h * h * ks * (1 - stretch) + h * self.param("kd", k), 0.0)) * d
+                        blk = ti.Vector([e[0], e[1], e[2], h * h * ks * stretch])
+                total += c
+                m = self.incoming_slot[k]
+                self.incoming[m] = -c
+                self.block[m] = blk
+            self.own[i] = total
+
+    @ti.func
+    def block_apply(self, m, du):
+        """K du for incoming slot m's block, du a 3- or 4-vector (a 4th lane stays 0)."""
+        blk = self.block[m]
+        t = blk[0] * du[0] + blk[1] * du[1] + blk[2] * du[2]
+        c = blk[3] * du
+        for a in ti.static(range(3)):
+            c[a] += t * blk[a]
+        return c
+
+    @ti.func
+    def block_sum(self, i):
+        """Σ over particle i's springs (both ends) of their blocks K, a 3×3 matrix."""
+        total = ti.Matrix.zero(self.real, 3, 3)
+        for m in range(self.in_offsets[i], self.in_offsets[i + 1]):
+            total += self.block_matrix(m)
+        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+            total += self.block_matrix(self.incoming_slot[k])
+        return total
+
+    @ti.func
+    def block_matrix(self, m):
+        blk = self.block[m]
+        e = ti.Vector([blk[0], blk[1], blk[2]])
+        return e.outer_product(e) + blk[3] * ti.Matrix.identity(self.real, 3)
+
+    @ti.func
+    def block_walk(self, state, u: ti.template()):
+        """The parallel path's product: for each particle b, its springs to lower slots a:
+        c = K (u_b − u_a), b's sum into own, −c (a's share) into incoming at the slot; read by
+        `block_gather` (ΣK u at every particle: the springs' part of A u)."""
+        for j in range(state.n):
+            total = ti.Vector.zero(state.real, 3)
+            for m in range(self.in_offsets[j], self.in_offsets[j + 1]):
+                c = self.block_apply(m, u[j] - u[self.lower[m]])
+                total += c
+                self.incoming[m] = -c
+            self.own[j] = total
+
+    @ti.func
+    def block_gather(self, i):
+        """Particle i's share of the last `block_walk`: as the higher end, then as the lower one."""
+        f = self.own[i]
+        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+            f += self.incoming[self.incoming_slot[k]]
+        return f
+
+    @ti.func
+    def block_sweep(self, j, pj, p: ti.template(), q: ti.template()):
+        """The serial path's product at particle j's turn in a loop over the slots in order:
+        for j's springs to lower slots i (already visited, p[i] final), c = K (p_j − p_i),
+        q[i] −= c; returns (Σc, Σ (p_j − p_i)·c): j's share so far and the springs' part of p·Ap."""
+        qj = ti.Vector.zero(self.real, 4)
+        pq = ti.cast(0, self.real)
+        for m in range(self.in_offsets[j], self.in_offsets[j + 1]):
+            i = self.lower[m]
+            du = pj - p[i]
+            c = self.block_apply(m, du)
+            qj += c
+            q[i] -= c
+            pq += du.dot(c)
+        return qj, pq
 
     @ti.func
     def potential(self, state, total: ti.template(), k):

@@ -23,6 +23,7 @@ exact, so the step equals the one-step map in stability.ONE_STEP.
 """
 import taichi as ti
 
+from ..lanes import narrow, widen
 from .base import Integrator, register_integrator
 
 
@@ -40,6 +41,18 @@ class ImplicitEuler(Integrator):
         self.tolerance, self.max_iterations = 1e-6, 200
         """CG stopping rule (set from [simulation] cg_tolerance, cg_max_iterations)"""
         self.counts = arena.scalar(ti.i64, 3)  # steps solved, CG iterations in all, the most in one step
+        self.beta = arena.scalar(state.real)  # β of the last iteration, for the next one's p = z + β p
+        self.p4, self.q4 = arena.vector(4, state.real, state.n), arena.vector(4, state.real, state.n)
+        """the serial path's p and q = A p as (x, y, z, 0) (lanes.py)"""
+        self.inverse = arena.vector(6, state.real, state.n)
+        """block Jacobi: each particle's inverse 3×3 diagonal block, (00, 11, 22, 01, 02, 12)"""
+        self.arena = arena
+        self.formulation = "blocks"
+        """"blocks": the springs' 3×3 blocks precomputed once per step, fused CG passes (the
+        default); "walk": the Jacobian products recomputed from x in every iteration (the
+        formulation before, kept for comparison). Read when the kernels compile."""
+        self.preconditioner = "jacobi"
+        """"jacobi" (the diagonal) or "block_jacobi" (each particle's 3×3 block; "blocks" only)"""
 
     @ti.func
     def free(self, state, i):
@@ -68,11 +81,17 @@ class ImplicitEuler(Integrator):
     @ti.func
     def step(self, system, step, h, check: ti.template()):
         """The whole step inside one kernel (the serial path: its loops run in order)."""
-        self.prepare(system, h)
         done = 0
-        while done < ti.static(self.max_iterations) and self.unconverged():
-            self.cg_iteration(system, h)
-            done += 1
+        if ti.static(self.formulation == "blocks"):
+            self.prepare_blocks(system, h)
+            while done < ti.static(self.max_iterations) and self.unconverged():
+                self.swept_iteration(system, h)
+                done += 1
+        else:
+            self.prepare(system, h)
+            while done < ti.static(self.max_iterations) and self.unconverged():
+                self.cg_iteration(system, h)
+                done += 1
         self.count(done)
         self.finish(system, step, h, check)
 
@@ -147,6 +166,118 @@ class ImplicitEuler(Integrator):
         for i in range(s.n):
             self.p[i] = self.z[i] + beta * self.p[i]
 
+    # -- the precomputed blocks ("blocks") ------------------------------------------------
+    @ti.func
+    def precondition(self, i, r):
+        """z = P⁻¹ r at free particle i."""
+        z = r
+        if ti.static(self.preconditioner == "block_jacobi"):
+            a = self.inverse[i]
+            z = ti.Vector([a[0] * r[0] + a[3] * r[1] + a[4] * r[2],
+                           a[3] * r[0] + a[1] * r[1] + a[5] * r[2],
+                           a[4] * r[0] + a[5] * r[1] + a[2] * r[2]])
+        else:
+            z = r / self.diag[i]
+        return z
+
+    @ti.func
+    def prepare_blocks(self, system, h):
+        """f0; every spring's block of A (forces/springs.py) and ∂f/∂x v0 in one walk; then per
+        particle b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner (from the
+        blocks), z; p = 0 and β = 0 (the first iteration's p = z + β p is z)."""
+        s = system.state
+        system.accumulate_forces()
+        for i in range(s.n):
+            self.f0[i] = system.total_force(i, s.x[i], s.v[i])
+            system.clear_force(i)
+        for force in ti.static(self.linear):
+            force.prepare_blocks(s, h, s.v)
+        self.rz[None] = 0
+        for i in range(s.n):
+            r = ti.Vector.zero(s.real, 3)
+            z = ti.Vector.zero(s.real, 3)
+            if self.free(s, i):
+                jv = ti.Vector.zero(s.real, 3)
+                block = ti.Matrix.identity(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
+                for force in ti.static(self.linear):
+                    jv += force.gather(s, i)
+                    block += force.block_sum(i)
+                r = h * (self.f0[i] + h * jv)
+                if ti.static(self.preconditioner == "block_jacobi"):
+                    a = block.inverse()
+                    self.inverse[i] = ti.Vector([a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2]])
+                else:
+                    self.diag[i] = ti.Vector([block[0, 0], block[1, 1], block[2, 2]])
+                z = self.precondition(i, r)
+            self.r[i], self.z[i], self.dv[i] = r, z, ti.Vector.zero(s.real, 3)
+            self.p[i], self.p4[i] = ti.Vector.zero(s.real, 3), ti.Vector.zero(s.real, 4)
+            self.rz[None] += r.dot(z)
+        self.rz_start[None] = self.rz[None]
+        self.beta[None] = 0
+
+    @ti.func
+    def swept_iteration(self, system, h):
+        """One CG iteration on the serial path, two passes in slot order. First: p = z + β p,
+        q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
+        α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
+        s = system.state
+        beta = self.beta[None]
+        pq = ti.cast(0, s.real)
+        for j in range(s.n):
+            p = widen(self.z[j]) + beta * self.p4[j]  # 0 where j is not free (z = 0, p was 0)
+            mh = s.get("mass", j) + h * self.damping(system, j)
+            q = mh * p
+            pq_j = mh * p.dot(p)
+            for force in ti.static(self.linear):
+                c, e = force.block_sweep(j, p, self.p4, self.q4)
+                q += c
+                pq_j += e
+            self.p4[j], self.q4[j] = p, q
+            pq += pq_j
+        self.update(system, self.rz[None] / pq, True)
+
+    @ti.func
+    def update(self, system, alpha, swept: ti.template()):
+        """Δv += α p; r −= α q; z = P⁻¹ r at free particles; r·z; β for the next p (from p4, q4
+        on the serial path, p, q on the parallel one)."""
+        s = system.state
+        rz_old = self.rz[None]
+        self.rz[None] = 0
+        for i in range(s.n):
+            if self.free(s, i):
+                p, q = self.p[i], self.q[i]
+                if ti.static(swept):
+                    p, q = narrow(self.p4[i]), narrow(self.q4[i])
+                self.dv[i] += alpha * p
+                r = self.r[i] - alpha * q
+                z = self.precondition(i, r)
+                self.r[i], self.z[i] = r, z
+                self.rz[None] += r.dot(z)
+        self.beta[None] = self.rz[None] / rz_old
+
+    @ti.func
+    def parallel_iteration(self, system, h):
+        """One CG iteration on the parallel path (one launch): p = z + β p and (m + h c) p;
+        the springs' blocks' product (Springs.block_walk), gathered with p·q; the update."""
+        s = system.state
+        beta = self.beta[None]
+        for i in range(s.n):
+            p = self.z[i] + beta * self.p[i]
+            self.p[i] = p
+            self.q[i] = (s.get("mass", i) + h * self.damping(system, i)) * p
+        for force in ti.static(self.linear):
+            force.block_walk(s, self.p)
+        self.pq[None] = 0
+        for i in range(s.n):
+            if self.free(s, i):
+                q = self.q[i]
+                for force in ti.static(self.linear):
+                    q += force.block_gather(i)
+                self.q[i] = q
+                self.pq[None] += self.p[i].dot(q)
+        self.alpha[None] = self.rz[None] / self.pq[None]
+        self.update(system, self.alpha[None], False)
+
     @ti.func
     def finish(self, system, step, h, check: ti.template()):
         """v1 = v0 + Δv, x1 = x0 + h v1, then collisions, aging and the watchdog."""
@@ -160,11 +291,17 @@ class ImplicitEuler(Integrator):
     # -- the parallel path: one launch per pass, Python between CG iterations ------------
     @ti.kernel
     def setup_kernel(self, system: ti.template(), h: ti.f64):
-        self.prepare(system, system.step_length(h))
+        if ti.static(self.formulation == "blocks"):
+            self.prepare_blocks(system, system.step_length(h))
+        else:
+            self.prepare(system, system.step_length(h))
 
     @ti.kernel
     def iterate_kernel(self, system: ti.template(), h: ti.f64):
-        self.cg_iteration(system, system.step_length(h))
+        if ti.static(self.formulation == "blocks"):
+            self.parallel_iteration(system, system.step_length(h))
+        else:
+            self.cg_iteration(system, system.step_length(h))
 
     @ti.kernel
     def finish_kernel(self, system: ti.template(), step: ti.i64, h: ti.f64, done: ti.i32, check: ti.template()):
@@ -175,6 +312,12 @@ class ImplicitEuler(Integrator):
         """Note the n-ary forces that give a Jacobian (the others stay explicit); before compiling."""
         self.linear = [f for f in model.nary if f.apply_jacobian is not None]
         self.diagonal = [f for f in model.nary if f.jacobian_diagonal is not None]
+        if not all(hasattr(f, "prepare_blocks") for f in self.linear):
+            self.formulation = "walk"  # a force without precomputed blocks: the generic products
+        if self.formulation == "blocks":
+            for force in self.linear:
+                force.make_blocks(self.arena)
+        self.arena = None  # fields are made before the arena is finalised, and only here
 
     def launch(self, system, step, h, check):
         self.setup_kernel(system, h)
