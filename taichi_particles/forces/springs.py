@@ -51,6 +51,7 @@ import numpy as np
 import taichi as ti
 
 from ..constants import Frozen
+from ..lanes import narrow
 from ..params import ParamsModel
 from ..record import numpy_dtype
 from .base import NaryForce, grouped
@@ -429,7 +430,7 @@ class Springs(NaryForce):
         for j in range(state.n):
             total = ti.Vector.zero(state.real, 3)
             for m in range(self.in_offsets[j], self.in_offsets[j + 1]):
-                c = self.block_apply(m, u[j] - u[self.lower[m]])
+                c = narrow(self.block_apply(m, u[j] - u[self.lower[m]]))
                 total += c
                 self.incoming[m] = -c
             self.own[j] = total

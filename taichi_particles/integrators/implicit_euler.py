@@ -42,8 +42,9 @@ class ImplicitEuler(Integrator):
         """CG stopping rule (set from [simulation] cg_tolerance, cg_max_iterations)"""
         self.counts = arena.scalar(ti.i64, 3)  # steps solved, CG iterations in all, the most in one step
         self.beta = arena.scalar(state.real)  # β of the last iteration, for the next one's p = z + β p
-        self.p4, self.q4 = arena.vector(4, state.real, state.n), arena.vector(4, state.real, state.n)
-        """the serial path's p and q = A p as (x, y, z, 0) (lanes.py)"""
+        for name in ("p4", "q4", "r4", "z4", "dv4", "pre4"):
+            setattr(self, name, arena.vector(4, state.real, state.n))
+        """the "blocks" formulation's p, q = A p, r, z, Δv and inverse diagonal as (x, y, z, 0)"""
         self.inverse = arena.vector(6, state.real, state.n)
         """block Jacobi: each particle's inverse 3×3 diagonal block, (00, 11, 22, 01, 02, 12)"""
         self.arena = arena
@@ -167,17 +168,18 @@ class ImplicitEuler(Integrator):
             self.p[i] = self.z[i] + beta * self.p[i]
 
     # -- the precomputed blocks ("blocks") ------------------------------------------------
+    # Per-particle vectors as (x, y, z, 0) (lanes.py): p4, q4 = A p, r4, z4, dv4, and pre4, the
+    # Jacobi preconditioner's inverse diagonal, 0 at particles that are not free: there z = 0, so
+    # p = 0 and Δv stays 0, whatever r is (r is not used there: it enters only through z).
     @ti.func
     def precondition(self, i, r):
-        """z = P⁻¹ r at free particle i."""
-        z = r
+        """z = P⁻¹ r at particle i (0 where it is not free), r and z as 4-vectors."""
+        z = self.pre4[i] * r
         if ti.static(self.preconditioner == "block_jacobi"):
             a = self.inverse[i]
             z = ti.Vector([a[0] * r[0] + a[3] * r[1] + a[4] * r[2],
                            a[3] * r[0] + a[1] * r[1] + a[5] * r[2],
-                           a[4] * r[0] + a[5] * r[1] + a[2] * r[2]])
-        else:
-            z = r / self.diag[i]
+                           a[4] * r[0] + a[5] * r[1] + a[2] * r[2], 0])
         return z
 
     @ti.func
@@ -194,23 +196,25 @@ class ImplicitEuler(Integrator):
             force.prepare_blocks(s, h, s.v)
         self.rz[None] = 0
         for i in range(s.n):
-            r = ti.Vector.zero(s.real, 3)
-            z = ti.Vector.zero(s.real, 3)
+            r = ti.Vector.zero(s.real, 4)
+            self.pre4[i] = ti.Vector.zero(s.real, 4)
+            if ti.static(self.preconditioner == "block_jacobi"):
+                self.inverse[i] = ti.Vector.zero(s.real, 6)
             if self.free(s, i):
                 jv = ti.Vector.zero(s.real, 3)
                 block = ti.Matrix.identity(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
                 for force in ti.static(self.linear):
                     jv += force.gather(s, i)
                     block += force.block_sum(i)
-                r = h * (self.f0[i] + h * jv)
+                r = widen(h * (self.f0[i] + h * jv))
                 if ti.static(self.preconditioner == "block_jacobi"):
                     a = block.inverse()
                     self.inverse[i] = ti.Vector([a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2]])
                 else:
-                    self.diag[i] = ti.Vector([block[0, 0], block[1, 1], block[2, 2]])
-                z = self.precondition(i, r)
-            self.r[i], self.z[i], self.dv[i] = r, z, ti.Vector.zero(s.real, 3)
-            self.p[i], self.p4[i] = ti.Vector.zero(s.real, 3), ti.Vector.zero(s.real, 4)
+                    self.pre4[i] = ti.Vector([1 / block[0, 0], 1 / block[1, 1], 1 / block[2, 2], 0])
+            z = self.precondition(i, r)
+            self.r4[i], self.z4[i] = r, z
+            self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
             self.rz[None] += r.dot(z)
         self.rz_start[None] = self.rz[None]
         self.beta[None] = 0
@@ -224,7 +228,7 @@ class ImplicitEuler(Integrator):
         beta = self.beta[None]
         pq = ti.cast(0, s.real)
         for j in range(s.n):
-            p = widen(self.z[j]) + beta * self.p4[j]  # 0 where j is not free (z = 0, p was 0)
+            p = self.z4[j] + beta * self.p4[j]  # 0 where j is not free (z = 0, p was 0)
             mh = s.get("mass", j) + h * self.damping(system, j)
             q = mh * p
             pq_j = mh * p.dot(p)
@@ -234,26 +238,20 @@ class ImplicitEuler(Integrator):
                 pq_j += e
             self.p4[j], self.q4[j] = p, q
             pq += pq_j
-        self.update(system, self.rz[None] / pq, True)
+        self.update(system, self.rz[None] / pq)
 
     @ti.func
-    def update(self, system, alpha, swept: ti.template()):
-        """Δv += α p; r −= α q; z = P⁻¹ r at free particles; r·z; β for the next p (from p4, q4
-        on the serial path, p, q on the parallel one)."""
-        s = system.state
-        rz_old = self.rz[None]
-        self.rz[None] = 0
-        for i in range(s.n):
-            if self.free(s, i):
-                p, q = self.p[i], self.q[i]
-                if ti.static(swept):
-                    p, q = narrow(self.p4[i]), narrow(self.q4[i])
-                self.dv[i] += alpha * p
-                r = self.r[i] - alpha * q
-                z = self.precondition(i, r)
-                self.r[i], self.z[i] = r, z
-                self.rz[None] += r.dot(z)
-        self.beta[None] = self.rz[None] / rz_old
+    def update(self, system, alpha):
+        """Δv += α p; r −= α q; z = P⁻¹ r; r·z; β for the next p = z + β p."""
+        rz = ti.cast(0, system.state.real)
+        for i in range(system.state.n):
+            self.dv4[i] += alpha * self.p4[i]
+            r = self.r4[i] - alpha * self.q4[i]
+            z = self.precondition(i, r)
+            self.r4[i], self.z4[i] = r, z
+            rz += r.dot(z)
+        self.beta[None] = rz / self.rz[None]
+        self.rz[None] = rz
 
     @ti.func
     def parallel_iteration(self, system, h):
@@ -262,21 +260,41 @@ class ImplicitEuler(Integrator):
         s = system.state
         beta = self.beta[None]
         for i in range(s.n):
-            p = self.z[i] + beta * self.p[i]
-            self.p[i] = p
-            self.q[i] = (s.get("mass", i) + h * self.damping(system, i)) * p
+            p = self.z4[i] + beta * self.p4[i]
+            self.p4[i] = p
+            self.q4[i] = (s.get("mass", i) + h * self.damping(system, i)) * p
         for force in ti.static(self.linear):
-            force.block_walk(s, self.p)
+            force.block_walk(s, self.p4)
         self.pq[None] = 0
         for i in range(s.n):
-            if self.free(s, i):
-                q = self.q[i]
-                for force in ti.static(self.linear):
-                    q += force.block_gather(i)
-                self.q[i] = q
-                self.pq[None] += self.p[i].dot(q)
+            q = self.q4[i]
+            for force in ti.static(self.linear):
+                q += widen(force.block_gather(i))
+            self.q4[i] = q
+            self.pq[None] += self.p4[i].dot(q)
         self.alpha[None] = self.rz[None] / self.pq[None]
-        self.update(system, self.alpha[None], False)
+        self.parallel_update(system, self.alpha[None])
+
+    @ti.func
+    def parallel_update(self, system, alpha):
+        """`update` with r·z summed across threads."""
+        rz_old = self.rz[None]
+        self.rz[None] = 0
+        for i in range(system.state.n):
+            self.dv4[i] += alpha * self.p4[i]
+            r = self.r4[i] - alpha * self.q4[i]
+            z = self.precondition(i, r)
+            self.r4[i], self.z4[i] = r, z
+            self.rz[None] += r.dot(z)
+        self.beta[None] = self.rz[None] / rz_old
+
+    @ti.func
+    def delta_v(self, i):
+        """The solve's Δv at particle i."""
+        if ti.static(self.formulation == "blocks"):
+            return narrow(self.dv4[i])
+        else:
+            return self.dv[i]
 
     @ti.func
     def finish(self, system, step, h, check: ti.template()):
@@ -284,7 +302,7 @@ class ImplicitEuler(Integrator):
         s = system.state
         for i in range(s.n):
             if s.is_alive(i):
-                v = s.v[i] + self.dv[i]
+                v = s.v[i] + self.delta_v(i)
                 x = s.x[i] + h * v
                 s.x[i], s.v[i] = system.after_step(i, x, v, h, step, check)
 
