@@ -383,8 +383,9 @@ class Springs(NaryForce):
                     length = l.norm()
                     if length > 0:
                         ks = self.param("ks", k)
-                        stretch = ti.max(1 - self.param("rest", k) / length, 0.0)  # compressed: 0
-                        d = l / length
+                        w = 1 / length
+                        stretch = ti.max(1 - self.param("rest", k) * w, 0.0)  # compressed: 0
+                        d = l * w
                         du = u[i] - u[j]
                         along = d.dot(du) * d
                         c = -ks * (along + stretch * (du - along))
@@ -407,20 +408,20 @@ class Springs(NaryForce):
         return c
 
     @ti.func
-    def block_sum(self, i):
-        """Σ over particle i's springs (both ends) of their blocks K, a 3×3 matrix."""
-        total = ti.Matrix.zero(self.real, 3, 3)
+    def block_diagonal(self, i):
+        """The diagonal of Σ over particle i's springs (both ends) of their blocks K (the
+        Jacobi preconditioner's share): β + e_c² per coordinate c."""
+        total = ti.Vector.zero(self.real, 3)
         for m in range(self.in_offsets[i], self.in_offsets[i + 1]):
-            total += self.block_matrix(m)
+            total += self.block_diagonal_of(m)
         for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
-            total += self.block_matrix(self.incoming_slot[k])
+            total += self.block_diagonal_of(self.incoming_slot[k])
         return total
 
     @ti.func
-    def block_matrix(self, m):
+    def block_diagonal_of(self, m):
         blk = self.block[m]
-        e = ti.Vector([blk[0], blk[1], blk[2]])
-        return e.outer_product(e) + blk[3] * ti.Matrix.identity(self.real, 3)
+        return ti.Vector([blk[0] * blk[0], blk[1] * blk[1], blk[2] * blk[2]]) + blk[3]
 
     @ti.func
     def block_walk(self, state, u: ti.template()):

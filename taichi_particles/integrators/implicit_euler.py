@@ -45,15 +45,11 @@ class ImplicitEuler(Integrator):
         for name in ("p4", "q4", "r4", "z4", "dv4", "pre4"):
             setattr(self, name, arena.vector(4, state.real, state.n))
         """the "blocks" formulation's p, q = A p, r, z, Δv and inverse diagonal as (x, y, z, 0)"""
-        self.inverse = arena.vector(6, state.real, state.n)
-        """block Jacobi: each particle's inverse 3×3 diagonal block, (00, 11, 22, 01, 02, 12)"""
         self.arena = arena
         self.formulation = "blocks"
         """"blocks": the springs' 3×3 blocks precomputed once per step, fused CG passes (the
         default); "walk": the Jacobian products recomputed from x in every iteration (the
         formulation before, kept for comparison). Read when the kernels compile."""
-        self.preconditioner = "jacobi"
-        """"jacobi" (the diagonal) or "block_jacobi" (each particle's 3×3 block; "blocks" only)"""
 
     @ti.func
     def free(self, state, i):
@@ -174,13 +170,7 @@ class ImplicitEuler(Integrator):
     @ti.func
     def precondition(self, i, r):
         """z = P⁻¹ r at particle i (0 where it is not free), r and z as 4-vectors."""
-        z = self.pre4[i] * r
-        if ti.static(self.preconditioner == "block_jacobi"):
-            a = self.inverse[i]
-            z = ti.Vector([a[0] * r[0] + a[3] * r[1] + a[4] * r[2],
-                           a[3] * r[0] + a[1] * r[1] + a[5] * r[2],
-                           a[4] * r[0] + a[5] * r[1] + a[2] * r[2], 0])
-        return z
+        return self.pre4[i] * r
 
     @ti.func
     def prepare_blocks(self, system, h):
@@ -197,22 +187,17 @@ class ImplicitEuler(Integrator):
         self.rz[None] = 0
         for i in range(s.n):
             r = ti.Vector.zero(s.real, 4)
-            self.pre4[i] = ti.Vector.zero(s.real, 4)
-            if ti.static(self.preconditioner == "block_jacobi"):
-                self.inverse[i] = ti.Vector.zero(s.real, 6)
+            pre = ti.Vector.zero(s.real, 4)
             if self.free(s, i):
                 jv = ti.Vector.zero(s.real, 3)
-                block = ti.Matrix.identity(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
+                diag = ti.Vector.one(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
                 for force in ti.static(self.linear):
                     jv += force.gather(s, i)
-                    block += force.block_sum(i)
+                    diag += force.block_diagonal(i)
                 r = widen(h * (self.f0[i] + h * jv))
-                if ti.static(self.preconditioner == "block_jacobi"):
-                    a = block.inverse()
-                    self.inverse[i] = ti.Vector([a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2]])
-                else:
-                    self.pre4[i] = ti.Vector([1 / block[0, 0], 1 / block[1, 1], 1 / block[2, 2], 0])
-            z = self.precondition(i, r)
+                pre = ti.Vector([1 / diag[0], 1 / diag[1], 1 / diag[2], 0])
+            self.pre4[i] = pre
+            z = pre * r
             self.r4[i], self.z4[i] = r, z
             self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
             self.rz[None] += r.dot(z)
