@@ -5,18 +5,32 @@ One Newton step per time step on v(t+h) = v + h M⁻¹ f(x + h v(t+h), v(t+h)):
     (M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f0 + h ∂f/∂x v0),    v1 = v0 + Δv,    x1 = x0 + h v1
 
 with f0 the force at the start of the step. ∂f/∂x and ∂f/∂v come from each
-n-ary force's `apply_jacobian` (springs) and from each unary force's `damping`
+n-ary force's Jacobian (springs) and from each unary force's `damping`
 (drag: ∂f/∂v = −k_d I, so drag is implicit too and limits no step); the other
 unary forces and the contact forces enter f0 only (explicitly). The system is solved by conjugate gradients,
 matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 (M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
-slots are constraints: their Δv is held at 0 by zeroing their residual and
-search direction (Baraff & Witkin's filter).
+slots are constraints: their Δv is held at 0 (Baraff & Witkin's filter): their
+preconditioner is 0, so their z, search direction p and Δv stay 0.
+
+The matrix's spring part is precomputed once per step (formulation "blocks", the
+default; forces/springs.py `prepare_blocks`): each spring's 3×3 block
+K = −h² ∂f_a/∂x_a − h ∂f_a/∂v_a = β I + e eᵀ, four numbers, so a CG iteration's
+product is β Δp + (e·Δp) e per spring, streaming contiguous per-spring data, with
+no length, direction or division. On the serial path an iteration is two passes over
+the particles in slot order: (1) p = z + β_CG p, q = (M + h c) p + Σ K (p_i − p_j)
+and p·q, each spring taken at its higher end (the lower end already has its new
+p; its share is subtracted from its q, no per-spring store or gather); (2) Δv += α p,
+r −= α q, z = P⁻¹ r and r·z. The vectors are (x, y, z, 0) 4-vectors (lanes.py).
+Formulation "walk" (set `formulation` before the first step) is the one before:
+every iteration recomputes the springs' Jacobian products from x in a walk and a
+gather, then four particle loops; kept for comparison and tests.
 
 Small scenes (the serial path) run the whole step, CG loop included, inside
 the system's serial kernel, many steps per launch. Large ones (`launch`, the
-parallel path) run each CG iteration as one kernel launch (three parallel
-loops and two reductions), and Python reads the residual between launches.
+parallel path) run each CG iteration as one kernel launch (the blocks' product as
+a walk by higher end and a gather, three particle loops, two reductions), and
+Python reads the residual between launches.
 Either way CG stops at `[simulation] cg_tolerance` (relative, preconditioned
 norm) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
