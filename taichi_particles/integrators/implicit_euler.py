@@ -5,24 +5,39 @@ One Newton step per time step on v(t+h) = v + h M⁻¹ f(x + h v(t+h), v(t+h)):
     (M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f0 + h ∂f/∂x v0),    v1 = v0 + Δv,    x1 = x0 + h v1
 
 with f0 the force at the start of the step. ∂f/∂x and ∂f/∂v come from each
-n-ary force's `apply_jacobian` (springs) and from each unary force's `damping`
+n-ary force's Jacobian (springs) and from each unary force's `damping`
 (drag: ∂f/∂v = −k_d I, so drag is implicit too and limits no step); the other
 unary forces and the contact forces enter f0 only (explicitly). The system is solved by conjugate gradients,
 matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 (M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
-slots are constraints: their Δv is held at 0 by zeroing their residual and
-search direction (Baraff & Witkin's filter).
+slots are constraints: their Δv is held at 0 (Baraff & Witkin's filter): their
+preconditioner is 0, so their z, search direction p and Δv stay 0.
+
+The matrix's spring part is precomputed once per step (formulation "blocks", the
+default; forces/springs.py `prepare_blocks`): each spring's 3×3 block
+K = −h² ∂f_a/∂x_a − h ∂f_a/∂v_a = β I + e eᵀ, four numbers, so a CG iteration's
+product is β Δp + (e·Δp) e per spring, streaming contiguous per-spring data, with
+no length, direction or division. On the serial path an iteration is two passes over
+the particles in slot order: (1) p = z + β_CG p, q = (M + h c) p + Σ K (p_i − p_j)
+and p·q, each spring taken at its higher end (the lower end already has its new
+p; its share is subtracted from its q, no per-spring store or gather); (2) Δv += α p,
+r −= α q, z = P⁻¹ r and r·z. The vectors are (x, y, z, 0) 4-vectors (lanes.py).
+Formulation "walk" (set `formulation` before the first step) is the one before:
+every iteration recomputes the springs' Jacobian products from x in a walk and a
+gather, then four particle loops; kept for comparison and tests.
 
 Small scenes (the serial path) run the whole step, CG loop included, inside
 the system's serial kernel, many steps per launch. Large ones (`launch`, the
-parallel path) run each CG iteration as one kernel launch (three parallel
-loops and two reductions), and Python reads the residual between launches.
+parallel path) run each CG iteration as one kernel launch (the blocks' product as
+a walk by higher end and a gather, three particle loops, two reductions), and
+Python reads the residual between launches.
 Either way CG stops at `[simulation] cg_tolerance` (relative, preconditioned
 norm) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
 """
 import taichi as ti
 
+from ..lanes import narrow, widen
 from .base import Integrator, register_integrator
 
 
@@ -40,6 +55,15 @@ class ImplicitEuler(Integrator):
         self.tolerance, self.max_iterations = 1e-6, 200
         """CG stopping rule (set from [simulation] cg_tolerance, cg_max_iterations)"""
         self.counts = arena.scalar(ti.i64, 3)  # steps solved, CG iterations in all, the most in one step
+        self.beta = arena.scalar(state.real)  # β of the last iteration, for the next one's p = z + β p
+        for name in ("p4", "q4", "r4", "z4", "dv4", "pre4"):
+            setattr(self, name, arena.vector(4, state.real, state.n))
+        """the "blocks" formulation's p, q = A p, r, z, Δv and inverse diagonal as (x, y, z, 0)"""
+        self.arena = arena
+        self.formulation = "blocks"
+        """"blocks": the springs' 3×3 blocks precomputed once per step, fused CG passes (the
+        default); "walk": the Jacobian products recomputed from x in every iteration (the
+        formulation before, kept for comparison). Read when the kernels compile."""
 
     @ti.func
     def free(self, state, i):
@@ -68,11 +92,17 @@ class ImplicitEuler(Integrator):
     @ti.func
     def step(self, system, step, h, check: ti.template()):
         """The whole step inside one kernel (the serial path: its loops run in order)."""
-        self.prepare(system, h)
         done = 0
-        while done < ti.static(self.max_iterations) and self.unconverged():
-            self.cg_iteration(system, h)
-            done += 1
+        if ti.static(self.formulation == "blocks"):
+            self.prepare_blocks(system, h)
+            while done < ti.static(self.max_iterations) and self.unconverged():
+                self.swept_iteration(system, h)
+                done += 1
+        else:
+            self.prepare(system, h)
+            while done < ti.static(self.max_iterations) and self.unconverged():
+                self.cg_iteration(system, h)
+                done += 1
         self.count(done)
         self.finish(system, step, h, check)
 
@@ -147,24 +177,148 @@ class ImplicitEuler(Integrator):
         for i in range(s.n):
             self.p[i] = self.z[i] + beta * self.p[i]
 
+    # -- the precomputed blocks ("blocks") ------------------------------------------------
+    # Per-particle vectors as (x, y, z, 0) (lanes.py): p4, q4 = A p, r4, z4, dv4, and pre4, the
+    # Jacobi preconditioner's inverse diagonal, 0 at particles that are not free: there z = 0, so
+    # p = 0 and Δv stays 0, whatever r is (r is not used there: it enters only through z).
+    @ti.func
+    def precondition(self, i, r):
+        """z = P⁻¹ r at particle i (0 where it is not free), r and z as 4-vectors."""
+        return self.pre4[i] * r
+
+    @ti.func
+    def prepare_blocks(self, system, h):
+        """f0; every spring's block of A (forces/springs.py) and ∂f/∂x v0 in one walk; then per
+        particle b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner (from the
+        blocks), z; p = 0 and β = 0 (the first iteration's p = z + β p is z)."""
+        s = system.state
+        system.accumulate_forces()
+        for i in range(s.n):
+            self.f0[i] = system.total_force(i, s.x[i], s.v[i])
+            system.clear_force(i)
+        for force in ti.static(self.linear):
+            force.prepare_blocks(s, h, s.v)
+        self.rz[None] = 0
+        for i in range(s.n):
+            r = ti.Vector.zero(s.real, 4)
+            pre = ti.Vector.zero(s.real, 4)
+            if self.free(s, i):
+                jv = ti.Vector.zero(s.real, 3)
+                diag = ti.Vector.one(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
+                for force in ti.static(self.linear):
+                    jv += force.gather(s, i)
+                    diag += force.block_diagonal(i)
+                r = widen(h * (self.f0[i] + h * jv))
+                pre = ti.Vector([1 / diag[0], 1 / diag[1], 1 / diag[2], 0])
+            self.pre4[i] = pre
+            z = pre * r
+            self.r4[i], self.z4[i] = r, z
+            self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
+            self.rz[None] += r.dot(z)
+        self.rz_start[None] = self.rz[None]
+        self.beta[None] = 0
+
+    @ti.func
+    def swept_iteration(self, system, h):
+        """One CG iteration on the serial path, two passes in slot order. First: p = z + β p,
+        q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
+        α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
+        s = system.state
+        beta = self.beta[None]
+        pq = ti.cast(0, s.real)
+        for j in range(s.n):
+            p = self.z4[j] + beta * self.p4[j]  # 0 where j is not free (z = 0, p was 0)
+            mh = s.get("mass", j) + h * self.damping(system, j)
+            q = mh * p
+            pq_j = mh * p.dot(p)
+            for force in ti.static(self.linear):
+                c, e = force.block_sweep(j, p, self.p4, self.q4)
+                q += c
+                pq_j += e
+            self.p4[j], self.q4[j] = p, q
+            pq += pq_j
+        self.update(system, self.rz[None] / pq)
+
+    @ti.func
+    def update(self, system, alpha):
+        """Δv += α p; r −= α q; z = P⁻¹ r; r·z; β for the next p = z + β p."""
+        rz = ti.cast(0, system.state.real)
+        for i in range(system.state.n):
+            self.dv4[i] += alpha * self.p4[i]
+            r = self.r4[i] - alpha * self.q4[i]
+            z = self.precondition(i, r)
+            self.r4[i], self.z4[i] = r, z
+            rz += r.dot(z)
+        self.beta[None] = rz / self.rz[None]
+        self.rz[None] = rz
+
+    @ti.func
+    def parallel_iteration(self, system, h):
+        """One CG iteration on the parallel path (one launch): p = z + β p and (m + h c) p;
+        the springs' blocks' product (Springs.block_walk), gathered with p·q; the update."""
+        s = system.state
+        beta = self.beta[None]
+        for i in range(s.n):
+            p = self.z4[i] + beta * self.p4[i]
+            self.p4[i] = p
+            self.q4[i] = (s.get("mass", i) + h * self.damping(system, i)) * p
+        for force in ti.static(self.linear):
+            force.block_walk(s, self.p4)
+        self.pq[None] = 0
+        for i in range(s.n):
+            q = self.q4[i]
+            for force in ti.static(self.linear):
+                q += widen(force.block_gather(i))
+            self.q4[i] = q
+            self.pq[None] += self.p4[i].dot(q)
+        self.alpha[None] = self.rz[None] / self.pq[None]
+        self.parallel_update(system, self.alpha[None])
+
+    @ti.func
+    def parallel_update(self, system, alpha):
+        """`update` with r·z summed across threads."""
+        rz_old = self.rz[None]
+        self.rz[None] = 0
+        for i in range(system.state.n):
+            self.dv4[i] += alpha * self.p4[i]
+            r = self.r4[i] - alpha * self.q4[i]
+            z = self.precondition(i, r)
+            self.r4[i], self.z4[i] = r, z
+            self.rz[None] += r.dot(z)
+        self.beta[None] = self.rz[None] / rz_old
+
+    @ti.func
+    def delta_v(self, i):
+        """The solve's Δv at particle i."""
+        if ti.static(self.formulation == "blocks"):
+            return narrow(self.dv4[i])
+        else:
+            return self.dv[i]
+
     @ti.func
     def finish(self, system, step, h, check: ti.template()):
         """v1 = v0 + Δv, x1 = x0 + h v1, then collisions, aging and the watchdog."""
         s = system.state
         for i in range(s.n):
             if s.is_alive(i):
-                v = s.v[i] + self.dv[i]
+                v = s.v[i] + self.delta_v(i)
                 x = s.x[i] + h * v
                 s.x[i], s.v[i] = system.after_step(i, x, v, h, step, check)
 
     # -- the parallel path: one launch per pass, Python between CG iterations ------------
     @ti.kernel
     def setup_kernel(self, system: ti.template(), h: ti.f64):
-        self.prepare(system, system.step_length(h))
+        if ti.static(self.formulation == "blocks"):
+            self.prepare_blocks(system, system.step_length(h))
+        else:
+            self.prepare(system, system.step_length(h))
 
     @ti.kernel
     def iterate_kernel(self, system: ti.template(), h: ti.f64):
-        self.cg_iteration(system, system.step_length(h))
+        if ti.static(self.formulation == "blocks"):
+            self.parallel_iteration(system, system.step_length(h))
+        else:
+            self.cg_iteration(system, system.step_length(h))
 
     @ti.kernel
     def finish_kernel(self, system: ti.template(), step: ti.i64, h: ti.f64, done: ti.i32, check: ti.template()):
@@ -175,6 +329,12 @@ class ImplicitEuler(Integrator):
         """Note the n-ary forces that give a Jacobian (the others stay explicit); before compiling."""
         self.linear = [f for f in model.nary if f.apply_jacobian is not None]
         self.diagonal = [f for f in model.nary if f.jacobian_diagonal is not None]
+        if not all(hasattr(f, "prepare_blocks") for f in self.linear):
+            self.formulation = "walk"  # a force without precomputed blocks: the generic products
+        if self.formulation == "blocks":
+            for force in self.linear:
+                force.make_blocks(self.arena)
+        self.arena = None  # fields are made before the arena is finalised, and only here
 
     def launch(self, system, step, h, check):
         self.setup_kernel(system, h)
