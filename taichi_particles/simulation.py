@@ -109,7 +109,7 @@ class Simulation:
             self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
                                nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
                                colliders=self.colliders,
-                               after_step=([Aging()] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
+                               after_step=([Aging(self.emitters)] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
                                + [e for e in self.emitters if e.over_life],
                                pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
                                hit_listeners=[e for e in self.emitters if e.rules],

@@ -19,7 +19,10 @@ in its own turn, on 4-lane copies of x and v (lanes.py).
 
 Everything a scene does not use is removed at compile time with `ti.static`,
 so a gravity-only scene compiles to one loop doing `v += g h; x += v h` plus
-the watchdog's compare on checked steps. Dead slots are skipped by every pass.
+the watchdog's compare on checked steps. Dead slots are skipped by every pass, and the
+per-particle loops of a step stop at `live_end` (one past the last slot that can be alive:
+the last emitter's offset + its high-water mark, emitters/emitter.py; state.n, a
+constant, in a scene without emitters).
 """
 
 import weakref
@@ -87,6 +90,12 @@ class ParticleSystem:
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
         self.layout = arena.layout
+        self.pools = sorted((p for p in model.pre_step if getattr(p, "type_name", None) == "emitter"),
+                            key=lambda e: e.offset)
+        """the emitters, by offset (the last one's high-water mark bounds the step's loops)"""
+        self.last_pool = self.pools[-1] if self.pools else None
+        self.bounded = bool(self.pools)
+        """the step's loops stop at the last emitter's mark (live_end)"""
         self.by_world = runs_by_world(model, integrator, arena.layout, clock)
         """batched worlds (batch.py) stepped in parallel over the worlds, each world's chunk of
         steps serially while its data stay in cache (steps_serial)"""
@@ -209,6 +218,18 @@ class ParticleSystem:
             self.x4[i], self.v4[i] = widen(self.state.x[i]), widen(self.state.v[i])
             for force in ti.static(self.swept):
                 force.clear_pending(i)
+
+    @ti.func
+    def live_end(self):
+        """One past the highest slot that can hold a living particle: the per-particle loops
+        of a step run over 0 … live_end − 1. Emitters come last in the slots and keep their
+        living particles below their high-water mark, so it is the last emitter's offset +
+        its mark, read after the pre-step passes (the plan moves the mark); the constant
+        state.n when the scene has no emitter."""
+        if ti.static(self.bounded):
+            return ti.static(self.last_pool.offset) + self.last_pool.high[None]
+        else:
+            return ti.static(self.state.n)
 
     def has_after_step(self, check: bool) -> bool:
         """Whether after_step does anything (collisions, after-step passes, or the watchdog)."""

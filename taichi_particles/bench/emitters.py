@@ -83,8 +83,9 @@ def core_scene(alive: int, dead: int = 0, lifespan: float | None = None) -> Scen
     return scene
 
 
-EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base_time", "cursor", "births",
-                 "scanned", "birth_slot", "birth_time", "size0", "opacity0")
+EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base_time", "cursor", "births", "high",
+                 "lowest", "free_bits",
+                 "birth_slot", "birth_time", "size0", "opacity0")
 """the emitter's device state besides the record (counters, this substep's births, start sizes)"""
 
 

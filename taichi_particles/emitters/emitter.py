@@ -7,12 +7,20 @@ Each substep [t0, t1) (the device clock, clock.py):
    exact: the particles emitted by time t number ⌊rate·(t − start)⌋ (from the
    last live change of rate: base_count + ⌊rate·(t − base_time)⌋), and the n-th
    is born at τ = start + n/rate, so births spread along the substep and a fast
-   emitter leaves no gaps. Bursts fire at time + c·interval, c < cycles. Each
-   birth takes the next dead slot at or after the ring cursor; when a whole lap
-   of the ring finds none the pool is full: `drop_new` drops the birth,
-   `kill_oldest` reuses the slot at the cursor (the slot filled longest ago in
-   ring order: the oldest particle when all share a lifespan), `error` drops it
-   and the run stops at the end of the chunk (PoolOverflow).
+   emitter leaves no gaps. Bursts fire at time + c·interval, c < cycles. The pool keeps its
+   living particles packed at its low end: slots 0 … high − 1 (`high`, the high-water mark)
+   hold every living particle and the free slots among them, and a bit set (`free_bits`,
+   one bit per slot) marks those free slots. A birth takes the lowest free slot, or, when
+   none is free, slot `high` (raising the mark); after the births the mark comes down over
+   the free slots at its top. Deaths (aging, collision rules) set their slot's bit with an
+   atomic or, so the set, and with it every slot a birth takes, is the same whatever the
+   threads and their order. When no slot is free and high = capacity the pool is full:
+   `drop_new` drops the birth, `kill_oldest` kills the particle at a kill cursor that goes
+   round the pool in slot order (skipping this substep's births) and reuses its slot (the
+   oldest particle when the pool filled in order and all share a lifespan), `error` drops
+   it and the run stops at the end of the chunk (PoolOverflow). The step's per-particle
+   loops stop at the last emitter's offset + high (system.py `live_end`): every slot above
+   it is dead.
 2. **Birth** (parallel over this substep's births): every random number is
    `uniform(birth_hash(key, slot, tick), draw, type)` (random.py), so the result does not depend on
    threads or on how the run is split. A particle born at τ starts at the
@@ -142,7 +150,12 @@ class Emitter:
         self.first_full = arena.scalar(i64)
         """tick of the first birth that found the pool full, −1 if none"""
         self.base_time = arena.scalar(f64)
-        self.cursor, self.births, self.scanned = (arena.scalar(i32) for _ in range(3))
+        self.cursor, self.births = arena.scalar(i32), arena.scalar(i32)
+        """kill_oldest's kill cursor (a slot); this substep's births"""
+        self.high, self.lowest = arena.scalar(i32), arena.scalar(i32)
+        """the high-water mark (every living slot is below it); the lowest word of free_bits that may be non-zero"""
+        self.free_bits = arena.scalar(ti.u64, (self.capacity + 63) // 64)
+        """bit s % 64 of word s // 64: slot s (below high) is free"""
         self.birth_slot = arena.scalar(i32, self.capacity)
         self.birth_time = arena.scalar(f64, self.capacity)
         self.size0 = arena.scalar(ti.f32, self.capacity) if self.stops["size_over_life"] else None
@@ -164,8 +177,10 @@ class Emitter:
         self.values.from_numpy(flatten(self.params)[1])
 
     def reset(self) -> None:
-        for counter in (self.emitted, self.base_count, self.born, self.dropped, self.cursor, self.births):
+        for counter in (self.emitted, self.base_count, self.born, self.dropped, self.cursor, self.births, self.high,
+                        self.lowest):
             counter[None] = 0
+        self.free_bits.fill(0)
         self.base_time[None] = 0.0
         self.first_full[None] = -1
 
@@ -241,7 +256,6 @@ class Emitter:
     def plan(self, state, t0, t1):
         """Count this substep's births and take a slot for each (serial)."""
         self.births[None] = 0
-        self.scanned[None] = 0
         rate = self.val("rate")
         if rate > 0:
             begin = ti.max(self.val("start"), self.base_time[None])
@@ -262,6 +276,7 @@ class Emitter:
                 tau = time + ti.cast(c, ti.f64) * interval
                 for _ in range(self.room(count)):
                     self.place(state, tau)
+        self.lower_mark()
 
     @ti.func
     def room(self, wanted):
@@ -277,13 +292,10 @@ class Emitter:
     @ti.func
     def place(self, state, tau):
         """Take a slot for a birth at time tau, or count it dropped (the overflow policy)."""
-        slot = -1
-        while self.scanned[None] < self.capacity and slot < 0:  # at most one lap per substep
-            c = self.cursor[None]
-            self.cursor[None] = (c + 1) % self.capacity
-            self.scanned[None] += 1
-            if state.alive[self.offset + c] == 0:
-                slot = c
+        slot = self.take_free()
+        if slot < 0 and self.high[None] < self.capacity:
+            slot = self.high[None]
+            self.high[None] = slot + 1
         if slot < 0:  # the pool is full
             self.dropped[None] += 1  # dropped, or (kill_oldest) one killed early
             if self.first_full[None] < 0:
@@ -301,6 +313,43 @@ class Emitter:
             self.birth_time[n] = tau
             self.births[None] = n + 1
             self.born[None] += 1
+
+    @ti.func
+    def take_free(self):
+        """The lowest free slot below the high-water mark, taken out of the free set; −1 if none."""
+        words = (self.high[None] + 63) >> 6
+        w = self.lowest[None]
+        while w < words and self.free_bits[w] == 0:
+            w += 1
+        self.lowest[None] = w
+        slot = -1
+        if w < words:
+            bits = self.free_bits[w]
+            low = bits & (~bits + ti.u64(1))  # its lowest set bit
+            self.free_bits[w] = bits ^ low
+            slot = w * 64 + 63 - ti.math.clz(ti.cast(low, ti.i64))
+        return slot
+
+    @ti.func
+    def lower_mark(self):
+        """Bring the high-water mark down over the free slots at its top (they leave the free set)."""
+        going = True
+        while going and self.high[None] > 0:
+            s = self.high[None] - 1
+            bit = ti.u64(1) << ti.cast(s & 63, ti.u64)
+            if self.free_bits[s >> 6] & bit != 0:
+                self.free_bits[s >> 6] ^= bit
+                self.high[None] = s
+            else:
+                going = False
+
+    @ti.func
+    def release(self, i):
+        """Slot i (global index) of this pool died: into the free set (an atomic or: deaths
+        in a parallel loop set the same bits whatever their order)."""
+        slot = i - self.offset
+        ti.atomic_or(self.free_bits[slot >> 6], ti.u64(1) << ti.cast(slot & 63, ti.u64))
+        ti.atomic_min(self.lowest[None], slot >> 6)
 
     @ti.func
     def where_at(self, tau):
@@ -392,7 +441,7 @@ class Emitter:
         """What frames show, for every living slot, when a frame is taken (not every step: nobody
         sees the steps between): colour and opacity over life (or colour by temperature), and the
         radius when it is not already updated every step."""
-        for slot in range(self.capacity):
+        for slot in range(self.high[None]):  # every slot above the mark is dead
             i = self.offset + slot
             if state.alive[i] != 0:
                 life = self.life(state, i)
@@ -441,6 +490,7 @@ class Emitter:
                 kill_after = ti.cast(self.item("rules", 2 * r), ti.i32)
                 if kill_after > 0 and hits >= kill_after:
                     state.alive[i] = ti.cast(0, ti.i8)
+                    self.release(i)
 
 
 def emitters_json(sim) -> str:

@@ -66,7 +66,7 @@ class StagedIntegrator(Integrator):
         for k in ti.static(range(self.stages)):
             system.accumulate_forces()
             if ti.static(self.layout.worlds == 1):
-                for i in range(state.n):
+                for i in range(system.live_end()):  # every slot above is dead
                     self.particle_stage(system, k, i, step, h, check)
             elif ti.static(self.layout.in_world_loop):  # inside a loop over worlds (system.steps_serial):
                 w = self.layout.current                   # world w's slots only
