@@ -449,3 +449,107 @@ def test_f32_scenes_sample_in_f32_to_within_rounding_of_f64(monkeypatch):
     for name, scale in (("x", 1.0), ("v", 3.0)):  # |x| ≲ 1 m, |v| ≤ 3 m/s
         a, b = f32.state.values(name), f64.state.values(name)
         assert 0 < np.abs(a - b).max() < 8 * np.finfo(np.float32).eps * scale
+
+
+def pool_state(sim, k=0):
+    """(alive, free, high) of emitter k's pool: its slots' alive flags, its free set as flags
+    (bit s % 64 of word s // 64), its high-water mark."""
+    e = sim.emitters[k]
+    alive = sim.state.values("alive")[e.offset: e.offset + e.capacity].astype(bool)
+    free = np.unpackbits(e.free_bits.to_numpy().view(np.uint8), bitorder="little")[:e.capacity].astype(bool)
+    return alive, free, int(e.high[None])
+
+
+def test_the_living_stay_packed_below_the_high_water_mark():
+    """Births take the lowest free slot, else the mark: after every step each living slot is
+    below the mark, the free set is exactly the dead slots below it, and a steady fountain
+    keeps ≥ 95% of the slots below its mark alive; the step's loops stop at the mark."""
+    rate, lifespan = 4000.0, (0.5, 1.5)
+    scene = emitter_scene(steps=300, capacity=8000, rate=rate, lifespan=list(lifespan), speed=1.0)
+    scene.add_particles(position=[[0, 1, 0], [0, 2, 0]])
+    sim = Simulation(scene)
+    assert sim.system.bounded and sim.emitters[0].offset == 2
+    dense = []
+    for s in range(30):
+        sim.step(10)
+        alive, free, high = pool_state(sim)
+        assert not alive[high:].any() and not free[high:].any(), f"step {sim.step_count}"
+        assert np.array_equal(free[:high], ~alive[:high]), f"step {sim.step_count}"
+        assert high == 0 or alive[:high].any()
+        if sim.step_count * DT >= 1.6:  # settled: every particle born before 0.1 s is dead
+            dense.append(alive[:high].mean())
+    assert min(dense) >= 0.95 and high < 0.6 * 8000  # ~4000 alive of 8000 slots
+    sim.set_param("emitters.0.rate", 0.0)  # the fountain stops: the mark comes down with the last deaths
+    sim.step(160)
+    alive, free, high = pool_state(sim)
+    assert high == 0 and not alive.any() and not free.any()
+
+
+def test_kill_oldest_and_collision_deaths_keep_the_pool_packed():
+    sim = Simulation(determinism_scene(steps=80))
+    for _ in range(8):
+        sim.step(10)
+        for k in (0, 1):
+            alive, free, high = pool_state(sim, k)
+            assert not alive[high:].any() and np.array_equal(free[:high], ~alive[:high]), (k, sim.step_count)
+    assert sim.emitters[1].counts()["dropped"] > 0 and pool_state(sim, 1)[2] == 300  # full: killed at the cursor
+    assert (sim.state.values("hits")[sim.emitters[0].offset:] > 0).any()
+
+
+def big_scene(seed=3, steps=40):
+    """Big enough for the parallel path on its own (~24,000 alive, ~400 deaths a step by age
+    and some by a collision rule, over both threads)."""
+    scene = Scene.create(dt=DT, steps=steps, precision="f32", seed=seed)
+    scene.add_emitter(capacity=60_000, rate=40_000, lifespan=[0.3, 0.9], speed=[1, 3], spread=[10, 45],
+                      shape={"type": "sphere", "radius": 0.1}, on_collision=[{"kill_after": 1}])
+    scene.add_force("gravity")
+    scene.add_collider("plane", point=[0, -0.3, 0], normal=[0, 1, 0], restitution=0.5)
+    return scene
+
+
+def test_big_scenes_free_slots_alike_on_one_or_two_threads_and_the_serial_path(tmp_path, monkeypatch):
+    """Deaths on the parallel path set their bits in any order; the free set, and so every
+    slot a birth takes, is the same: 1 and 2 threads and the serial path give the same bits."""
+    two = Simulation(big_scene())
+    assert not two.system.serial
+    two.step(40)
+    reference = final_state(two)
+    alive, free, high = pool_state(two)
+    assert alive.sum() > 10_000 and np.array_equal(free[:high], ~alive[:high])
+    two.reset()
+    two.step(15)
+    two.step(25)
+    assert_same(reference, final_state(two))
+    script = textwrap.dedent(f"""
+        import sys, numpy as np
+        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
+        from taichi_particles import runtime
+        runtime.init("cpu", cpu_max_num_threads=1)
+        from test_emitters import big_scene, final_state
+        from taichi_particles.simulation import Simulation
+        sim = Simulation(big_scene())
+        assert not sim.system.serial
+        sim.step(40)
+        np.savez(sys.argv[1], **final_state(sim))
+        """)
+    path = tmp_path / "one.npz"
+    subprocess.run([sys.executable, "-c", script, str(path)], check=True, capture_output=True)
+    assert_same(reference, dict(np.load(path)))
+    monkeypatch.setitem(system.SERIAL_BELOW, "cpu", math.inf)  # the serial path
+    serial = Simulation(big_scene())
+    assert serial.system.serial
+    serial.step(40)
+    assert_same(reference, final_state(serial))
+
+
+def test_scenes_without_emitters_loop_over_every_slot():
+    """No emitter: the step's loops run to state.n, a constant (the kernel is what it was)."""
+    scene = Scene.create(dt=DT, steps=10)
+    scene.add_particles(position=[[0, 1, 0], [0, 2, 0]])
+    scene.add_particles(position=[[0, 3, 0]], alive=False)
+    scene.add_force("gravity")
+    sim = Simulation(scene)
+    assert not sim.system.bounded and sim.system.pools == []
+    sim.step(10)
+    x = sim.state.values("x")
+    assert x[0, 1] < 1 and x[1, 1] < 2 and x[2, 1] == 3

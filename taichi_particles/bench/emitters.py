@@ -11,7 +11,8 @@ Where the time goes, each row the one above plus one thing, every one loaded wit
 emitter scene's current state before its run (so all see the same occupancy; the rows
 without births get their ages moved back by the run's length so nothing dies in it):
 
-    pool      a core scene with `capacity` slots, the emitter's alive mask, gravity
+    pool      a core scene of the emitter's live range (its slots 0 … high − 1, where every
+              living particle is: emitters/emitter.py), the emitter's alive mask, gravity
     aging     + age += h and the death test (age and alive fields)
     fields    an emitter with rate 0 and no curves: + mass, inv_mass, lifespan, colour and
               radius fields, the pre-step's (empty) plan
@@ -51,8 +52,7 @@ def rate_for(capacity: int) -> float:
 
 def settle_steps(capacity: int) -> int:
     """Steps until settled: the first generation (born before t = max lifespan) is dead by
-    2 · max lifespan, and the ring cursor has gone once round the pool (capacity / rate), so
-    births recycle slots."""
+    2 · max lifespan, and the time to fill the pool at the rate (capacity / rate) has passed."""
     return math.ceil(max(2 * LIFESPAN[1], capacity / rate_for(capacity)) / DT) + 1
 
 
@@ -90,11 +90,12 @@ EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base
 
 
 def load_from(src: Simulation, dst: Simulation, age_shift: float = 0.0) -> None:
-    """Copy src's record fields that dst also has (and, both being emitter scenes, the pool's
-    counters and the clock) into dst; ages − age_shift [s] (so nothing dies for that long)."""
+    """Copy src's record fields that dst also has (the first dst.state.n slots: a core scene
+    may hold only the emitter's live range) and, both being emitter scenes, the pool's
+    counters and the clock, into dst; ages − age_shift [s] (so nothing dies for that long)."""
     for name, field in dst.state.fields.items():
         if name in src.state.fields:
-            values = src.state.fields[name].to_numpy()
+            values = src.state.fields[name].to_numpy()[:dst.state.n]
             field.from_numpy(values - age_shift if name == "age" and age_shift else values)
     if src.emitters and dst.emitters:
         a, b = src.emitters[0], dst.emitters[0]
@@ -151,8 +152,9 @@ def measure(capacity: int = 1_000_000, steps: int = 20, repeats: int = 15, profi
     loads = {"baseline": lambda s: s.reset(), "baseline_tunable": lambda s: s.reset(),
              "emitter_tunable": None}  # after settling, a copy of the settled scene that runs on by itself
     if profile:
-        sims.update(pool=Simulation(core_scene(capacity // 2, capacity - capacity // 2), tunable=False),
-                    aging=Simulation(core_scene(capacity // 2, capacity - capacity // 2, lifespan=1e6), tunable=False),
+        high = max(int(sims["emitter"].emitters[0].high[None]), 2)  # its live range, slots 0 … high − 1
+        sims.update(pool=Simulation(core_scene(high - 1, 1), tunable=False),
+                    aging=Simulation(core_scene(high - 1, 1, lifespan=1e6), tunable=False),
                     fields=Simulation(emitter_scene(capacity, rate=0.0, curves=False), tunable=False),
                     curves=Simulation(emitter_scene(capacity, rate=0.0), tunable=False),
                     passes=Simulation(emitter_scene(capacity), tunable=False))
@@ -298,7 +300,7 @@ def table(r: dict) -> str:
     return "\n".join(lines)
 
 
-ROWS = (("pool", "core scene over all slots, the emitter's alive mask"),
+ROWS = (("pool", "core scene over the emitter's live range (slots below its mark), its alive mask"),
         ("aging", "+ aging (age field, death test)"),
         ("fields", "emitter, rate 0, no curves: + mass, inv_mass, lifespan, colour, radius fields, empty plan"),
         ("curves", "+ over-life curves (colour, size)"),

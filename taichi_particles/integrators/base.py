@@ -4,6 +4,7 @@
 It sees only the solver interface of the particle system: `accumulate_forces()`
 (n-ary forces into state.f), `derivative(i, x, v)` -> (dx, dv) = (v, f/m),
 `after_step(i, x, v, h, step, check)` (collision response, aging, watchdog),
+`live_end()` (every slot from there on is dead: its loops may stop there),
 and the state's fields.
 
 Explicit methods derive from `StagedIntegrator`, whose `step` is the fused

@@ -11,7 +11,9 @@ unary forces and the contact forces enter f0 only (explicitly). The system is so
 matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 (M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
 slots are constraints: their Δv is held at 0 by zeroing their residual and
-search direction (Baraff & Witkin's filter).
+search direction (Baraff & Witkin's filter); the loops stop at the system's
+`live_end` (every slot from there on is dead: the unused top of the last
+emitter's pool).
 
 Small scenes (the serial path) run the whole step, CG loop included, inside
 the system's serial kernel, many steps per launch. Large ones (`launch`, the
@@ -99,7 +101,7 @@ class ImplicitEuler(Integrator):
         """f0, b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner, z and p."""
         s = system.state
         system.accumulate_forces()
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.f0[i] = system.total_force(i, s.x[i], s.v[i])
             system.clear_force(i)
             self.q[i] = ti.Vector.zero(s.real, 3)
@@ -109,7 +111,7 @@ class ImplicitEuler(Integrator):
         for force in ti.static(self.diagonal):
             force.jacobian_diagonal(s, self.diag, -h * h, -h)
         self.rz[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             r = ti.Vector.zero(s.real, 3)
             if self.free(s, i):
                 r = h * (self.f0[i] + h * self.q[i])
@@ -123,12 +125,12 @@ class ImplicitEuler(Integrator):
     def cg_iteration(self, system, h):
         """One CG iteration: q = A p; α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r; p = z + β p."""
         s = system.state
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.q[i] = (s.get("mass", i) + h * self.damping(system, i)) * self.p[i]
         for force in ti.static(self.linear):
             force.apply_jacobian(s, self.p, self.q, -h * h, -h)
         self.pq[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             if self.free(s, i):
                 self.pq[None] += self.p[i].dot(self.q[i])
             else:
@@ -136,7 +138,7 @@ class ImplicitEuler(Integrator):
         self.alpha[None] = self.rz[None] / self.pq[None]
         rz_old = self.rz[None]
         self.rz[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             alpha = self.alpha[None]
             self.dv[i] += alpha * self.p[i]
             r = self.r[i] - alpha * self.q[i]
@@ -144,14 +146,14 @@ class ImplicitEuler(Integrator):
             self.r[i], self.z[i] = r, z
             self.rz[None] += r.dot(z)
         beta = self.rz[None] / rz_old
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.p[i] = self.z[i] + beta * self.p[i]
 
     @ti.func
     def finish(self, system, step, h, check: ti.template()):
         """v1 = v0 + Δv, x1 = x0 + h v1, then collisions, aging and the watchdog."""
         s = system.state
-        for i in range(s.n):
+        for i in range(system.live_end()):
             if s.is_alive(i):
                 v = s.v[i] + self.dv[i]
                 x = s.x[i] + h * v
