@@ -153,7 +153,9 @@ class Emitter:
         self.cursor, self.births = arena.scalar(i32), arena.scalar(i32)
         """kill_oldest's kill cursor (a slot); this substep's births"""
         self.high, self.lowest = arena.scalar(i32), arena.scalar(i32)
-        """the high-water mark (every living slot is below it); the lowest word of free_bits that may be non-zero"""
+        """the high-water mark (every living slot is below it); in the plan, the lowest word of free_bits that
+        may be non-zero (0 at its start: deaths leave it alone, an atomic min on one number from both threads
+        would cost more than the plan's one pass over the words)"""
         self.free_bits = arena.scalar(ti.u64, (self.capacity + 63) // 64)
         """bit s % 64 of word s // 64: slot s (below high) is free"""
         self.birth_slot = arena.scalar(i32, self.capacity)
@@ -256,6 +258,7 @@ class Emitter:
     def plan(self, state, t0, t1):
         """Count this substep's births and take a slot for each (serial)."""
         self.births[None] = 0
+        self.lowest[None] = 0
         rate = self.val("rate")
         if rate > 0:
             begin = ti.max(self.val("start"), self.base_time[None])
@@ -349,7 +352,6 @@ class Emitter:
         in a parallel loop set the same bits whatever their order)."""
         slot = i - self.offset
         ti.atomic_or(self.free_bits[slot >> 6], ti.u64(1) << ti.cast(slot & 63, ti.u64))
-        ti.atomic_min(self.lowest[None], slot >> 6)
 
     @ti.func
     def where_at(self, tau):
