@@ -102,7 +102,8 @@ class Simulation:
                 if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
                     force.attach(scene, initial, arena, ("forces", k))
             self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
-            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders))
+            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders),
+                                     frozen=not tunable)
                              for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
             scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
             scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]

@@ -553,3 +553,17 @@ def test_scenes_without_emitters_loop_over_every_slot():
     sim.step(10)
     x = sim.state.values("x")
     assert x[0, 1] < 1 and x[1, 1] < 2 and x[2, 1] == 3
+
+
+def test_a_frozen_emitter_of_one_mass_leaves_mass_a_constant():
+    """tunable=False and one mass: births leave mass and inv_mass alone, the scene's constants
+    (as in a core scene); the same bits as the tunable run, which keeps them in fields."""
+    frozen, tunable = Simulation(big_scene(steps=20), tunable=False), Simulation(big_scene(steps=20))
+    assert frozen.emitters[0].fixed_mass and not frozen.state.is_field("mass") and not frozen.state.is_field("inv_mass")
+    assert not tunable.emitters[0].fixed_mass and tunable.state.is_field("mass")
+    frozen.step(20)
+    tunable.step(20)
+    assert_same(final_state(tunable), final_state(frozen))
+    assert np.all(tunable.state.values("mass") == 1.0)
+    ranged = Simulation(determinism_scene(steps=5), tunable=False)  # a range of masses: drawn at birth
+    assert not ranged.emitters[0].fixed_mass and ranged.state.is_field("mass")

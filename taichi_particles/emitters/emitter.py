@@ -125,12 +125,14 @@ def structure(spec: EmitterSpec) -> tuple:
 @ti.data_oriented
 class Emitter:
     """The pool and passes of `scene.emitters[index]`, whose first slot is global slot `offset`;
-    `collides`: the scene has colliders (then a size over life is physics, kept every step)."""
+    `collides`: the scene has colliders (then a size over life is physics, kept every step);
+    `frozen`: a run nothing tunes (Simulation(tunable=False): set_param refuses)."""
 
     uses_clock = True
     type_name = "emitter"
 
-    def __init__(self, index: int, spec: EmitterSpec, offset: int, scene_seed: int, arena, collides: bool = False):
+    def __init__(self, index: int, spec: EmitterSpec, offset: int, scene_seed: int, arena, collides: bool = False,
+                 frozen: bool = False):
         self.index, self.offset, self.capacity = index, offset, spec.capacity
         self.params = spec
         """the validated spec (set_param replaces it)"""
@@ -170,7 +172,13 @@ class Emitter:
         self.has_looks = bool(self.stops["color_over_life"] or self.stops["color_over_temperature"] or self.fades
                               or (self.scales_size and not self.physical_size))
         """colours, opacity (or sizes) over life are computed when a frame is taken"""
-        self.writes = ("x", "v", "alive", "age", "lifespan", "color", "radius", "mass", "inv_mass") + \
+        lo, hi = as_range(spec.mass)
+        self.fixed_mass = frozen and lo == hi
+        """every particle has the one mass the pool's slots start with (initial_values) and nothing can
+        change it: births leave mass and inv_mass alone, which are then the scene's constants when every
+        other slot has that mass too (the step loads neither, as in a core scene)"""
+        self.writes = ("x", "v", "alive", "age", "lifespan", "color", "radius") + \
+                      (() if self.fixed_mass else ("mass", "inv_mass")) + \
                       (("opacity",) if self.translucent else ()) + (("temperature",) if self.hot else ()) + \
                       (("hits",) if self.rules else ())
 
@@ -386,9 +394,10 @@ class Emitter:
         state.v[i] = ti.cast(v, real)
         state.age[i] = ti.cast(age, real)
         state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(birth, 7, ti.f64)), real)
-        mass = self.lerp("mass", uniform(birth, 8, ti.f64))
-        state.mass[i] = ti.cast(mass, real)
-        state.inv_mass[i] = ti.cast(1.0 / mass, real)
+        if ti.static(not self.fixed_mass):
+            mass = self.lerp("mass", uniform(birth, 8, ti.f64))
+            state.mass[i] = ti.cast(mass, real)
+            state.inv_mass[i] = ti.cast(1.0 / mass, real)
         size = self.lerp("size", uniform(birth, 9, ti.f64))
         state.radius[i] = ti.cast(size, ti.f32)
         u = uniform(birth, 10, ti.f64)
