@@ -14,8 +14,8 @@ without births get their ages moved back by the run's length so nothing dies in 
     pool      a core scene of the emitter's live range (its slots 0 … high − 1, where every
               living particle is: emitters/emitter.py), the emitter's alive mask, gravity
     aging     + age += h and the death test (age and alive fields)
-    fields    an emitter with rate 0 and no curves: + mass, inv_mass, lifespan, colour and
-              radius fields, the pre-step's (empty) plan
+    fields    an emitter with rate 0 and no curves: + lifespan, colour and radius fields (mass
+              and inv_mass stay constants: one mass, frozen), the pre-step's (empty) plan
     curves    + the over-life pass (colour and size over life)
     emitter   + births (plan and birth pass) and deaths: the scene itself
 
@@ -302,7 +302,7 @@ def table(r: dict) -> str:
 
 ROWS = (("pool", "core scene over the emitter's live range (slots below its mark), its alive mask"),
         ("aging", "+ aging (age field, death test)"),
-        ("fields", "emitter, rate 0, no curves: + mass, inv_mass, lifespan, colour, radius fields, empty plan"),
+        ("fields", "emitter, rate 0, no curves: + lifespan, colour, radius fields, empty plan"),
         ("curves", "+ over-life curves (colour, size)"),
         ("emitter", "+ births and deaths: the bench scene"))
 
