@@ -20,8 +20,8 @@ def test_rate_and_settling_follow_from_capacity():
     rate = emitters.rate_for(CAPACITY)
     assert rate * statistics.mean(emitters.LIFESPAN) == CAPACITY / 2  # 50% occupancy
     assert emitters.rate_for(1_000_000) == 250_000.0  # the 1M-slot pool
-    # settled once the first generation is dead (2 · 2.5 s) and the cursor went round the
-    # pool (2000 / 500 = 4 s): 5 s / (1/60 s) = 300 steps, + 1
+    # settled once the first generation is dead (2 · 2.5 s) and the rate could have filled
+    # the pool (2000 / 500 = 4 s): 5 s / (1/60 s) = 300 steps, + 1
     assert emitters.settle_steps(CAPACITY) == 301
 
 
