@@ -102,14 +102,15 @@ class Simulation:
                 if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
                     force.attach(scene, initial, arena, ("forces", k))
             self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
-            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders))
+            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders),
+                                     frozen=not tunable)
                              for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
             scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
             scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
             self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
                                nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
                                colliders=self.colliders,
-                               after_step=([Aging()] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
+                               after_step=([Aging(self.emitters)] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
                                + [e for e in self.emitters if e.over_life],
                                pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
                                hit_listeners=[e for e in self.emitters if e.rules],

@@ -4,6 +4,7 @@
 It sees only the solver interface of the particle system: `accumulate_forces()`
 (n-ary forces into state.f), `derivative(i, x, v)` -> (dx, dv) = (v, f/m),
 `after_step(i, x, v, h, step, check)` (collision response, aging, watchdog),
+`live_end()` (every slot from there on is dead: its loops may stop there),
 and the state's fields.
 
 Explicit methods derive from `StagedIntegrator`, whose `step` is the fused
@@ -66,7 +67,7 @@ class StagedIntegrator(Integrator):
         for k in ti.static(range(self.stages)):
             system.accumulate_forces()
             if ti.static(self.layout.worlds == 1):
-                for i in range(state.n):
+                for i in range(system.live_end()):  # every slot above is dead
                     self.particle_stage(system, k, i, step, h, check)
             elif ti.static(self.layout.in_world_loop):  # inside a loop over worlds (system.steps_serial):
                 w = self.layout.current                   # world w's slots only

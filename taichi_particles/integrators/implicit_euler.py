@@ -11,7 +11,8 @@ unary forces and the contact forces enter f0 only (explicitly). The system is so
 matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
 (M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
 slots are constraints: their Δv is held at 0 (Baraff & Witkin's filter): their
-preconditioner is 0, so their z, search direction p and Δv stay 0.
+preconditioner is 0, so their z, search direction p and Δv stay 0. The loops stop at the
+system's `live_end` (every slot from there on is dead: the unused top of the last emitter's pool).
 
 The matrix's spring part is precomputed once per step (formulation "blocks", the
 default; forces/springs.py `prepare_blocks`): each spring's 3×3 block
@@ -129,7 +130,7 @@ class ImplicitEuler(Integrator):
         """f0, b = h (f0 + h ∂f/∂x v0) as the first residual, the preconditioner, z and p."""
         s = system.state
         system.accumulate_forces()
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.f0[i] = system.total_force(i, s.x[i], s.v[i])
             system.clear_force(i)
             self.q[i] = ti.Vector.zero(s.real, 3)
@@ -139,7 +140,7 @@ class ImplicitEuler(Integrator):
         for force in ti.static(self.diagonal):
             force.jacobian_diagonal(s, self.diag, -h * h, -h)
         self.rz[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             r = ti.Vector.zero(s.real, 3)
             if self.free(s, i):
                 r = h * (self.f0[i] + h * self.q[i])
@@ -153,12 +154,12 @@ class ImplicitEuler(Integrator):
     def cg_iteration(self, system, h):
         """One CG iteration: q = A p; α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r; p = z + β p."""
         s = system.state
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.q[i] = (s.get("mass", i) + h * self.damping(system, i)) * self.p[i]
         for force in ti.static(self.linear):
             force.apply_jacobian(s, self.p, self.q, -h * h, -h)
         self.pq[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             if self.free(s, i):
                 self.pq[None] += self.p[i].dot(self.q[i])
             else:
@@ -166,7 +167,7 @@ class ImplicitEuler(Integrator):
         self.alpha[None] = self.rz[None] / self.pq[None]
         rz_old = self.rz[None]
         self.rz[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             alpha = self.alpha[None]
             self.dv[i] += alpha * self.p[i]
             r = self.r[i] - alpha * self.q[i]
@@ -174,7 +175,7 @@ class ImplicitEuler(Integrator):
             self.r[i], self.z[i] = r, z
             self.rz[None] += r.dot(z)
         beta = self.rz[None] / rz_old
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.p[i] = self.z[i] + beta * self.p[i]
 
     # -- the precomputed blocks ("blocks") ------------------------------------------------
@@ -193,13 +194,13 @@ class ImplicitEuler(Integrator):
         blocks), z; p = 0 and β = 0 (the first iteration's p = z + β p is z)."""
         s = system.state
         system.accumulate_forces()
-        for i in range(s.n):
+        for i in range(system.live_end()):
             self.f0[i] = system.total_force(i, s.x[i], s.v[i])
             system.clear_force(i)
         for force in ti.static(self.linear):
             force.prepare_blocks(s, h, s.v)
         self.rz[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             r = ti.Vector.zero(s.real, 4)
             pre = ti.Vector.zero(s.real, 4)
             if self.free(s, i):
@@ -226,7 +227,7 @@ class ImplicitEuler(Integrator):
         s = system.state
         beta = self.beta[None]
         pq = ti.cast(0, s.real)
-        for j in range(s.n):
+        for j in range(system.live_end()):
             p = self.z4[j] + beta * self.p4[j]  # 0 where j is not free (z = 0, p was 0)
             mh = s.get("mass", j) + h * self.damping(system, j)
             q = mh * p
@@ -243,7 +244,7 @@ class ImplicitEuler(Integrator):
     def update(self, system, alpha):
         """Δv += α p; r −= α q; z = P⁻¹ r; r·z; β for the next p = z + β p."""
         rz = ti.cast(0, system.state.real)
-        for i in range(system.state.n):
+        for i in range(system.live_end()):
             self.dv4[i] += alpha * self.p4[i]
             r = self.r4[i] - alpha * self.q4[i]
             z = self.precondition(i, r)
@@ -258,14 +259,14 @@ class ImplicitEuler(Integrator):
         the springs' blocks' product (Springs.block_walk), gathered with p·q; the update."""
         s = system.state
         beta = self.beta[None]
-        for i in range(s.n):
+        for i in range(system.live_end()):
             p = self.z4[i] + beta * self.p4[i]
             self.p4[i] = p
             self.q4[i] = (s.get("mass", i) + h * self.damping(system, i)) * p
         for force in ti.static(self.linear):
             force.block_walk(s, self.p4)
         self.pq[None] = 0
-        for i in range(s.n):
+        for i in range(system.live_end()):
             q = self.q4[i]
             for force in ti.static(self.linear):
                 q += widen(force.block_gather(i))
@@ -279,7 +280,7 @@ class ImplicitEuler(Integrator):
         """`update` with r·z summed across threads."""
         rz_old = self.rz[None]
         self.rz[None] = 0
-        for i in range(system.state.n):
+        for i in range(system.live_end()):
             self.dv4[i] += alpha * self.p4[i]
             r = self.r4[i] - alpha * self.q4[i]
             z = self.precondition(i, r)
@@ -299,7 +300,7 @@ class ImplicitEuler(Integrator):
     def finish(self, system, step, h, check: ti.template()):
         """v1 = v0 + Δv, x1 = x0 + h v1, then collisions, aging and the watchdog."""
         s = system.state
-        for i in range(s.n):
+        for i in range(system.live_end()):
             if s.is_alive(i):
                 v = s.v[i] + self.delta_v(i)
                 x = s.x[i] + h * v
