@@ -40,7 +40,7 @@ import taichi as ti
 
 from ..runtime import task_per_iteration
 from ._soft_bands import BAND_ROWS, MAX_BANDED, Bands
-from ._soft_common import nd_any1, nd_any2, nd_i32, nd_ivec2, nd_ivec3, nd_vec3, vec3
+from ._soft_common import nd_any1, nd_any2, nd_i32, nd_ivec2, nd_ivec3, nd_vec3, vec3, xyz_row
 
 LIGHT_TAN = 0.04
 """tan of the key light's angular radius (≈ 2.3°): penumbra half-width per metre from ball to ground"""
@@ -75,6 +75,18 @@ def _ball(light, ground_h, p, r):
     return q, r_out, width, -ti.log(1.0 - ti.min(r * r / (sigma * sigma), MAX_OCCLUSION))
 
 
+@ti.func
+def _caster(pos: ti.template(), rad: ti.template(), rad_stride, i):
+    """Ball i's centre [m] and radius [m]."""
+    return xyz_row(pos, i), ti.cast(rad[i * rad_stride], ti.f32)
+
+
+@ti.func
+def _casts(ground_h, p, r):
+    """Whether a ball at p [m] of radius r [m] casts a shadow (r > 0, not wholly below the ground)."""
+    return r > 0.0 and p[1] - ground_h > -r
+
+
 @ti.kernel
 def ball_bounds(light: vec3, ground_h: ti.f32, n: ti.i32, pos: nd_any2, rad: nd_any1, rad_stride: ti.i32,
                 out: ti.types.ndarray(dtype=ti.f32, ndim=2)):
@@ -85,9 +97,8 @@ def ball_bounds(light: vec3, ground_h: ti.f32, n: ti.i32, pos: nd_any2, rad: nd_
         hi = ti.Vector([-1e30, -1e30])
         area = 0.0
         for i in range(c * n // CHUNKS, (c + 1) * n // CHUNKS):
-            p = ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32)
-            r = ti.cast(rad[i * rad_stride], ti.f32)
-            if r > 0.0 and p[1] - ground_h > -r:
+            p, r = _caster(pos, rad, rad_stride, i)
+            if _casts(ground_h, p, r):
                 q, r_out, _, _ = _ball(light, ground_h, p, r)
                 m = r_out / light[1]  # the ellipse's long semi-axis bounds both
                 lo = ti.min(lo, ti.Vector([q[0] - m, q[2] - m]))
@@ -110,7 +121,7 @@ def _footprint(light, ground_h, x0, z0, texel, nx, nz, p, r):
     ellipse (see :func:`_add_ball`)."""
     kind, i0, i1, j0, j1 = 0, 0, -1, 0, -1
     q, r_out, width, tau0 = ti.Vector([0.0, 0.0, 0.0]), 0.0, 1.0, 0.0
-    if r > 0.0 and p[1] - ground_h > -r:
+    if _casts(ground_h, p, r):
         q, r_out, width, tau0 = _ball(light, ground_h, p, r)
         inv = 1.0 / texel
         u, v = (q[0] - x0) * inv - 0.5, (q[2] - z0) * inv - 0.5  # in texel centres
@@ -163,11 +174,6 @@ def _add_ball(light, x0, z0, texel, fp, r, a_lo, a_hi, tau: ti.template(), owned
                     t = ti.math.clamp((r_out - ti.sqrt(ti.max(rho2, 0.0))) / width, 0.0, 1.0)
                     if t > 0.0:
                         _add(tau, a, b, tau0 * t * t * (3.0 - 2.0 * t), owned)
-
-
-@ti.func
-def _caster(pos: ti.template(), rad: ti.template(), rad_stride, i):
-    return ti.Vector([pos[i, 0], pos[i, 1], pos[i, 2]], ti.f32), ti.cast(rad[i * rad_stride], ti.f32)
 
 
 @ti.kernel

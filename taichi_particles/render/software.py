@@ -48,7 +48,7 @@ from . import _soft_shadow as SH
 from . import _soft_bands as SB
 from ._soft_common import Buffers as _Buffers
 from ._trans_layer import TransparentLayer
-from ..runtime import task_per_iteration
+from .. import runtime
 from .base import Ground, Renderer, light_world
 from .camera import Camera
 
@@ -87,8 +87,6 @@ class SoftwareRenderer(Renderer):
             raise ValueError(f"aa must be 1, 2, 3 or 4, got {aa!r}")
         self.aa, self.shadows, self.adaptive = int(aa), bool(shadows), bool(adaptive)
         self.splat_path = ""  # how the last opaque balls were splatted: "bands" or "atomic"
-        from .. import runtime
-
         if not runtime.is_initialised():
             raise RuntimeError("call taichi_particles.init() (ti.init) before creating a renderer")
         if visibility not in ("auto", "packed", "two_pass"):
@@ -172,7 +170,7 @@ class SoftwareRenderer(Renderer):
                 bands = self._bands
                 R.project_balls(self._cam, n, off, pos, col, cs, rad, rs, o.scr, o.col, bands.rows, bands.spans(n))
                 bands.list(n)
-                with task_per_iteration():
+                with runtime.task_per_iteration():
                     R.splat_bands(self._vis, self._cam, off, rad, rs, o.scr, bands.start, bands.items)
             else:
                 self.splat_path = "atomic"
