@@ -89,8 +89,6 @@ class ParticleSystem:
                             key=lambda e: e.offset)
         """the emitters, by offset (the last one's high-water mark bounds the step's loops)"""
         self.last_pool = self.pools[-1] if self.pools else None
-        self.bounded = bool(self.pools)
-        """the step's loops stop at the last emitter's mark (live_end)"""
         self.by_world = runs_by_world(model, integrator, arena.layout, clock)
         """batched worlds (batch.py) stepped in parallel over the worlds, each world's chunk of
         steps serially while its data stay in cache (steps_serial)"""
@@ -213,6 +211,11 @@ class ParticleSystem:
             self.x4[i], self.v4[i] = widen(self.state.x[i]), widen(self.state.v[i])
             for force in ti.static(self.swept):
                 force.clear_pending(i)
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the step's loops stop at the last emitter's mark (live_end)."""
+        return self.last_pool is not None
 
     @ti.func
     def live_end(self):
