@@ -245,13 +245,18 @@ class ImplicitEuler(Integrator):
         """Δv += α p; r −= α q; z = P⁻¹ r; r·z; β for the next p = z + β p."""
         rz = ti.cast(0, system.state.real)
         for i in range(system.live_end()):
-            self.dv4[i] += alpha * self.p4[i]
-            r = self.r4[i] - alpha * self.q4[i]
-            z = self.precondition(i, r)
-            self.r4[i], self.z4[i] = r, z
-            rz += r.dot(z)
+            rz += self.update_particle(i, alpha)
         self.beta[None] = rz / self.rz[None]
         self.rz[None] = rz
+
+    @ti.func
+    def update_particle(self, i, alpha):
+        """Δv += α p; r −= α q; z = P⁻¹ r at particle i; returns its r·z."""
+        self.dv4[i] += alpha * self.p4[i]
+        r = self.r4[i] - alpha * self.q4[i]
+        z = self.precondition(i, r)
+        self.r4[i], self.z4[i] = r, z
+        return r.dot(z)
 
     @ti.func
     def parallel_iteration(self, system, h):
@@ -281,11 +286,7 @@ class ImplicitEuler(Integrator):
         rz_old = self.rz[None]
         self.rz[None] = 0
         for i in range(system.live_end()):
-            self.dv4[i] += alpha * self.p4[i]
-            r = self.r4[i] - alpha * self.q4[i]
-            z = self.precondition(i, r)
-            self.r4[i], self.z4[i] = r, z
-            self.rz[None] += r.dot(z)
+            self.rz[None] += self.update_particle(i, alpha)
         self.beta[None] = self.rz[None] / rz_old
 
     @ti.func
