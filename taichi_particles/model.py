@@ -22,8 +22,8 @@ class Model:
     post_step: list = field(default_factory=list)
     """global passes after a step: post_step(system, step, h)"""
     looks: list = field(default_factory=list)
-    """passes that compute what a frame shows (emitters' colour, opacity over life) when a frame
-    is taken, not every step: looks(state), a @ti.func with its own loop"""
+    """passes that compute what a frame shows (ages, emitters' colour, opacity over life) when a
+    frame is taken, not every step: looks(state), a @ti.func with its own loop"""
     hit_listeners: list = field(default_factory=list)
     """told of collisions (emitters' on_collision rules): has_rule(k) -> bool, on_hit(state, i, k) @ti.func"""
     position_limit: float = 1e5

@@ -29,7 +29,7 @@ class Attribute:
     width: int
     """components: 1 (scalar) or 3 (vector)"""
     dtype: str
-    """"real" (the scene's precision), "f32" or "i8" """
+    """"real" (the scene's precision), "f32", "f64" or "i8" """
     default: float | tuple
     recorded: str
     """"always": in every recorded frame; "changed": in every frame when some pass writes it,
@@ -53,8 +53,10 @@ declare("v", 3, REAL, (0.0, 0.0, 0.0), "always", "velocity [m/s]")
 declare("f", 3, REAL, (0.0, 0.0, 0.0), "never", "accumulator of n-ary forces [N]; consumed by each stage")
 declare("mass", 1, REAL, 1.0, "never", "mass [kg]")
 declare("inv_mass", 1, REAL, 1.0, "never", "1/mass [1/kg]; 0 for pinned particles")
-declare("age", 1, REAL, 0.0, "changed", "time since birth [s]")
+declare("age", 1, REAL, 0.0, "changed", "time since birth [s]; computed when a frame is taken (aging.py)")
 declare("lifespan", 1, REAL, math.inf, "never", "age at which the particle dies [s]; inf: never")
+declare("death", 1, "f64", math.inf, "never", "time [s] at which the particle dies: birth time + lifespan, "
+                                              "float64 whatever the scene's precision; inf: never")
 declare("alive", 1, "i8", 1, "always", "1 while the slot holds a living particle, 0 for a dead slot")
 declare("color", 3, "f32", (0.9, 0.9, 0.9), "changed", "RGB in [0, 1]")
 declare("radius", 1, "f32", 0.02, "changed", "radius [m]: drawn, and kept from collider surfaces")
@@ -63,7 +65,7 @@ declare("temperature", 1, REAL, 0.0, "changed", "temperature [K] (fire, smoke): 
 
 
 def taichi_type(attribute: Attribute, real):
-    return {REAL: real, "f32": ti.f32, "i8": ti.i8}[attribute.dtype]
+    return {REAL: real, "f32": ti.f32, "f64": ti.f64, "i8": ti.i8}[attribute.dtype]
 
 
 def numpy_dtype(real) -> type:
@@ -73,7 +75,7 @@ def numpy_dtype(real) -> type:
 
 def field_dtype(attribute: Attribute, real) -> type:
     """The numpy dtype of this attribute's field."""
-    return {REAL: numpy_dtype(real), "f32": np.float32, "i8": np.int8}[attribute.dtype]
+    return {REAL: numpy_dtype(real), "f32": np.float32, "f64": np.float64, "i8": np.int8}[attribute.dtype]
 
 
 def storage_dtype(attribute: Attribute, real) -> type:
@@ -83,7 +85,7 @@ def storage_dtype(attribute: Attribute, real) -> type:
 
 def bytes_per_slot(real, names) -> int:
     """Field bytes per particle slot for the attributes `names`."""
-    size = {REAL: 8 if real == ti.f64 else 4, "f32": 4, "i8": 1}
+    size = {REAL: 8 if real == ti.f64 else 4, "f32": 4, "f64": 8, "i8": 1}
     return sum(RECORD[n].width * size[RECORD[n].dtype] for n in names)
 
 
@@ -91,7 +93,7 @@ def initial_values(scene) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
     scene's particle groups concatenated in file order, then its cloths, ropes and soft
     bodies (scene.meshes.mesh_parts), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
-    alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
     from .scene.emitters import as_range
     from .scene.meshes import mesh_parts
 
@@ -147,5 +149,6 @@ def initial_values(scene) -> dict[str, np.ndarray]:
     mass = out["mass"]
     out["inv_mass"] = np.where(out["pinned"], 0.0, 1.0 / np.where(mass > 0, mass, 1.0))
     out["age"] = np.zeros(len(mass))
+    out["death"] = out["lifespan"].copy()  # born at t = 0: each dies at its lifespan (inf: never)
     out["f"] = np.zeros((len(mass), 3))
     return out

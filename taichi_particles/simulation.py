@@ -107,14 +107,14 @@ class Simulation:
                              for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
             scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
             scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
+            aging = [Aging(self.emitters)] if np.isfinite(initial["lifespan"]).any() or self.emitters else []
             self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
                                nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
                                colliders=self.colliders,
-                               after_step=([Aging(self.emitters)] if np.isfinite(initial["lifespan"]).any() or self.emitters else [])
-                               + [e for e in self.emitters if e.over_life],
+                               after_step=aging + [e for e in self.emitters if e.over_life],
                                pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
                                hit_listeners=[e for e in self.emitters if e.rules],
-                               looks=[e for e in self.emitters if e.has_looks],
+                               looks=aging + [e for e in self.emitters if e.has_looks],
                                post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
                                position_limit=sim.position_limit, dt=sim.dt)
             self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)

@@ -41,6 +41,10 @@ class State:
                 first = values[0] if len(values) else np.asarray(attribute.default)
                 self.constants[name] = tuple(float(c) for c in first) if attribute.width == 3 else float(first)
                 self.frozen[name] = Frozen(self.constants[name], taichi_type(attribute, real))
+        self.stale = False
+        """steps were taken since the looks (ages, emitters' colours: model.looks) were computed:
+        `values` calls `refresh` (set by the system) first"""
+        self.refresh = lambda: None
         self.frame_keys = tuple(name for name, a in RECORD.items()
                                 if a.recorded == "always" or (a.recorded == "changed" and name in self.written))
         """attributes in every recorded frame (x, v, alive, and those a pass changes)"""
@@ -76,9 +80,13 @@ class State:
             field.from_numpy(np.ascontiguousarray(self.initial[name], dtype=field_dtype(RECORD[name], self.real)))
 
     def values(self, name: str) -> np.ndarray:
-        """Current values of one attribute as numpy, (n,) or (n, 3); copied off the device when a field."""
+        """Current values of one attribute as numpy, (n,) or (n, 3); copied off the device when a
+        field (after computing the looks, when stale)."""
         attribute = RECORD[name]
         dtype = storage_dtype(attribute, self.real)
+        if self.stale:
+            self.stale = False
+            self.refresh()
         if name in self.fields:
             return self.fields[name].to_numpy()[: self.n].astype(dtype, copy=False)
         shape = (self.n, 3) if attribute.width == 3 else (self.n,)

@@ -105,6 +105,7 @@ class ParticleSystem:
         self.sweeping = False
         """True while the serial launch's substeps are compiled (trace time only, as layout.enter)"""
         self.step_kernels = self.parallel_kernels()
+        state.refresh = self.looks_kernel
         self.history_frames = 0
         if self.serial:
             n = max(state.n, 1)
@@ -431,8 +432,7 @@ class ParticleSystem:
     # -- copies off the device, only when a frame is asked for -----------------
     def snapshot(self) -> dict:
         """The recorded frame now (record.py names its keys), looks computed first."""
-        if self.model.looks:
-            self.looks_kernel()
+        self.state.stale = bool(self.model.looks)
         return self.state.snapshot()
 
     @ti.kernel
@@ -462,8 +462,11 @@ class ParticleSystem:
         substeps = self.model.substeps
         h = self.model.dt / substeps
         if self.serial:
-            return self._advance_serial(first_step, count, every, h, substeps)
-        return self._advance_parallel(first_step, count, every, h, substeps)
+            frames = self._advance_serial(first_step, count, every, h, substeps)
+        else:
+            frames = self._advance_parallel(first_step, count, every, h, substeps)
+        self.state.stale = bool(self.model.looks)  # Python reads of the state compute them first
+        return frames
 
     def _advance_serial(self, first_step, count, every, h, substeps):
         frames = []

@@ -95,6 +95,20 @@ def test_lifespan_ages_and_kills_particles():
     assert traj.x[-1, 1, 0] == pytest.approx(1.0)
 
 
+def test_a_float32_particle_dies_on_the_step_its_lifespan_says_after_thousands_of_steps():
+    """Death is a float64 time (birth + lifespan) compared with the clock (aging.py), so in a
+    float32 scene a particle with lifespan 4.99995 s dies on step 5000 (t = 5 s), and an age
+    is t to float32 rounding: an age summed in float32 step by step lagged 1.8e-4 s behind by
+    then, and the particle lived one step more."""
+    scene = Scene.create(dt=1e-3, steps=5000, precision="f32")
+    scene.add_particles(position=[[0, 0, 0]], lifespan=4.99995)
+    scene.add_particles(position=[[0, 0, 0]])  # never dies
+    traj = Simulation(scene).run(every=1)
+    alive, age = traj.stacked("alive"), traj.stacked("age")
+    assert alive[4999, 0] and not alive[5000, 0] and alive[:, 1].all()
+    assert np.array_equal(age[:, 1], np.asarray(traj.t).astype(np.float32))
+
+
 def test_file_and_api_build_the_same_scene(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("""

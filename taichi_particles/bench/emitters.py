@@ -9,11 +9,11 @@ time (the first call) is reported apart.
 
 Where the time goes, each row the one above plus one thing, every one loaded with the
 emitter scene's current state before its run (so all see the same occupancy; the rows
-without births get their ages moved back by the run's length so nothing dies in it):
+without births get their death times moved on by the run's length so nothing dies in it):
 
     pool      a core scene of the emitter's live range (its slots 0 … high − 1, where every
               living particle is: emitters/emitter.py), the emitter's alive mask, gravity
-    aging     + age += h and the death test (age and alive fields)
+    aging     + the death test (the death time, a float64 field, against the clock; alive)
     fields    an emitter with rate 0 and no curves: + lifespan, colour and radius fields (mass
               and inv_mass stay constants: one mass, frozen), the pre-step's (empty) plan
     curves    + the over-life pass (colour and size over life)
@@ -73,12 +73,14 @@ def emitter_scene(capacity: int, rate: float | None = None, curves: bool = True)
 
 
 def core_scene(alive: int, dead: int = 0, lifespan: float | None = None) -> Scene:
-    """`alive` particles with gravity only (the baseline), and `dead` slots after them."""
+    """`alive` particles with gravity only (the baseline), and `dead` slots after them; with a
+    lifespan, the dead slots get twice it, so that the death times differ between slots (a
+    field, as in an emitter's pool, not a constant)."""
     scene = Scene.create(dt=DT, steps=0)
     box = [[-1, 0, -1], [1, 2, 1]]
     scene.add_particles(count=alive, box=box, velocity=[0.3, 0.0, 0.0], **({"lifespan": lifespan} if lifespan else {}))
     if dead:
-        scene.add_particles(count=dead, box=box, alive=False, **({"lifespan": lifespan} if lifespan else {}))
+        scene.add_particles(count=dead, box=box, alive=False, **({"lifespan": 2 * lifespan} if lifespan else {}))
     scene.add_force("gravity", g=[0, G, 0])
     return scene
 
@@ -89,14 +91,15 @@ EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base
 """the emitter's device state besides the record (counters, this substep's births, start sizes)"""
 
 
-def load_from(src: Simulation, dst: Simulation, age_shift: float = 0.0) -> None:
+def load_from(src: Simulation, dst: Simulation, shift: float = 0.0) -> None:
     """Copy src's record fields that dst also has (the first dst.state.n slots: a core scene
     may hold only the emitter's live range) and, both being emitter scenes, the pool's
-    counters and the clock, into dst; ages − age_shift [s] (so nothing dies for that long)."""
+    counters and the clock, into dst; death times + shift [s] (so nothing dies for that long;
+    a core scene's clock starts at 0, before the emitter's, which only delays deaths more)."""
     for name, field in dst.state.fields.items():
         if name in src.state.fields:
             values = src.state.fields[name].to_numpy()[:dst.state.n]
-            field.from_numpy(values - age_shift if name == "age" and age_shift else values)
+            field.from_numpy(values + shift if name == "death" and shift else values)
     if src.emitters and dst.emitters:
         a, b = src.emitters[0], dst.emitters[0]
         for name in EMITTER_STATE:

@@ -24,9 +24,10 @@ Each substep [t0, t1) (the device clock, clock.py):
 2. **Birth** (parallel over this substep's births): every random number is
    `uniform(birth_hash(key, slot, tick), draw, type)` (random.py), so the result does not depend on
    threads or on how the run is split. A particle born at τ starts at the
-   emitter's position at τ plus its shape's offset, moved back by v·(τ − t0),
-   with age t0 − τ, so after the step it is where and as old as it would be had
-   it been born exactly at τ.
+   emitter's position at τ plus its shape's offset, moved back by v·(τ − t0), so
+   after the step it is where it would be had it been born exactly at τ; it dies at
+   τ + lifespan (its `death` time, float64: aging.py compares it with the clock, and
+   derives the age, lifespan − (death − t), when a frame is taken).
 3. **Over life**, with life = age / lifespan: colour = color_over_life(life) (or
    the colour of the temperature, color_over_temperature(T)), radius = size ·
    size_over_life(life), opacity = opacity · opacity_over_life(life). These are
@@ -37,7 +38,8 @@ Each substep [t0, t1) (the device clock, clock.py):
    and the radius over life when the scene has colliders.
 4. **Collisions**: with `on_collision` rules, a collision with a collider that
    has a rule (a reflection of the normal velocity) counts a hit, multiplies the
-   lifespan by (1 − life_loss) and kills the particle at the kill_after-th hit.
+   lifespan by (1 − life_loss) (the death time comes forward by as much: the birth
+   time stays) and kills the particle at the kill_after-th hit.
 
 Every number of the spec is in one float64 field (`values`), so `set_param`
 changes it without recompiling; the layout (which numbers, how many stops) is
@@ -48,6 +50,7 @@ import math
 
 import numpy as np
 import taichi as ti
+from ..aging import age_now
 from ..errors import ParameterError, SimulationBlowUp
 from ..record import declare
 from ..scene.emitters import EmitterSpec, as_range
@@ -177,7 +180,7 @@ class Emitter:
         """every particle has the one mass the pool's slots start with (initial_values) and nothing can
         change it: births leave mass and inv_mass alone, which are then the scene's constants when every
         other slot has that mass too (the step loads neither, as in a core scene)"""
-        self.writes = ("x", "v", "alive", "age", "lifespan", "color", "radius") + \
+        self.writes = ("x", "v", "alive", "death", "lifespan", "color", "radius") + \
                       (() if self.fixed_mass else ("mass", "inv_mass")) + \
                       (("opacity",) if self.translucent else ()) + (("temperature",) if self.hot else ()) + \
                       (("hits",) if self.rules else ())
@@ -386,14 +389,15 @@ class Emitter:
         offset, direction = self.shape_sample(birth, state.real)
         p, pv = self.where_at(tau)
         v = self.lerp("speed", uniform(birth, 6, ti.f64)) * direction + self.val("inherit_velocity") * pv
-        age = t0 - tau  # ≤ 0: the step brings it to t1 − tau
+        age = t0 - tau  # ≤ 0 (its age at t0): the step brings it to t1 − tau
         x = p + offset + v * age
         real = state.real
         state.alive[i] = ti.cast(1, ti.i8)
         state.x[i] = ti.cast(x, real)
         state.v[i] = ti.cast(v, real)
-        state.age[i] = ti.cast(age, real)
-        state.lifespan[i] = ti.cast(self.lerp("lifespan", uniform(birth, 7, ti.f64)), real)
+        lifespan = ti.cast(self.lerp("lifespan", uniform(birth, 7, ti.f64)), real)
+        state.lifespan[i] = lifespan
+        state.death[i] = tau + ti.cast(lifespan, ti.f64)
         if ti.static(not self.fixed_mass):
             mass = self.lerp("mass", uniform(birth, 8, ti.f64))
             state.mass[i] = ti.cast(mass, real)
@@ -468,8 +472,8 @@ class Emitter:
 
     @ti.func
     def life(self, state, i):
-        """age / lifespan of particle i, in [0, 1] (f64)."""
-        return ti.min(ti.max(ti.cast(state.age[i], ti.f64) / ti.cast(state.lifespan[i], ti.f64), 0.0), 1.0)
+        """age / lifespan of particle i now, in [0, 1] (f64)."""
+        return ti.min(ti.max(age_now(state, self.clock, i) / ti.cast(state.lifespan[i], ti.f64), 0.0), 1.0)
 
     @ti.func
     def update_size(self, state, i):
@@ -497,7 +501,10 @@ class Emitter:
                 r = ti.static(self.rule_for(k))
                 hits = ti.min(ti.cast(state.hits[i], ti.i32) + 1, 127)
                 state.hits[i] = ti.cast(hits, ti.i8)
-                state.lifespan[i] = state.lifespan[i] * ti.cast(1.0 - self.item("rules", 2 * r + 1), state.real)
+                lifespan = state.lifespan[i]
+                shorter = lifespan * ti.cast(1.0 - self.item("rules", 2 * r + 1), state.real)
+                state.lifespan[i] = shorter
+                state.death[i] -= ti.cast(lifespan, ti.f64) - ti.cast(shorter, ti.f64)  # the birth time stays
                 kill_after = ti.cast(self.item("rules", 2 * r), ti.i32)
                 if kill_after > 0 and hits >= kill_after:
                     state.alive[i] = ti.cast(0, ti.i8)
