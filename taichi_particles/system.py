@@ -545,12 +545,13 @@ def sweeps(model, integrator, force) -> bool:
     springs), which needs that loop to visit the slots in order with each particle's stage
     touching only that particle: the staged explicit step of a one-stage method without scratch
     fields (explicit and symplectic Euler), no pre- or post-step pass (their scenes keep the
-    passes, whose results the parallel path equals bit for bit)."""
+    passes, whose results the parallel path equals bit for bit). Looks may be taken: without a
+    pre-step pass they are only the ages (aging.py), which read no position."""
     from .integrators.base import StagedIntegrator
 
     return (getattr(force, "sweep", None) is not None and isinstance(integrator, StagedIntegrator)
             and type(integrator).step is StagedIntegrator.step and integrator.stages == 1
-            and not integrator.scratch and not (model.pre_step or model.post_step or model.looks))
+            and not integrator.scratch and not (model.pre_step or model.post_step))
 
 
 def gathered(force) -> bool:
