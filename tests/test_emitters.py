@@ -189,6 +189,21 @@ def test_a_spark_dies_on_its_third_bounce_and_loses_life_at_each():
     assert not sim.state.values("alive")[0] and bounces == 3
 
 
+def test_life_loss_brings_the_death_forward():
+    """One bounce off a wall at t ≈ 0.09 s with life_loss 0.4: the lifespan becomes 0.6 s and
+    the particle (born at t = 0) dies at the end of the step ending at 0.6 s, not at 1 s (the
+    death time, what aging reads, moves with the lifespan)."""
+    scene = emitter_scene(steps=100, capacity=1, bursts=[{"time": 0, "count": 1}], lifespan=1.0, speed=1.0, spread=0.0,
+                          direction=[1, 0, 0], size=0.01, gravity=False, on_collision=[{"life_loss": 0.4}])
+    scene.add_collider("plane", point=[0.1, 0, 0], normal=[-1, 0, 0], restitution=1.0)
+    sim = Simulation(scene)
+    sim.step(59)
+    assert sim.state.values("alive")[0] and sim.state.values("hits")[0] == 1
+    assert sim.state.values("lifespan")[0] == pytest.approx(0.6) and sim.state.values("age")[0] == pytest.approx(0.59)
+    sim.step(1)
+    assert not sim.state.values("alive")[0]
+
+
 def test_a_moving_emitter_leaves_no_gaps():
     speed, rate = 10.0, 1000.0  # 100 births per 10 ms step, 1 cm apart along the path
     scene = emitter_scene(steps=5, capacity=1000, rate=rate, velocity=[speed, 0, 0], speed=0.0, gravity=False,
