@@ -304,7 +304,7 @@ def table(r: dict) -> str:
 
 
 ROWS = (("pool", "core scene over the emitter's live range (slots below its mark), its alive mask"),
-        ("aging", "+ aging (age field, death test)"),
+        ("aging", "+ aging (death time: one float64 read, the death test)"),
         ("fields", "emitter, rate 0, no curves: + lifespan, colour, radius fields, empty plan"),
         ("curves", "+ over-life curves (colour, size)"),
         ("emitter", "+ births and deaths: the bench scene"))
