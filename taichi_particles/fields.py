@@ -59,6 +59,10 @@ class FieldArena:
         """A field of n-vectors; shape as for `scalar`."""
         return self._place(ti.Vector.field(n, dtype), shape)
 
+    def matrix(self, rows: int, cols: int, dtype, shape=()):
+        """A field of rows × cols matrices; shape as for `scalar`."""
+        return self._place(ti.Matrix.field(rows, cols, dtype), shape)
+
     def _place(self, field, shape):
         if self.tree is not None:
             raise RuntimeError("FieldArena is finalised: create every field before the first use")

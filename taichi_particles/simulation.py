@@ -130,6 +130,7 @@ class Simulation:
             self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
             if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
                 self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
+                self.integrator.preconditioner = sim.cg_preconditioner  # "auto" resolved by the system (bind)
             self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch, self.clock)
             arena.finalize()  # every field exists: allocate them as one SNode tree
         adopt(self, arena)

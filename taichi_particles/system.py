@@ -78,8 +78,6 @@ class ParticleSystem:
         self.clock = clock
         self.timed = clock is not None
         """the device clock (clock.py) when some pass or force reads the time, else None"""
-        if hasattr(integrator, "bind"):
-            integrator.bind(model)
         self.nonfinite_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with a NaN/inf in x or v"""
         self.bound_key = arena.scalar(ti.i64)
@@ -94,6 +92,8 @@ class ParticleSystem:
         steps serially while its data stay in cache (steps_serial)"""
         self.serial = integrator.fused and (self.by_world or
                                             serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
+        if hasattr(integrator, "bind"):
+            integrator.bind(model, self.serial)
         self.swept = [force for force in model.nary if self.serial and sweeps(model, integrator, force)]
         """n-ary forces that the serial launch computes in its particle loop (`sweep`), not in passes"""
         if self.swept:

@@ -3,7 +3,8 @@ the previous formulation ("walk": the Jacobian products recomputed from x every 
 against the backward Euler step assembled and solved densely in numpy, on a small random spring
 network in float64: random pairs (either end first), parameters and rest
 lengths (some springs compressed, so the clamp matters), masses, a pinned particle and drag; on
-the serial and the parallel path."""
+the serial and the parallel path, with either preconditioner (Jacobi; symmetric Gauss–Seidel
+by Eisenstat's trick)."""
 import math
 
 import numpy as np
@@ -33,12 +34,13 @@ def network(seed: int = 3, n: int = 14, springs: int = 40) -> dict:
                 ks=rng.uniform(1e2, 1e4, springs), kd=rng.uniform(0.0, 0.5, springs), rest=rest, pinned=[2])
 
 
-def one_step(net: dict, formulation: str, parallel: bool, monkeypatch) -> tuple[np.ndarray, Simulation]:
-    """Δv of one implicit Euler step (CG to 1e-13) with the given formulation and path."""
+def one_step(net: dict, formulation: str, parallel: bool, monkeypatch,
+             preconditioner: str = "jacobi") -> tuple[np.ndarray, Simulation]:
+    """Δv of one implicit Euler step (CG to 1e-13) with the given formulation, path and preconditioner."""
     if parallel:
         monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)
     scene = Scene.create(dt=H, steps=1, integrator="implicit_euler", precision="f64", cg_tolerance=1e-13,
-                         cg_max_iterations=1000)
+                         cg_max_iterations=1000, cg_preconditioner=preconditioner)
     scene.add_particles(position=net["x"].tolist(), velocity=net["v"].tolist(), mass=net["mass"].tolist(),
                         pinned=net["pinned"])
     scene.add_springs(pairs=net["pairs"].tolist(), ks=net["ks"].tolist(), kd=net["kd"].tolist(),
@@ -68,12 +70,14 @@ def dense_step(net: dict) -> np.ndarray:
     return dv.reshape(n, 3)
 
 
+@pytest.mark.parametrize("preconditioner", ["jacobi", "gauss_seidel"])
 @pytest.mark.parametrize("parallel", [False, True], ids=["serial", "parallel"])
-def test_precomputed_blocks_give_the_dense_backward_euler_step_and_the_walks(parallel, monkeypatch):
+def test_precomputed_blocks_give_the_dense_backward_euler_step_and_the_walks(parallel, preconditioner, monkeypatch):
     net = network()
     exact = dense_step(net)
     assert np.abs(exact).max() > 1e-2  # a real solve
-    blocks, sim = one_step(net, "blocks", parallel, monkeypatch)
+    blocks, sim = one_step(net, "blocks", parallel, monkeypatch, preconditioner)
+    assert sim.integrator.gauss_seidel == (preconditioner == "gauss_seidel")
     walk, _ = one_step(net, "walk", parallel, monkeypatch)
     scale = np.abs(exact).max()
     assert np.all(blocks[net["pinned"]] == 0.0) and np.all(walk[net["pinned"]] == 0.0)
@@ -89,7 +93,8 @@ def test_block_iterations_match_the_walks_on_a_cloth(monkeypatch):
 
     counts = {}
     for formulation in ("walk", "blocks"):
-        scene = Scene.create(dt=1 / 60, steps=1, integrator="implicit_euler", precision="f64")
+        scene = Scene.create(dt=1 / 60, steps=1, integrator="implicit_euler", precision="f64",
+                             cg_preconditioner="jacobi")  # the walks' preconditioner
         add_cloth(scene, nx=8, ny=8, spacing=0.1, ks=1e5, kd=0.1, mass=0.01, pinned="top_corners")
         scene.add_force("gravity", g=G.tolist())
         sim = Simulation(scene)
@@ -102,3 +107,16 @@ def test_block_iterations_match_the_walks_on_a_cloth(monkeypatch):
         counts[formulation] = np.array(steps)
     assert counts["walk"].min() > 10
     assert np.abs(counts["walk"] - counts["blocks"]).max() <= 1
+
+
+@pytest.mark.parametrize("parallel", [False, True], ids=["serial", "parallel"])
+def test_auto_preconditioner_is_gauss_seidel_on_the_serial_path_and_jacobi_on_the_parallel_one(parallel, monkeypatch):
+    if parallel:
+        monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)
+    scene = Scene.create(dt=H, steps=1, integrator="implicit_euler")
+    assert scene.simulation.cg_preconditioner == "auto"
+    scene.add_particles(position=[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]], pinned=[0])
+    scene.add_springs(pairs=[[0, 1]], ks=1e3)
+    sim = Simulation(scene)
+    assert sim.system.serial == (not parallel)
+    assert sim.integrator.preconditioner == ("jacobi" if parallel else "gauss_seidel")

@@ -118,28 +118,41 @@ def test_dense_jacobian_is_the_derivative_of_the_spring_force():
     assert np.abs(fd - Jx).max() < 1e-7 * np.abs(Jx).max()
 
 
-def test_each_cg_solve_reaches_its_tolerance_in_the_dense_system():
+def gauss_seidel_matrix(A: np.ndarray) -> np.ndarray:
+    """M = (D + L) D⁻¹ (D + U) of A by 3×3 blocks in slot order (D: the diagonal blocks, L: the
+    blocks below them): the symmetric Gauss–Seidel preconditioner."""
+    D = np.zeros_like(A)
+    for k in range(0, len(A), 3):
+        D[k:k + 3, k:k + 3] = A[k:k + 3, k:k + 3]
+    lower = np.tril(A - D) + D
+    return lower @ np.linalg.solve(D, lower.T)
+
+
+@pytest.mark.parametrize("preconditioner,tol", [("jacobi", 1e-6), ("gauss_seidel", 1e-6), ("gauss_seidel", 1e-2)])
+def test_each_cg_solve_reaches_its_tolerance_in_the_dense_system(preconditioner, tol):
     # a 6 × 6 cloth stretched 5 % and held by its pinned border (so every spring stays in tension
     # and the system positive definite), jittered, its 16 inner particles moving; five steps, each
     # checked against (M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f + h ∂f/∂x v) built and solved densely
     # here, the pinned particles' rows and columns removed (Δv = 0 there)
     rng = np.random.default_rng(7)
-    h, tol, ks, kd, mass = 1 / 60, 1e-6, 1e4, 0.5, 0.01
+    h, ks, kd, mass = 1 / 60, 1e4, 0.5, 0.01
     border = [k for k in range(36) if k % 6 in (0, 5) or k // 6 in (0, 5)]
     c = cloth_grid(6, 6, 0.1, ks=ks, kd=kd, mass=mass, pinned=border)
     x0 = c["positions"] * 1.05 + rng.normal(scale=2e-4, size=c["positions"].shape)
     v0 = rng.normal(scale=0.02, size=x0.shape)
     v0[c["pinned"]] = 0.0
-    scene = Scene.create(dt=h, steps=5, integrator="implicit_euler", precision="f64", cg_tolerance=tol)
+    scene = Scene.create(dt=h, steps=5, integrator="implicit_euler", precision="f64", cg_tolerance=tol,
+                         cg_preconditioner=preconditioner)
     scene.add_particles(position=x0.tolist(), velocity=v0.tolist(), mass=mass, pinned=c["pinned"])
     scene.add_springs(pairs=c["pairs"].tolist(), ks=ks, kd=kd, rest_length=c["rest"].tolist())
     scene.add_force("gravity", g=G.tolist())
     sim = Simulation(scene)
+    assert sim.integrator.preconditioner == preconditioner
     traj = sim.run(every=1)
 
     n = len(x0)
     free = np.repeat(~np.isin(np.arange(n), c["pinned"]), 3)
-    sizes = []
+    sizes, relative = [], []
     for k in range(5):
         x, v = traj.x[k], traj.v[k]
         Jx, Jv = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"])
@@ -149,18 +162,22 @@ def test_each_cg_solve_reaches_its_tolerance_in_the_dense_system():
         exact = np.linalg.solve(A, b)
         engine = (traj.v[k + 1] - v).ravel()[free]
         assert np.all((traj.v[k + 1] - v).ravel()[~free] == 0.0)
-        # the stopping rule, in the dense system: ‖b − A Δv‖ ≤ tol ‖b‖ in the Jacobi norm ‖r‖² = r·P⁻¹r
-        P = np.diag(A)
-        assert P.min() > 0
-        norm = lambda r: np.sqrt(r @ (r / P))  # noqa: E731
-        assert norm(b - A @ engine) <= tol * norm(b) * (1 + 1e-6)
+        # the stopping rule, in the dense system: ‖b − A Δv‖ ≤ tol ‖b‖ in the preconditioner's norm
+        # ‖r‖² = r·P⁻¹r: Jacobi's P = diag(A); Gauss–Seidel's P = (D + L) D⁻¹ (D + U)
+        P = np.diag(np.diag(A)) if preconditioner == "jacobi" else gauss_seidel_matrix(A)
+        assert np.diag(P).min() > 0
+        norm = lambda r: np.sqrt(r @ np.linalg.solve(P, r))  # noqa: E731
+        relative.append(norm(b - A @ engine) / norm(b))
+        assert relative[-1] <= tol * (1 + 1e-6)
         # what that implies for Δv: relative error in the P-norm ≤ κ(P^-1/2 A P^-1/2) · tol
-        eig = np.linalg.eigvalsh(A / np.sqrt(np.outer(P, P)))
+        root = np.linalg.cholesky(P)
+        eig = np.linalg.eigvalsh(np.linalg.solve(root, np.linalg.solve(root, A).T))
         assert eig.min() > 0
-        p_norm = lambda u: np.sqrt(u @ (P * u))  # noqa: E731
+        p_norm = lambda u: np.sqrt(u @ (P @ u))  # noqa: E731
         assert p_norm(engine - exact) <= eig.max() / eig.min() * tol * p_norm(exact)
         sizes.append(np.abs(exact).max())
     assert sizes[0] > 1e-2 and min(sizes) > 1e-6  # real solves: the first recoil, then gravity and damping
+    assert max(relative) > tol / 100  # CG stopped at the tolerance, not far below it
     assert sim.integrator.solves == 5 and sim.integrator.most_iterations < scene.simulation.cg_max_iterations
 
 

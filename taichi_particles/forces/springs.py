@@ -409,19 +409,40 @@ class Springs(NaryForce):
 
     @ti.func
     def block_diagonal(self, i):
-        """The diagonal of Σ over particle i's springs (both ends) of their blocks K (the
-        Jacobi preconditioner's share): β + e_c² per coordinate c."""
-        total = ti.Vector.zero(self.real, 3)
+        """Σ over particle i's springs (both ends) of their blocks K = β I + e eᵀ, a 3×3 matrix:
+        the springs' share of A's diagonal block D_i (its diagonal, β + e_c² per coordinate c,
+        is the Jacobi preconditioner's share)."""
+        total = ti.Matrix.zero(self.real, 3, 3)
         for m in range(self.in_offsets[i], self.in_offsets[i + 1]):
-            total += self.block_diagonal_of(m)
+            total += self.block_matrix(m)
         for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
-            total += self.block_diagonal_of(self.incoming_slot[k])
+            total += self.block_matrix(self.incoming_slot[k])
         return total
 
     @ti.func
-    def block_diagonal_of(self, m):
+    def block_matrix(self, m):
+        """Incoming slot m's block K = β I + e eᵀ as a 3×3 matrix."""
         blk = self.block[m]
-        return ti.Vector([blk[0] * blk[0], blk[1] * blk[1], blk[2] * blk[2]]) + blk[3]
+        e = narrow(blk)
+        return e.outer_product(e) + blk[3] * ti.Matrix.identity(self.real, 3)
+
+    @ti.func
+    def lower_sum(self, i, u: ti.template()):
+        """Σ K u_j over particle i's springs to lower slots j < i (u 4-vectors): for a forward
+        Gauss–Seidel sweep, where every j < i already has its new u_j."""
+        total = ti.Vector.zero(self.real, 4)
+        for m in range(self.in_offsets[i], self.in_offsets[i + 1]):
+            total += self.block_apply(m, u[self.lower[m]])
+        return total
+
+    @ti.func
+    def upper_sum(self, i, u: ti.template()):
+        """Σ K u_j over particle i's springs to higher slots j > i (u 4-vectors): for a backward
+        Gauss–Seidel sweep, where every j > i already has its new u_j."""
+        total = ti.Vector.zero(self.real, 4)
+        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+            total += self.block_apply(self.incoming_slot[k], u[self.other[k]])
+        return total
 
     @ti.func
     def block_walk(self, state, u: ti.template()):

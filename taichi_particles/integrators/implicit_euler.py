@@ -60,7 +60,10 @@ class ImplicitEuler(Integrator):
         for name in ("p4", "q4", "r4", "z4", "dv4", "pre4"):
             setattr(self, name, arena.vector(4, state.real, state.n))
         """the "blocks" formulation's p, q = A p, r, z, Δv and inverse diagonal as (x, y, z, 0)"""
-        self.arena = arena
+        self.arena, self.real, self.n = arena, state.real, state.n
+        self.preconditioner = "auto"
+        """"jacobi", "gauss_seidel" or "auto" (set from [simulation] cg_preconditioner; `bind`
+        resolves "auto": Gauss–Seidel on the serial path, Jacobi on the parallel one)"""
         self.formulation = "blocks"
         """"blocks": the springs' 3×3 blocks precomputed once per step, fused CG passes (the
         default); "walk": the Jacobian products recomputed from x in every iteration (the
@@ -99,6 +102,7 @@ class ImplicitEuler(Integrator):
             while done < ti.static(self.max_iterations) and self.unconverged():
                 self.swept_iteration(system, h)
                 done += 1
+            self.recover(system)
         else:
             self.prepare(system, h)
             while done < ti.static(self.max_iterations) and self.unconverged():
@@ -184,8 +188,17 @@ class ImplicitEuler(Integrator):
     # p = 0 and Δv stays 0, whatever r is (r is not used there: it enters only through z).
     @ti.func
     def precondition(self, i, r):
-        """z = P⁻¹ r at particle i (0 where it is not free), r and z as 4-vectors."""
-        return self.pre4[i] * r
+        """z = P⁻¹ r at particle i (0 where it is not free), r and z as 4-vectors; with
+        Gauss–Seidel z = D_i r̂ (D_i the diagonal block: Eisenstat's form, see `eisenstat_iteration`)."""
+        if ti.static(self.gauss_seidel):
+            return self.block_apply(self.dblock, i, r)
+        else:
+            return self.pre4[i] * r
+
+    @ti.func
+    def block_apply(self, blocks: ti.template(), i, u):
+        """blocks[i] u for a 3×3 block and a 4-vector u, as a 4-vector."""
+        return widen(blocks[i] @ narrow(u))
 
     @ti.func
     def prepare_blocks(self, system, h):
@@ -202,17 +215,24 @@ class ImplicitEuler(Integrator):
         self.rz[None] = 0
         for i in range(system.live_end()):
             r = ti.Vector.zero(s.real, 4)
-            pre = ti.Vector.zero(s.real, 4)
+            block = ti.Matrix.zero(s.real, 3, 3)  # D_i, 0 where i is not free
             if self.free(s, i):
                 jv = ti.Vector.zero(s.real, 3)
-                diag = ti.Vector.one(s.real, 3) * (s.get("mass", i) + h * self.damping(system, i))
+                block = (s.get("mass", i) + h * self.damping(system, i)) * ti.Matrix.identity(s.real, 3)
                 for force in ti.static(self.linear):
                     jv += force.gather(s, i)
-                    diag += force.block_diagonal(i)
+                    block += force.block_diagonal(i)
                 r = widen(h * (self.f0[i] + h * jv))
-                pre = ti.Vector([1 / diag[0], 1 / diag[1], 1 / diag[2], 0])
-            self.pre4[i] = pre
-            z = pre * r
+            if ti.static(self.gauss_seidel):
+                self.dblock[i] = block
+                self.dinverse[i] = ti.cast(ti.cast(block, ti.f64).inverse(), s.real) if self.free(s, i) else block
+                r = self.solve_lower(i, r, self.r4)  # b̂ = (D + L)⁻¹ b (this loop runs in slot order)
+            else:
+                pre = ti.Vector.zero(s.real, 4)
+                if self.free(s, i):
+                    pre = ti.Vector([1 / block[0, 0], 1 / block[1, 1], 1 / block[2, 2], 0])
+                self.pre4[i] = pre
+            z = self.precondition(i, r)
             self.r4[i], self.z4[i] = r, z
             self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
             self.rz[None] += r.dot(z)
@@ -224,6 +244,14 @@ class ImplicitEuler(Integrator):
         """One CG iteration on the serial path, two passes in slot order. First: p = z + β p,
         q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
         α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
+        if ti.static(self.gauss_seidel):
+            self.eisenstat_iteration(system)
+        else:
+            self.jacobi_iteration(system, h)
+
+    @ti.func
+    def jacobi_iteration(self, system, h):
+        """`swept_iteration` with the Jacobi preconditioner."""
         s = system.state
         beta = self.beta[None]
         pq = ti.cast(0, s.real)
@@ -239,6 +267,72 @@ class ImplicitEuler(Integrator):
             self.p4[j], self.q4[j] = p, q
             pq += pq_j
         self.update(system, self.rz[None] / pq)
+
+    # -- symmetric Gauss–Seidel with Eisenstat's trick (the serial path) ---------------
+    # A = L + D + U by 3×3 blocks: D_i = (m_i + h c_i) I + Σ over i's springs of K, A_ij = −K for a
+    # spring (i, j), U = Lᵀ. Preconditioner M = (D + L) D⁻¹ (D + U): CG runs on
+    #     Â x̂ = b̂,   Â = (D + L)⁻¹ A (D + U)⁻¹,   b̂ = (D + L)⁻¹ b,   Δv = (D + U)⁻¹ x̂,
+    # preconditioned by D (z = D r̂): the same iterates as PCG on A with M, and r̂·D r̂ = r·M⁻¹ r
+    # for the true residual r = b − A Δv. Since A = (D + L) + (D + U) − D, with t = (D + U)⁻¹ p,
+    #     Â p = t + (D + L)⁻¹ (p − D t),   p − D t = U t,
+    # one backward and one forward sweep, each spring's block applied once in each: about the
+    # cost of one product with A. Here r4 holds r̂, dv4 x̂ (Δv after `recover`), q4 Â p (t
+    # during the sweeps); w4 the forward sweep's w ((D + U) t − p = −U t during them).
+    # Pinned and dead slots: D_i = D_i⁻¹ = 0, so their t, w, z, p and Δv stay 0.
+    @ti.func
+    def solve_lower(self, i, rhs, u: ti.template()):
+        """Row i of u = (D + L)⁻¹ rhs, u_j known for j < i: D_i⁻¹ (rhs_i + Σ_{j<i} K u_j)."""
+        total = rhs
+        for force in ti.static(self.linear):
+            total += force.lower_sum(i, u)
+        return self.block_apply(self.dinverse, i, total)
+
+    @ti.func
+    def solve_upper(self, i, rhs, u: ti.template()):
+        """Row i of u = (D + U)⁻¹ rhs, u_j known for j > i: D_i⁻¹ (rhs_i + Σ_{j>i} K u_j); also
+        returns Σ_{j>i} K u_j (= −(U u)_i)."""
+        above = ti.Vector.zero(self.real, 4)
+        for force in ti.static(self.linear):
+            above += force.upper_sum(i, u)
+        return self.block_apply(self.dinverse, i, rhs + above), above
+
+    @ti.func
+    def backward_sweep(self, system):
+        """Slots from the top down: p = z + β p; t = (D + U)⁻¹ p into q4; −U t into w4."""
+        n = system.live_end()
+        beta = self.beta[None]
+        for k in range(n):
+            i = n - 1 - k
+            p = self.z4[i] + beta * self.p4[i]
+            t, above = self.solve_upper(i, p, self.q4)
+            self.p4[i], self.q4[i], self.w4[i] = p, t, above
+
+    @ti.func
+    def forward_sweep(self, system):
+        """Slots in order: w = (D + L)⁻¹ (U t); q = Â p = t + w; returns p·q."""
+        pq = ti.cast(0, self.real)
+        for i in range(system.live_end()):
+            w = self.solve_lower(i, -self.w4[i], self.w4)
+            q = self.q4[i] + w
+            self.w4[i], self.q4[i] = w, q
+            pq += self.p4[i].dot(q)
+        return pq
+
+    @ti.func
+    def eisenstat_iteration(self, system):
+        """One CG iteration on Â x̂ = b̂ preconditioned by D: p = z + β p and q = Â p in two
+        sweeps; then `update` (α = r̂·z / p·q; x̂ += α p; r̂ −= α q; z = D r̂; β)."""
+        self.backward_sweep(system)
+        self.update(system, self.rz[None] / self.forward_sweep(system))
+
+    @ti.func
+    def recover(self, system):
+        """With Gauss–Seidel: Δv = (D + U)⁻¹ x̂, in place (a backward sweep); else nothing."""
+        if ti.static(self.gauss_seidel):
+            n = system.live_end()
+            for k in range(n):
+                i = n - 1 - k
+                self.dv4[i], _ = self.solve_upper(i, self.dv4[i], self.dv4)
 
     @ti.func
     def update(self, system, alpha):
@@ -308,16 +402,25 @@ class ImplicitEuler(Integrator):
                 s.x[i], s.v[i] = system.after_step(i, x, v, h, step, check)
 
     # -- the parallel path: one launch per pass, Python between CG iterations ------------
+    # (Gauss–Seidel's sweeps run in slot order: there each kernel's work is one serial loop's body)
     @ti.kernel
     def setup_kernel(self, system: ti.template(), h: ti.f64):
-        if ti.static(self.formulation == "blocks"):
+        if ti.static(self.gauss_seidel):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                self.prepare_blocks(system, system.step_length(h))
+        elif ti.static(self.formulation == "blocks"):
             self.prepare_blocks(system, system.step_length(h))
         else:
             self.prepare(system, system.step_length(h))
 
     @ti.kernel
     def iterate_kernel(self, system: ti.template(), h: ti.f64):
-        if ti.static(self.formulation == "blocks"):
+        if ti.static(self.gauss_seidel):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                self.eisenstat_iteration(system)
+        elif ti.static(self.formulation == "blocks"):
             self.parallel_iteration(system, system.step_length(h))
         else:
             self.cg_iteration(system, system.step_length(h))
@@ -325,18 +428,37 @@ class ImplicitEuler(Integrator):
     @ti.kernel
     def finish_kernel(self, system: ti.template(), step: ti.i64, h: ti.f64, done: ti.i32, check: ti.template()):
         self.count(done)
+        if ti.static(self.gauss_seidel):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                self.recover(system)
         self.finish(system, step, system.step_length(h), check)
 
-    def bind(self, model) -> None:
-        """Note the n-ary forces that give a Jacobian (the others stay explicit); before compiling."""
+    def bind(self, model, serial: bool = True) -> None:
+        """Note the n-ary forces that give a Jacobian (the others stay explicit) and choose the
+        preconditioner ("auto": Gauss–Seidel where the step runs serially); before compiling."""
         self.linear = [f for f in model.nary if f.apply_jacobian is not None]
         self.diagonal = [f for f in model.nary if f.jacobian_diagonal is not None]
         if not all(hasattr(f, "prepare_blocks") for f in self.linear):
             self.formulation = "walk"  # a force without precomputed blocks: the generic products
+        if self.preconditioner == "auto":
+            self.preconditioner = "gauss_seidel" if serial else "jacobi"
+        if self.formulation == "walk":
+            self.preconditioner = "jacobi"  # the walks have no blocks to sweep with
         if self.formulation == "blocks":
             for force in self.linear:
                 force.make_blocks(self.arena)
+        if self.preconditioner == "gauss_seidel":
+            self.dblock, self.dinverse = (self.arena.matrix(3, 3, self.real, self.n) for _ in range(2))
+            """D_i and D_i⁻¹ per particle (0 where it is not free), written by `prepare_blocks`"""
+            self.w4 = self.arena.vector(4, self.real, self.n)
         self.arena = None  # fields are made before the arena is finalised, and only here
+
+    @property
+    def gauss_seidel(self) -> bool:
+        """Whether CG is preconditioned by symmetric Gauss–Seidel (read when the kernels compile:
+        the "blocks" formulation only; "walk", set after `bind`, runs Jacobi)."""
+        return self.preconditioner == "gauss_seidel" and self.formulation == "blocks"
 
     def launch(self, system, step, h, check):
         self.setup_kernel(system, h)
