@@ -3,7 +3,9 @@
 - a stiff cloth at the frame step: implicit Euler settles on the static equilibrium that
   Newton's method finds in numpy (bench/equilibrium.py), symplectic Euler at that step is
   stopped by the watchdog (exit status 3);
-- each CG solve reaches its tolerance in the linear system assembled densely in numpy;
+- each CG solve reaches its tolerance in the linear system assembled densely in numpy (in the
+  Jacobi and in the symmetric Gauss–Seidel preconditioner's norm), and Gauss–Seidel takes
+  fewer iterations than Jacobi on the bench's stiff cloth;
 - springs conserve momentum under implicit Euler (up to the CG residual); velocity Verlet
   keeps an undamped cloth's energy bounded over 10⁴ steps.
 """
@@ -179,6 +181,31 @@ def test_each_cg_solve_reaches_its_tolerance_in_the_dense_system(preconditioner,
     assert sizes[0] > 1e-2 and min(sizes) > 1e-6  # real solves: the first recoil, then gravity and damping
     assert max(relative) > tol / 100  # CG stopped at the tolerance, not far below it
     assert sim.integrator.solves == 5 and sim.integrator.most_iterations < scene.simulation.cg_max_iterations
+
+
+def test_gauss_seidel_takes_fewer_cg_iterations_than_jacobi_on_the_stiff_cloth():
+    # the bench's cloth (bench/implicit.py) at 16 × 16, m = 0.1 kg, k_s = 1e5 N/m, in float64, ten steps
+    # at the default tolerance 1e-6: measured 52–57 Jacobi iterations a step, 35–37 Gauss–Seidel
+    # (0.67× in all); the same solution to the tolerance
+    from taichi_particles.bench.implicit import cloth_scene
+
+    counts, x = {}, {}
+    for preconditioner in ("jacobi", "gauss_seidel"):
+        scene, _ = cloth_scene(16, 0.1, "implicit_euler")
+        scene.simulation.precision, scene.simulation.cg_preconditioner = "f64", preconditioner
+        sim = Simulation(scene)
+        assert sim.integrator.preconditioner == preconditioner
+        steps = []
+        for _ in range(10):
+            before = sim.integrator.iterations
+            sim.step(1)
+            steps.append(sim.integrator.iterations - before)
+        counts[preconditioner], x[preconditioner] = np.array(steps), sim.positions()
+        assert x[preconditioner].dtype == np.float64
+    assert counts["jacobi"].min() > 40
+    assert np.all(counts["gauss_seidel"] < counts["jacobi"])
+    assert counts["gauss_seidel"].sum() <= 0.75 * counts["jacobi"].sum()
+    assert np.abs(x["gauss_seidel"] - x["jacobi"]).max() < 1e-10
 
 
 def free_cloth(stretch: float, jitter: float, spread: float) -> tuple[Scene, dict]:
