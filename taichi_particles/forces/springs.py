@@ -45,6 +45,9 @@ direction or division per CG iteration. (k_s, k_d, r ≥ 0, as the scene schema 
 make h² k_s (1 − s) + h k_d ≥ 0; it is clamped at 0 for the square root.) On the serial path
 `block_sweep` handles each spring at its higher end b in the particle loop (slot order), where
 a < b has already been visited: b's share is summed, a's subtracted from a's running sum.
+For Gauss–Seidel sweeps, `lower_sum` and `upper_sum` give Σ K u_j over a particle's springs to
+lower and to higher slots, and `block_diagonal` the 3×3 sum of its blocks (A's diagonal block
+less the mass and drag).
 """
 
 import numpy as np

@@ -7,11 +7,29 @@ One Newton step per time step on v(t+h) = v + h M⁻¹ f(x + h v(t+h), v(t+h)):
 with f0 the force at the start of the step. ∂f/∂x and ∂f/∂v come from each
 n-ary force's Jacobian (springs) and from each unary force's `damping`
 (drag: ∂f/∂v = −k_d I, so drag is implicit too and limits no step); the other
-unary forces and the contact forces enter f0 only (explicitly). The system is solved by conjugate gradients,
-matrix-free (no matrix is ever assembled), with a Jacobi preconditioner
-(M − h·diag ∂f/∂v − h²·diag ∂f/∂x). Pinned particles (inverse mass 0) and dead
+unary forces and the contact forces enter f0 only (explicitly). The system A Δv = b is solved by
+conjugate gradients, matrix-free (no matrix is ever assembled), preconditioned by
+`[simulation] cg_preconditioner`:
+
+- "jacobi": P = diag A (M − h·diag ∂f/∂v − h²·diag ∂f/∂x);
+- "gauss_seidel": symmetric Gauss–Seidel by 3×3 blocks, P = (D + L) D⁻¹ (D + U) for
+  A = L + D + U (D_i = (m_i + h c_i) I + Σ over i's springs of their blocks K, A_ij = −K for
+  a spring (i, j), U = Lᵀ), by Eisenstat's trick: CG on Â x̂ = b̂ with
+  Â = (D + L)⁻¹ A (D + U)⁻¹, b̂ = (D + L)⁻¹ b, Δv = (D + U)⁻¹ x̂, preconditioned by D (z = D r̂;
+  the same iterates as PCG on A with P). With t = (D + U)⁻¹ p, Â p = t + (D + L)⁻¹ (p − D t)
+  and p − D t = U t: a backward and a forward sweep, each spring's block applied once in each,
+  about one product with A (`eisenstat_iteration`). D_i⁻¹ is computed once per step (in
+  float64). The sweeps run in slot order, so on the serial path;
+- "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one. (Measured on
+  `bench implicit`'s cloths, all serial: 1.3–1.6× less time than Jacobi at dim 32 and 64, the
+  same at 16 × 16 and cg_tolerance 1e-2.) "gauss_seidel" on the parallel path runs each launch's
+  work in one serial loop.
+
+Either way the stopping norm is r·P⁻¹r for the true residual r = b − A Δv (with Gauss–Seidel
+r̂·D r̂, the same number). Pinned particles (inverse mass 0) and dead
 slots are constraints: their Δv is held at 0 (Baraff & Witkin's filter): their
-preconditioner is 0, so their z, search direction p and Δv stay 0. The loops stop at the
+preconditioner is 0 (Jacobi's P⁻¹; Gauss–Seidel's D and D⁻¹), so their z, search direction p
+and Δv stay 0. The loops stop at the
 system's `live_end` (every slot from there on is dead: the unused top of the last emitter's pool).
 
 The matrix's spring part is precomputed once per step (formulation "blocks", the
@@ -22,18 +40,19 @@ no length, direction or division. On the serial path an iteration is two passes 
 the particles in slot order: (1) p = z + β_CG p, q = (M + h c) p + Σ K (p_i − p_j)
 and p·q, each spring taken at its higher end (the lower end already has its new
 p; its share is subtracted from its q, no per-spring store or gather); (2) Δv += α p,
-r −= α q, z = P⁻¹ r and r·z. The vectors are (x, y, z, 0) 4-vectors (lanes.py).
-Formulation "walk" (set `formulation` before the first step) is the one before:
+r −= α q, z = P⁻¹ r and r·z. With Gauss–Seidel: three passes, the backward sweep (with
+p = z + β p), the forward one (with p·q), then the same update. The vectors are (x, y, z, 0)
+4-vectors (lanes.py). Formulation "walk" (set `formulation` before the first step) is the one before:
 every iteration recomputes the springs' Jacobian products from x in a walk and a
-gather, then four particle loops; kept for comparison and tests.
+gather, then four particle loops (Jacobi only); kept for comparison and tests.
 
 Small scenes (the serial path) run the whole step, CG loop included, inside
 the system's serial kernel, many steps per launch. Large ones (`launch`, the
 parallel path) run each CG iteration as one kernel launch (the blocks' product as
 a walk by higher end and a gather, three particle loops, two reductions), and
 Python reads the residual between launches.
-Either way CG stops at `[simulation] cg_tolerance` (relative, preconditioned
-norm) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
+Either way CG stops at `[simulation] cg_tolerance` (relative to the first residual, in the
+preconditioned norm above) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
 """
 import taichi as ti
