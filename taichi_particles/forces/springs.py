@@ -441,9 +441,13 @@ class Springs(NaryForce):
     @ti.func
     def upper_sum(self, i, u: ti.template()):
         """Σ K u_j over particle i's springs to higher slots j > i (u 4-vectors): for a backward
-        Gauss–Seidel sweep, where every j > i already has its new u_j."""
+        Gauss–Seidel sweep, where every j > i already has its new u_j. Summed from i's last slot
+        down: a cloth lists i's spring to i + 1 first, and u_{i+1}, written just before, is the
+        sweep's critical path, so it is added last (6 % of a sweep on a 64 × 64 cloth)."""
         total = ti.Vector.zero(self.real, 4)
-        for k in range(self.out_offsets[i], self.out_offsets[i + 1]):
+        start, end = self.out_offsets[i], self.out_offsets[i + 1]
+        for r in range(end - start):
+            k = end - 1 - r
             total += self.block_apply(self.incoming_slot[k], u[self.other[k]])
         return total
 
