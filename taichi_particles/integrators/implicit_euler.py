@@ -21,9 +21,9 @@ conjugate gradients, matrix-free (no matrix is ever assembled), preconditioned b
   about one product with A (`eisenstat_iteration`). D_i⁻¹ is computed once per step (in
   float64). The sweeps run in slot order, so on the serial path;
 - "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one. (Measured on
-  `bench implicit`'s cloths, all serial: 1.3–1.6× less time than Jacobi at dim 32 and 64, the
-  same at 16 × 16 and cg_tolerance 1e-2.) "gauss_seidel" on the parallel path runs each launch's
-  work in one serial loop.
+  `bench implicit`'s cloths, all serial: 2–2.5× fewer iterations, each ~1.45 Jacobi ones; 1.1–1.65×
+  less time than Jacobi at dim 32 and 64, 0.93–1.5× at 16 × 16.) "gauss_seidel" on the parallel
+  path runs each launch's work in one serial loop (one thread).
 
 Either way the stopping norm is r·P⁻¹r for the true residual r = b − A Δv (with Gauss–Seidel
 r̂·D r̂, the same number). Pinned particles (inverse mass 0) and dead
@@ -260,9 +260,7 @@ class ImplicitEuler(Integrator):
 
     @ti.func
     def swept_iteration(self, system, h):
-        """One CG iteration on the serial path, two passes in slot order. First: p = z + β p,
-        q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
-        α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
+        """One CG iteration on the serial path, with the chosen preconditioner."""
         if ti.static(self.gauss_seidel):
             self.eisenstat_iteration(system)
         else:
@@ -270,7 +268,9 @@ class ImplicitEuler(Integrator):
 
     @ti.func
     def jacobi_iteration(self, system, h):
-        """`swept_iteration` with the Jacobi preconditioner."""
+        """One Jacobi-preconditioned CG iteration, two passes in slot order. First: p = z + β p,
+        q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
+        α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
         s = system.state
         beta = self.beta[None]
         pq = ti.cast(0, s.real)
