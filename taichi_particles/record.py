@@ -85,8 +85,7 @@ def storage_dtype(attribute: Attribute, real) -> type:
 
 def bytes_per_slot(real, names) -> int:
     """Field bytes per particle slot for the attributes `names`."""
-    size = {REAL: 8 if real == ti.f64 else 4, "f32": 4, "f64": 8, "i8": 1}
-    return sum(RECORD[n].width * size[RECORD[n].dtype] for n in names)
+    return sum(RECORD[n].width * np.dtype(field_dtype(RECORD[n], real)).itemsize for n in names)
 
 
 def initial_values(scene) -> dict[str, np.ndarray]:
