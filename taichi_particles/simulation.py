@@ -88,7 +88,9 @@ class Simulation:
     """copies of the scene simulated side by side (BatchedSimulation, batch.py: more than 1)"""
 
     def __init__(self, scene: Scene, tunable: bool = True, passes=()):
-        self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
+        with warnings.catch_warnings():  # its SceneWarnings were given when it was built (Scene validates each change)
+            warnings.simplefilter("ignore", SceneWarning)
+            self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
         sim = scene.simulation
         arch = runtime.init(sim.arch)
         real = runtime.real_type(sim.precision)
