@@ -42,10 +42,10 @@ class Aging:
     @ti.func
     def after_step(self, state, i, x, v, h):
         if self.clock.t1[None] >= state.get("death", i):
+            state.alive[i] = ti.cast(0, ti.i8)
             for pool in ti.static(self.pools):
                 if pool.owns(i):
-                    pool.release(state, i)
-            state.alive[i] = ti.cast(0, ti.i8)
+                    pool.release(i)
         return x, v
 
     @ti.func

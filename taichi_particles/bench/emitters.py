@@ -86,7 +86,7 @@ def core_scene(alive: int, dead: int = 0, lifespan: float | None = None) -> Scen
 
 
 EMITTER_STATE = ("emitted", "base_count", "born", "dropped", "first_full", "base_time", "cursor", "births", "high",
-                 "living",
+                 "lowest", "free_bits",
                  "birth_slot", "birth_time", "size0", "opacity0")
 """the emitter's device state besides the record (counters, this substep's births, start sizes)"""
 

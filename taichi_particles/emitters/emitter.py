@@ -156,10 +156,13 @@ class Emitter:
         """tick of the first birth that found the pool full, −1 if none"""
         self.base_time = arena.scalar(f64)
         self.cursor, self.births = arena.scalar(i32), arena.scalar(i32)
-        """the ring cursor (births take the next free slot at or after it); this substep's births"""
-        self.high, self.living = arena.scalar(i32), arena.scalar(i32)
-        """the high-water mark (every living slot is below it); the pool's living count (births + 1 in
-        the plan, deaths − 1 in `release`)"""
+        """kill_oldest's kill cursor (a slot); this substep's births"""
+        self.high, self.lowest = arena.scalar(i32), arena.scalar(i32)
+        """the high-water mark (every living slot is below it); in the plan, the lowest word of free_bits that
+        may be non-zero (0 at its start: deaths leave it alone, an atomic min on one number from both threads
+        would cost more than the plan's one pass over the words)"""
+        self.free_bits = arena.scalar(ti.u64, (self.capacity + 63) // 64)
+        """bit s % 64 of word s // 64: slot s (below high) is free"""
         self.birth_slot = arena.scalar(i32, self.capacity)
         self.birth_time = arena.scalar(f64, self.capacity)
         self.size0 = arena.scalar(ti.f32, self.capacity) if self.stops["size_over_life"] else None
@@ -188,8 +191,9 @@ class Emitter:
 
     def reset(self) -> None:
         for counter in (self.emitted, self.base_count, self.born, self.dropped, self.cursor, self.births, self.high,
-                        self.living):
+                        self.lowest):
             counter[None] = 0
+        self.free_bits.fill(0)
         self.base_time[None] = 0.0
         self.first_full[None] = -1
 
@@ -265,6 +269,7 @@ class Emitter:
     def plan(self, state, t0, t1):
         """Count this substep's births and take a slot for each (serial)."""
         self.births[None] = 0
+        self.lowest[None] = 0
         rate = self.val("rate")
         if rate > 0:
             begin = ti.max(self.val("start"), self.base_time[None])
@@ -285,7 +290,7 @@ class Emitter:
                 tau = time + ti.cast(c, ti.f64) * interval
                 for _ in range(self.room(count)):
                     self.place(state, tau)
-        self.lower_mark(state)
+        self.lower_mark()
 
     @ti.func
     def room(self, wanted):
@@ -301,18 +306,20 @@ class Emitter:
     @ti.func
     def place(self, state, tau):
         """Take a slot for a birth at time tau, or count it dropped (the overflow policy)."""
-        slot = self.take_free(state)
+        slot = self.take_free()
+        if slot < 0 and self.high[None] < self.capacity:
+            slot = self.high[None]
+            self.high[None] = slot + 1
         if slot < 0:  # the pool is full
             self.dropped[None] += 1  # dropped, or (kill_oldest) one killed early
             if self.first_full[None] < 0:
                 self.first_full[None] = self.clock.ticks[None]
             if ti.static(self.overflow == OVERFLOW["kill_oldest"]):
-                c = self.cursor[None] % self.capacity
+                c = self.cursor[None]
                 while state.alive[self.offset + c] == TAKEN:  # never a particle born in this substep
                     c = (c + 1) % self.capacity
                 slot = c
-                self.cursor[None] = c + 1
-                self.living[None] -= 1  # the one killed
+                self.cursor[None] = (c + 1) % self.capacity
         if slot >= 0:
             state.alive[self.offset + slot] = ti.cast(TAKEN, ti.i8)  # the birth pass fills it in
             n = self.births[None]
@@ -320,45 +327,42 @@ class Emitter:
             self.birth_time[n] = tau
             self.births[None] = n + 1
             self.born[None] += 1
-            self.living[None] += 1
 
     @ti.func
-    def take_free(self, state):
-        """The next free slot at or after the cursor, the cursor moved past it; at the mark, the
-        cursor goes back to 0 when a quarter of the slots below the mark are free (or the mark is at
-        capacity and one is), else the birth takes slot `high`, raising the mark; −1 if none."""
-        c, high = self.cursor[None], self.high[None]
-        while c < high and state.alive[self.offset + c] != 0:
-            c += 1
-        if c >= high:
-            free = high - self.living[None]
-            if free > 0 and (4 * free >= high or high == self.capacity):
-                c = 0
-                while c < high and state.alive[self.offset + c] != 0:
-                    c += 1
-            elif high < self.capacity:
-                self.high[None] = high + 1
+    def take_free(self):
+        """The lowest free slot below the high-water mark, taken out of the free set; −1 if none."""
+        words = (self.high[None] + 63) >> 6
+        w = self.lowest[None]
+        while w < words and self.free_bits[w] == 0:
+            w += 1
+        self.lowest[None] = w
+        slot = -1
+        if w < words:
+            bits = self.free_bits[w]
+            low = bits & (~bits + ti.u64(1))  # its lowest set bit
+            self.free_bits[w] = bits ^ low
+            slot = w * 64 + 63 - ti.math.clz(ti.cast(low, ti.i64))
+        return slot
+
+    @ti.func
+    def lower_mark(self):
+        """Bring the high-water mark down over the free slots at its top (they leave the free set)."""
+        going = True
+        while going and self.high[None] > 0:
+            s = self.high[None] - 1
+            bit = ti.u64(1) << ti.cast(s & 63, ti.u64)
+            if self.free_bits[s >> 6] & bit != 0:
+                self.free_bits[s >> 6] ^= bit
+                self.high[None] = s
             else:
-                c = -1
-        if c >= 0:
-            self.cursor[None] = c + 1
-        return c
+                going = False
 
     @ti.func
-    def lower_mark(self, state):
-        """Bring the high-water mark down over the free slots at its top (the cursor with it)."""
-        while self.high[None] > 0 and state.alive[self.offset + self.high[None] - 1] == 0:
-            self.high[None] -= 1
-        self.cursor[None] = ti.min(self.cursor[None], self.high[None])
-
-    @ti.func
-    def release(self, state, i):
-        """Particle i (global index) of this pool dies, if it still lives (a collision rule may
-        have killed it earlier in the step): one fewer living (an integer sum: the same whatever
-        the threads' order)."""
-        if state.alive[i] != 0:
-            state.alive[i] = ti.cast(0, ti.i8)
-            ti.atomic_sub(self.living[None], 1)
+    def release(self, i):
+        """Slot i (global index) of this pool died: into the free set (an atomic or: deaths
+        in a parallel loop set the same bits whatever their order)."""
+        slot = i - self.offset
+        ti.atomic_or(self.free_bits[slot >> 6], ti.u64(1) << ti.cast(slot & 63, ti.u64))
 
     @ti.func
     def where_at(self, tau):
@@ -503,7 +507,8 @@ class Emitter:
                 state.death[i] -= ti.cast(lifespan, ti.f64) - ti.cast(shorter, ti.f64)  # the birth time stays
                 kill_after = ti.cast(self.item("rules", 2 * r), ti.i32)
                 if kill_after > 0 and hits >= kill_after:
-                    self.release(state, i)
+                    state.alive[i] = ti.cast(0, ti.i8)
+                    self.release(i)
 
 
 def emitters_json(sim) -> str:
