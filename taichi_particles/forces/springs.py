@@ -315,7 +315,10 @@ class Springs(NaryForce):
             if state.is_alive(j):  # i is alive: the particle loop skips dead slots
                 c = self.force_term(k, x, v, x4[j], v4[j])  # the 4th lane: (0 − 0)·… = 0
             f += c
-            self.pending[j] -= c
+            # a plain load and store: `-=` on a field would be an atomic (a compare-and-swap loop
+            # per lane) in the batched worlds' parallel world loop, though each world's slots are
+            # one task's (the sweep took 3× the CPU time with it)
+            self.pending[j] = self.pending[j] - c
         f += self.pending[i]
         self.pending[i] = ti.Vector.zero(state.real, 4)
         return f
