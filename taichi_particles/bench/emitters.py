@@ -20,7 +20,9 @@ without births get their death times moved on by the run's length so nothing die
     emitter   + births (plan and birth pass) and deaths: the scene itself
 
 and the emission passes alone (in their own kernels): the plan (serial slot scan), and the
-plan with the birth pass.
+plan with the birth pass, each timed one substep at a time from the settled state (so its
+births take the settled pool's free slots, scattered where particles died, as in the scene's
+step; run on, nothing would die in these kernels and every birth would go to the mark).
 """
 import math
 import os
@@ -174,22 +176,26 @@ def measure(capacity: int = 1_000_000, steps: int = 20, repeats: int = 15, profi
 
         def kernel_runner(kernel):
             def run(k):
-                for j in range(k):
-                    kernel(passes.step_count + j, DT)
+                """Seconds for k substeps, each launched on the settled state (reloaded, untimed)."""
+                seconds = 0.0
+                for _ in range(k):
+                    load_from(source, passes)
+                    ti.sync()
+                    seconds += timed(lambda _: kernel(passes.step_count, DT), 1)
+                return seconds
+            run.self_timed = True
             return run
 
         for name, kernel in kernels.items():
-            load_from(source, passes)
-            first[name] = timed(kernel_runner(kernel), 1)
+            first[name] = kernel_runner(kernel)(1)
             runners[name] = kernel_runner(kernel)
-            loads[name] = lambda s: load_from(source, passes)
     samples = {name: [] for name in runners}
     population, born0 = [], source.emitters[0].counts()["born"]
     for _ in range(repeats):
         for name, run in runners.items():
             if loads.get(name):
                 loads[name](sims.get(name))
-            samples[name].append(timed(run, steps) / steps)
+            samples[name].append((run(steps) if getattr(run, "self_timed", False) else timed(run, steps)) / steps)
             if name == "emitter":
                 population.append(alive_count(source))
     timed_steps = repeats * steps
@@ -267,26 +273,29 @@ def whole_command(capacity: int, extra: int, pairs: int) -> dict:
     """`taichi-particles run SCENE.toml --quiet` (a new process, no output) for the emitter scene
     and the baseline: (wall of settle + extra steps − wall of settle steps) / extra, so start-up,
     import, JIT and settling cancel (after a first run that fills the kernel cache); peak RSS of the
-    long run. Medians over `pairs`."""
+    long run. Each pair runs both scenes, alternating; the ratio is the median of the pairs' ratios."""
     settle = settle_steps(capacity)
     live = round(rate_for(capacity) * statistics.mean(LIFESPAN))
-    out = {}
+    names = ("emitter", "baseline")
+    per_step, walls, rss = ({name: [] for name in names} for _ in range(3))
     with tempfile.TemporaryDirectory() as tmp:
-        for name, scene in (("emitter", emitter_scene(capacity)), ("baseline", core_scene(live))):
+        runs = {}
+        for name, scene in zip(names, (emitter_scene(capacity), core_scene(live))):
             path = Path(tmp) / f"{name}.toml"
             path.write_text(scene_toml(scene))
-            run = [sys.executable, "-m", "taichi_particles", "run", str(path), "--quiet", "--steps"]
-            peak_rss(run + ["1"])  # fills Taichi's offline cache: every timed run then loads its kernels alike
-            per_step, walls, rss = [], [], []
-            for _ in range(pairs):
-                _, short = peak_rss(run + [str(settle)])
-                mib, long = peak_rss(run + [str(settle + extra)])
-                per_step.append((long - short) / extra)
-                walls.append(long)
-                rss.append(mib)
-            out[name] = {"ms": statistics.median(per_step) * 1e3, "wall_s": statistics.median(walls),
-                         "rss_mib": max(rss), "steps": settle + extra}
-    out["ratio"] = out["emitter"]["ms"] / out["baseline"]["ms"]
+            runs[name] = [sys.executable, "-m", "taichi_particles", "run", str(path), "--quiet", "--steps"]
+            peak_rss(runs[name] + ["1"])  # fills Taichi's offline cache: every timed run then loads its kernels alike
+        for _ in range(pairs):
+            for name in names:
+                _, short = peak_rss(runs[name] + [str(settle)])
+                mib, long = peak_rss(runs[name] + [str(settle + extra)])
+                per_step[name].append((long - short) / extra)
+                walls[name].append(long)
+                rss[name].append(mib)
+    out = {name: {"ms": statistics.median(per_step[name]) * 1e3, "wall_s": statistics.median(walls[name]),
+                  "rss_mib": max(rss[name]), "steps": settle + extra} for name in names}
+    out["ratio"] = statistics.median(e / b for e, b in zip(per_step["emitter"], per_step["baseline"]))
+    out["pairs"] = pairs
     out["extra"], out["settle"] = extra, settle
     return out
 
@@ -337,7 +346,7 @@ def command_table(c: dict) -> str:
 def main(args) -> int:
     capacity, steps = args.particles or 1_000_000, args.steps or 20
     r = measure(capacity, steps, args.repeats)
-    c = whole_command(capacity, 1200, max(1, args.repeats // 7))
+    c = whole_command(capacity, 1200, max(3, args.repeats // 5))
     load = ", ".join(f"{x:.2f}" for x in r["load"])
     text = (f"Emitter steady state against the core engine: a pool of {capacity:,} slots, rate {r['rate']:,.0f}/s, "
             f"lifespan U{list(LIFESPAN)} s (population rate × mean lifespan = {r['expected_population']:,}), "
@@ -346,7 +355,8 @@ def main(args) -> int:
             f"neighbouring runs' ratios (git {git_revision()}; {machine_line()}; load average {load}):\n\n"
             f"{table(r)}\n\nWhere the time goes (frozen; each row loaded with the emitter scene's state):\n\n"
             f"{profile_table(r)}\n\nThe whole command, end to end: (wall of {c['settle']} + {c['extra']} steps − wall "
-            f"of {c['settle']} steps) / {c['extra']}, median of {max(1, args.repeats // 7)} pairs of runs:\n\n"
+            f"of {c['settle']} steps) / {c['extra']}, median of {c['pairs']} pairs of runs, the scenes alternating; ratio: "
+            f"median of the pairs' ratios:\n\n"
             f"{command_table(c)}\n")
     write_result(args.out, "emitters.md", text)
     row = {"capacity": capacity, "population": r["population"], "births_per_step": r["births_per_step"],
