@@ -108,6 +108,6 @@ class StrainLimit:
                             active += 1
                 self.dx[k] = total / ti.max(active, 1)
             for k in range(self.m):
-                i = self.members[k]
-                s.x[i] += self.dx[k]
-                s.v[i] += self.dx[k] / h
+                i = self.members[k]  # each particle once: plain stores (`+=` through an index is an atomic)
+                s.x[i] = s.x[i] + self.dx[k]
+                s.v[i] = s.v[i] + self.dx[k] / h
