@@ -227,6 +227,37 @@ def test_bad_command_line_arguments(argv, fragments, tmp_path, capsys):
         assert fragment in last, (fragment, last)
 
 
+@pytest.mark.parametrize("make_out", ["missing_parent_file", "existing_file"])
+def test_bench_refuses_an_unwritable_out_before_it_measures(make_out, tmp_path, capsys, monkeypatch):
+    from taichi_particles.bench import core
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    out = blocker / "bench" if make_out == "missing_parent_file" else blocker
+    monkeypatch.setattr(core, "main", lambda args: pytest.fail("the benchmark ran"))
+    code, lines = run_cli(["bench", "core", "--out", str(out)], capsys)
+    assert code == 2 and len(lines) == 1, lines
+    assert lines[0].startswith("error: --out: cannot write the benchmark folder") and str(out) in lines[0]
+
+
+def test_bench_whose_write_fails_says_so_in_one_line_and_keeps_its_printed_results(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from taichi_particles.bench import core
+
+    def full_disk(args):
+        print("| the table |")  # what write_result prints before it writes
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "core.md"))
+
+    monkeypatch.setattr(core, "main", full_disk)
+    code = main(["bench", "core", "--out", str(tmp_path)])
+    captured = capsys.readouterr()
+    assert code == 4
+    assert "| the table |" in captured.out
+    assert captured.err.strip().splitlines() == [f"error: cannot write {tmp_path / 'core.md'}: No space left on device "
+                                                 "(no file was written)"]
+
+
 def test_api_refuses_like_files():
     scene = Scene.create(dt=1e-3, steps=1)
     with pytest.raises(SceneError, match=r"particles\.0\.position: a group needs at least one particle"):

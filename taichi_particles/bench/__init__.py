@@ -1,6 +1,7 @@
 """Benchmarks behind `taichi-particles bench WHAT`. Each writes Markdown (and CSV) under --out."""
 import platform
 import subprocess
+import sys
 from datetime import date
 from pathlib import Path
 
@@ -52,10 +53,39 @@ def write_csv(path, rows: list[dict]) -> None:
         writer.writerows(rows)
 
 
+def check_out(out) -> Path:
+    """Create the benchmark folder --out if needed and prove it writable before a benchmark
+    runs (minutes of measuring are not lost to a bad path): a SceneError naming it otherwise."""
+    from ..errors import SceneError
+    from ..io.paths import make_writable
+
+    folder = Path(out)
+
+    def refuse(message: str):
+        raise SceneError(("--out",), f"cannot write the benchmark folder {folder}: {message}")
+
+    if folder.exists() and not folder.is_dir():
+        refuse("it is an existing file, not a folder")
+    make_writable(folder, refuse, name_folder=False)
+    return folder
+
+
 def run_benchmark(what: str, args) -> int:
+    """`taichi-particles bench WHAT`: the exit status. A bad --out is refused before anything
+    runs (SceneError, exit 2); a write that fails afterwards (disk full) is one line and exit
+    status 4, the results already printed to standard output."""
+    from ..io.paths import output_error
+    from ..jobs import OUTPUT_FAULT
     from . import accuracy, cloth, core, emitters, export, implicit, memory, render, stability, sweep  # cloth imports warp only when it runs
 
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
                "export": export.main, "sweep": sweep.main}
-    return runners[what](args)
+    check_out(args.out)
+    try:
+        return runners[what](args)
+    except OSError as err:
+        if err.filename is None:
+            raise
+        print(f"error: {output_error(err.filename, err)}", file=sys.stderr)
+        return OUTPUT_FAULT

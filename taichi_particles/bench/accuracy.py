@@ -19,7 +19,7 @@ import numpy as np
 from .. import runtime
 from ..integrators import INTEGRATORS
 from ..simulation import Simulation
-from . import git_revision, machine_line, write_csv
+from . import git_revision, machine_line, write_csv, write_result
 from .problems import PROBLEMS, convergence_order, phase_errors, scale, solve
 
 PREFERRED = ["explicit_euler", "symplectic_euler", "midpoint", "verlet", "rk4", "implicit_euler"]
@@ -214,19 +214,19 @@ def bench_accuracy(out_dir, quick: bool = False, problems=None, integrators=None
                     energy.append(energy_drift(sim, problem, integrator, config["energy_k"]))
         rows += mine
         summary += summarise(mine, problem)
+    text = markdown(summary, energy, rows, config, machine, time.perf_counter() - start)
+    write_result(out, "accuracy.md", text)  # printed first: a failed write loses no result
+    for name in config["problems"]:
         path = out / f"work_precision_{name}.png"
-        plot(mine, problem, path, machine)
+        plot([r for r in rows if r["problem"] == name], PROBLEMS[name], path, machine)
         files.append(path)
     write_csv(out / "accuracy.csv", rows)
     write_csv(out / "energy.csv", energy)
-    text = markdown(summary, energy, rows, config, machine, time.perf_counter() - start)
-    (out / "accuracy.md").write_text(text)
     files += [out / "accuracy.csv", out / "energy.csv", out / "accuracy.md"]
     return {"rows": rows, "summary": summary, "energy": energy, "markdown": text, "files": files}
 
 
 def main(args) -> int:
     """CLI entry: `taichi-particles bench accuracy [--out DIR] [--quick]`."""
-    result = bench_accuracy(args.out, quick=getattr(args, "quick", False))
-    print(result["markdown"])
+    bench_accuracy(args.out, quick=getattr(args, "quick", False))  # prints its Markdown
     return 0

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import runtime
-from . import git_revision, machine_line, write_csv
+from . import git_revision, machine_line, write_csv, write_result
 
 SPACING, KS, DAMPING, G, FPS = 0.1, 1e5, 10.0, -9.81, 60
 """the workload: [m], [N/m], [N·s/m], [m/s²], frames per second (dt = 1/FPS s)"""
@@ -248,7 +248,7 @@ def bench_implicit(out_dir, quick: bool = False, dims=None) -> dict:
             rows += bench_cloth(dim, mass, config)
     text = markdown(rows, config, machine_line(), time.perf_counter() - start)
     files = [out / "implicit.md", out / "implicit.csv"]
-    files[0].write_text(text)
+    write_result(out, files[0].name, text)  # printed first: a failed write loses no result
     write_csv(files[1], rows)
     return {"rows": rows, "markdown": text, "files": files}
 
@@ -257,6 +257,5 @@ def main(args) -> int:
     """CLI entry: `taichi-particles bench implicit [--out DIR] [--quick] [--dims 16,32]`."""
     dims = getattr(args, "dims", None)
     dims = [int(d) for d in dims.split(",")] if isinstance(dims, str) else dims
-    result = bench_implicit(args.out, quick=getattr(args, "quick", False), dims=dims)
-    print(result["markdown"])
+    bench_implicit(args.out, quick=getattr(args, "quick", False), dims=dims)  # prints its Markdown
     return 0

@@ -28,7 +28,7 @@ from ..meshes import add_cloth
 from ..scene import Scene
 from ..simulation import Simulation
 from ..stability import ONE_STEP, check, theory_limit
-from . import git_revision, machine_line, write_csv
+from . import git_revision, machine_line, write_csv, write_result
 from .accuracy import PREFERRED, integrator_names
 
 ENERGY_FACTOR = 100.0
@@ -265,7 +265,7 @@ def bench_stability(out_dir, quick: bool = False) -> dict:
     cloth_rows = cloth_sweeps(config)
     text = markdown(spring_rows, cloth_rows, config, machine_line(), time.perf_counter() - start)
     files = [out / "stability.md", out / "stability_1d.csv", out / "stability_cloth.csv"]
-    files[0].write_text(text)
+    write_result(out, files[0].name, text)  # printed first: a failed write loses no result
     write_csv(files[1], spring_rows)
     write_csv(files[2], cloth_rows)
     return {"spring": spring_rows, "cloth": cloth_rows, "markdown": text, "files": files}
@@ -273,6 +273,5 @@ def bench_stability(out_dir, quick: bool = False) -> dict:
 
 def main(args) -> int:
     """CLI entry: `taichi-particles bench stability [--out DIR] [--quick]`."""
-    result = bench_stability(args.out, quick=getattr(args, "quick", False))
-    print(result["markdown"])
+    bench_stability(args.out, quick=getattr(args, "quick", False))  # prints its Markdown
     return 0
