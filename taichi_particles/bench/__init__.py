@@ -25,10 +25,13 @@ def machine_line() -> str:
 
 
 def git_revision() -> str:
+    """The package's checkout's short commit hash (from wherever the command runs), or "unknown"."""
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()
+        done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                              cwd=Path(__file__).parent)
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+    return done.stdout.strip() or "unknown"
 
 
 def write_result(out_dir, name: str, text: str) -> Path:
