@@ -56,35 +56,18 @@ def write_csv(path, rows: list[dict]) -> None:
         writer.writerows(rows)
 
 
-def check_out(out) -> Path:
-    """Create the benchmark folder --out if needed and prove it writable before a benchmark
-    runs (minutes of measuring are not lost to a bad path): a SceneError naming it otherwise."""
-    from ..errors import SceneError
-    from ..io.paths import make_writable
-
-    folder = Path(out)
-
-    def refuse(message: str):
-        raise SceneError(("--out",), f"cannot write the benchmark folder {folder}: {message}")
-
-    if folder.exists() and not folder.is_dir():
-        refuse("it is an existing file, not a folder")
-    make_writable(folder, refuse, name_folder=False)
-    return folder
-
-
 def run_benchmark(what: str, args) -> int:
     """`taichi-particles bench WHAT`: the exit status. A bad --out is refused before anything
     runs (SceneError, exit 2); a write that fails afterwards (disk full) is one line and exit
     status 4, the results already printed to standard output."""
-    from ..io.paths import output_error
+    from ..io.paths import output_error, writable_folder
     from ..jobs import OUTPUT_FAULT
     from . import accuracy, cloth, core, emitters, export, implicit, memory, render, stability, sweep  # cloth imports warp only when it runs
 
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
                "export": export.main, "sweep": sweep.main}
-    check_out(args.out)
+    writable_folder(args.out, "benchmark")  # before minutes of measuring, not after
     try:
         return runners[what](args)
     except OSError as err:

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import SceneError
 from .csv_rows import format_rows
 from .interrupt import Interrupted, interruptible, shielded
-from .paths import atomic_output, make_writable
+from .paths import atomic_output, writable_folder
 
 FORMATS = ("ply", "vtu", "csv", "usd")
 """what --format accepts"""
@@ -34,20 +34,6 @@ CSV_COLUMNS = ("frame", "t", "particle", "x", "y", "z", "vx", "vy", "vz")
 """the CSV's header"""
 NAMES = {"v": "velocity"}
 """point-data names of per-frame arrays that are not called what the record calls them"""
-
-
-def check_folder(out, where: str | None = None) -> Path:
-    """Create the export folder if needed and prove it writable (a temporary file is made and
-    removed); a SceneError naming the folder (key --out) otherwise."""
-    p = Path(out)
-
-    def refuse(message: str):
-        raise SceneError(("--out",), f"cannot write the export folder {p}: {message}", file=where)
-
-    if p.exists() and not p.is_dir():
-        refuse("it is an existing file, not a folder")
-    make_writable(p, refuse, name_folder=False)
-    return p
 
 
 def frame_name(k: int, count: int, suffix: str) -> str:
@@ -216,7 +202,7 @@ def export_trajectory(traj, fmt: str, out, on_file=None, where: str | None = Non
         require_pxr()
     data = traj if isinstance(traj, TrajectoryData) else read_trajectory(traj)
     try:
-        folder = check_folder(out, where)
+        folder = writable_folder(out, "export", where)
         if not len(data):
             raise SceneError((), "the trajectory has no frames: nothing to export", file=where or str(data.path))
         if fmt == "csv":

@@ -166,6 +166,22 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
     return p
 
 
+def writable_folder(out, what: str, where: str | None = None) -> Path:
+    """Create the output folder `out` (key --out) if needed and prove it writable (a temporary
+    file is made and removed); otherwise a SceneError, e.g. "--out: cannot write the sweep
+    folder /proc/x: No such file or directory". what: "sweep", "export", "benchmark"; where:
+    the file the error names first (the scene), if any."""
+    folder = Path(out)
+
+    def refuse(message: str):
+        raise SceneError(("--out",), f"cannot write the {what} folder {folder}: {message}", file=where)
+
+    if folder.exists() and not folder.is_dir():
+        refuse("it is an existing file, not a folder")
+    make_writable(folder, refuse, name_folder=False)
+    return folder
+
+
 def make_writable(folder: Path, refuse, name_folder: bool) -> None:
     """Create `folder` (and its parents) if needed and prove it writable by making and removing a
     temporary file; otherwise call refuse(message): a parent that is a file, or the OS's reason

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.paths import writable_folder
 from . import compiles, grid, manifest, metrics, sheet
 from .worker import Task, Workspace, run_task
 
@@ -211,7 +212,7 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
     names = metrics.check_names(metric_names or list(metrics.METRICS))
     plan = make_plan(scene_path, grid_options, overrides)
     out = Path(out_dir)
-    check_folder(out, str(scene_path))
+    writable_folder(out, "sweep", str(scene_path))
     # here and on --jobs: a task per combination (a row as each run ends; a process keeps its group's
     # Simulation between tasks, which come group by group); Ray: each group in at most one task per CPU
     parallel = ray_cpus(ray_address) if ray_address else len(plan.combos)
@@ -266,16 +267,3 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
 def runner_is_remote(ray_address, jobs: int) -> bool:
     """Whether tasks ran in other processes (their compilations are not in this process's count)."""
     return bool(ray_address) or jobs > 1
-
-
-def check_folder(out: Path, where: str) -> None:
-    """Create DIR and prove it writable; a SceneError naming --out otherwise."""
-    from ..errors import SceneError
-    from ..io.paths import make_writable
-
-    def refuse(message: str):
-        raise SceneError(("--out",), f"cannot write the sweep folder {out}: {message}", file=where)
-
-    if out.exists() and not out.is_dir():
-        refuse("it is an existing file, not a folder")
-    make_writable(out, refuse, name_folder=False)
