@@ -29,6 +29,7 @@ import os
 import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import taichi as ti
@@ -170,7 +171,8 @@ def measure(capacity: int = 1_000_000, steps: int = 20, repeats: int = 15, profi
     for name, sim in sims.items():
         if name not in first and name != "passes":
             first[name] = timed(sim.step, 1)  # includes JIT
-    runners = {name: sim.step for name, sim in sims.items() if name != "passes"}
+    runners = {name: (lambda k, step=sim.step: timed(step, k)) for name, sim in sims.items() if name != "passes"}
+    """per row: seconds for k steps"""
     if profile:
         passes = sims["passes"]
 
@@ -181,9 +183,11 @@ def measure(capacity: int = 1_000_000, steps: int = 20, repeats: int = 15, profi
                 for _ in range(k):
                     load_from(source, passes)
                     ti.sync()
-                    seconds += timed(lambda _: kernel(passes.step_count, DT), 1)
+                    t0 = time.perf_counter()
+                    kernel(passes.step_count, DT)
+                    ti.sync()
+                    seconds += time.perf_counter() - t0
                 return seconds
-            run.self_timed = True
             return run
 
         for name, kernel in kernels.items():
@@ -195,7 +199,7 @@ def measure(capacity: int = 1_000_000, steps: int = 20, repeats: int = 15, profi
         for name, run in runners.items():
             if loads.get(name):
                 loads[name](sims.get(name))
-            samples[name].append((run(steps) if getattr(run, "self_timed", False) else timed(run, steps)) / steps)
+            samples[name].append(run(steps) / steps)
             if name == "emitter":
                 population.append(alive_count(source))
     timed_steps = repeats * steps

@@ -146,5 +146,5 @@ def main(args) -> int:
     repeats = 1 if quick else getattr(args, "repeats", 3)
     r = (measure(variants=4, dim=8, steps=20, repeats=1) if quick
          else measure(variants=100, dim=32, steps=200, repeats=min(repeats, 3), rebuild_runs=10))
-    write_result(getattr(args, "out", "docs/bench"), "sweep.md", table(r))
+    write_result(args.out, "sweep.md", table(r))
     return 0
