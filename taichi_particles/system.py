@@ -461,6 +461,8 @@ class ParticleSystem:
             return []
         substeps = self.model.substeps
         h = self.model.dt / substeps
+        if hasattr(self.integrator, "before_advance"):
+            self.integrator.before_advance(self, h)  # implicit Euler's multigrid: built once
         if self.serial:
             frames = self._advance_serial(first_step, count, every, h, substeps)
         else:

@@ -20,6 +20,12 @@ conjugate gradients, matrix-free (no matrix is ever assembled), preconditioned b
   and p − D t = U t: a backward and a forward sweep, each spring's block applied once in each,
   about one product with A (`eisenstat_iteration`). D_i⁻¹ is computed once per step (in
   float64). The sweeps run in slot order, so on the serial path;
+- "multigrid": one V-cycle of smoothed-aggregation multigrid (multigrid.py) per iteration,
+  its sweeps block Gauss–Seidel on the current blocks, its coarse levels built once from the
+  first step's matrix: 3–5 iterations a step on the benchmark cloths where Gauss–Seidel takes
+  20–50, each ~3 Gauss–Seidel iterations' work; for cloths of ~2,000 particles and more
+  (`bench implicit`). Serial (on the parallel path, each launch's work runs in one loop);
+  batched worlds use Gauss–Seidel instead;
 - "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one. (Measured on
   `bench implicit`'s cloths, all serial: 2–2.5× fewer iterations, each ~1.45 Jacobi ones; 1.1–1.65×
   less time than Jacobi at dim 32 and 64, 0.93–1.5× at 16 × 16.) "gauss_seidel" on the parallel
@@ -55,10 +61,12 @@ Either way CG stops at `[simulation] cg_tolerance` (relative to the first residu
 preconditioned norm above) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
 """
+import numpy as np
 import taichi as ti
 
 from ..lanes import narrow, widen
 from .base import Integrator, register_integrator
+from .multigrid import Multigrid, fine_matrix, symbolic
 
 
 @register_integrator("implicit_euler")
@@ -79,9 +87,11 @@ class ImplicitEuler(Integrator):
         for name in ("p4", "q4", "r4", "z4", "dv4", "pre4"):
             setattr(self, name, arena.vector(4, state.real, state.n))
         """the "blocks" formulation's p, q = A p, r, z, Δv and inverse diagonal as (x, y, z, 0)"""
-        self.arena, self.real, self.n = arena, state.real, state.n
+        self.arena, self.real, self.n, self.initial = arena, state.real, state.n, state.initial
+        self.mg = None
+        """the multigrid hierarchy (multigrid.Multigrid), with cg_preconditioner = "multigrid" """
         self.preconditioner = "auto"
-        """"jacobi", "gauss_seidel" or "auto" (set from [simulation] cg_preconditioner; `bind`
+        """"jacobi", "gauss_seidel", "multigrid" or "auto" (set from [simulation] cg_preconditioner; `bind`
         resolves "auto": Gauss–Seidel on the serial path, Jacobi on the parallel one)"""
         self.formulation = "blocks"
         """"blocks": the springs' 3×3 blocks precomputed once per step, fused CG passes (the
@@ -242,19 +252,24 @@ class ImplicitEuler(Integrator):
                     jv += force.gather(s, i)
                     block += force.block_diagonal(i)
                 r = widen(h * (self.f0[i] + h * jv))
-            if ti.static(self.gauss_seidel):
+            if ti.static(self.diagonal_blocks):
                 self.dblock[i] = block
                 self.dinverse[i] = ti.cast(ti.cast(block, ti.f64).inverse(), s.real) if self.free(s, i) else block
-                r = self.solve_lower(i, r, self.r4)  # b̂ = (D + L)⁻¹ b (this loop runs in slot order)
+                if ti.static(self.gauss_seidel):
+                    r = self.solve_lower(i, r, self.r4)  # b̂ = (D + L)⁻¹ b (this loop runs in slot order)
             else:
                 pre = ti.Vector.zero(s.real, 4)
                 if self.free(s, i):
                     pre = ti.Vector([1 / block[0, 0], 1 / block[1, 1], 1 / block[2, 2], 0])
                 self.pre4[i] = pre
-            z = self.precondition(i, r)
+            z = ti.Vector.zero(s.real, 4)  # multigrid: z = B r after this loop
+            if ti.static(not self.multigrid):
+                z = self.precondition(i, r)
             self.r4[i], self.z4[i] = r, z
             self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
             self.rz[None] += r.dot(z)
+        if ti.static(self.multigrid):
+            self.rz[None] = self.mg.cycle(self, system.live_end())
         self.rz_start[None] = self.rz[None]
         self.beta[None] = 0
 
@@ -263,14 +278,33 @@ class ImplicitEuler(Integrator):
         """One CG iteration on the serial path, with the chosen preconditioner."""
         if ti.static(self.gauss_seidel):
             self.eisenstat_iteration(system)
+        elif ti.static(self.multigrid):
+            self.multigrid_iteration(system, h)
         else:
             self.jacobi_iteration(system, h)
 
     @ti.func
     def jacobi_iteration(self, system, h):
-        """One Jacobi-preconditioned CG iteration, two passes in slot order. First: p = z + β p,
-        q = A p and p·q, each spring's product at its higher end (Springs.block_sweep). Then
+        """One Jacobi-preconditioned CG iteration, two passes in slot order: `product_pass`, then
         α = r·z / p·q; Δv += α p; r −= α q; z = P⁻¹ r and r·z; β = r·z / (the last r·z)."""
+        self.update(system, self.rz[None] / self.product_pass(system, h))
+
+    @ti.func
+    def multigrid_iteration(self, system, h):
+        """One CG iteration preconditioned by a V-cycle: `product_pass`; α = r·z / p·q;
+        Δv += α p; r −= α q; z = B r (multigrid.py) and r·z; β."""
+        alpha = self.rz[None] / self.product_pass(system, h)
+        for i in range(system.live_end()):
+            self.dv4[i] += alpha * self.p4[i]
+            self.r4[i] -= alpha * self.q4[i]
+        rz = self.mg.cycle(self, system.live_end())
+        self.beta[None] = rz / self.rz[None]
+        self.rz[None] = rz
+
+    @ti.func
+    def product_pass(self, system, h):
+        """p = z + β p, q = A p and p·q (returned), each spring's product at its higher end
+        (Springs.block_sweep), in slot order."""
         s = system.state
         beta = self.beta[None]
         pq = ti.cast(0, s.real)
@@ -285,7 +319,7 @@ class ImplicitEuler(Integrator):
                 pq_j += e
             self.p4[j], self.q4[j] = p, q
             pq += pq_j
-        self.update(system, self.rz[None] / pq)
+        return pq
 
     # -- symmetric Gauss–Seidel with Eisenstat's trick (the serial path) ---------------
     # A = L + D + U by 3×3 blocks: D_i = (m_i + h c_i) I + Σ over i's springs of K, A_ij = −K for a
@@ -424,7 +458,7 @@ class ImplicitEuler(Integrator):
     # (Gauss–Seidel's sweeps run in slot order: there each kernel's work is one serial loop's body)
     @ti.kernel
     def setup_kernel(self, system: ti.template(), h: ti.f64):
-        if ti.static(self.gauss_seidel):
+        if ti.static(self.diagonal_blocks):
             ti.loop_config(serialize=True)
             for _ in range(1):
                 self.prepare_blocks(system, system.step_length(h))
@@ -439,6 +473,10 @@ class ImplicitEuler(Integrator):
             ti.loop_config(serialize=True)
             for _ in range(1):
                 self.eisenstat_iteration(system)
+        elif ti.static(self.multigrid):
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                self.multigrid_iteration(system, system.step_length(h))
         elif ti.static(self.formulation == "blocks"):
             self.parallel_iteration(system, system.step_length(h))
         else:
@@ -462,16 +500,46 @@ class ImplicitEuler(Integrator):
             self.formulation = "walk"  # a force without precomputed blocks: the generic products
         if self.preconditioner == "auto":
             self.preconditioner = "gauss_seidel" if serial else "jacobi"
+        if self.preconditioner == "multigrid" and self.layout.worlds > 1:
+            self.preconditioner = "gauss_seidel"  # one hierarchy per world is not built
         if self.formulation == "walk":
             self.preconditioner = "jacobi"  # the walks have no blocks to sweep with
         if self.formulation == "blocks":
             for force in self.linear:
                 force.make_blocks(self.arena)
-        if self.preconditioner == "gauss_seidel":
+        if self.preconditioner in ("gauss_seidel", "multigrid"):
             self.dblock, self.dinverse = (self.arena.matrix(3, 3, self.real, self.n) for _ in range(2))
             """D_i and D_i⁻¹ per particle (0 where it is not free), written by `prepare_blocks`"""
             self.w4 = self.arena.vector(4, self.real, self.n)
+        if self.preconditioner == "multigrid":
+            free = (np.asarray(self.initial["inv_mass"]) > 0) & (np.asarray(self.initial["alive"]) != 0)
+            pairs = np.concatenate([force.pairs for force in self.linear])
+            rest = np.concatenate([force.initial["rest"] for force in self.linear])
+            self.mg = Multigrid(symbolic(self.n, pairs, np.asarray(rest, np.float64), free), self.n, self.real, self.arena)
         self.arena = None  # fields are made before the arena is finalised, and only here
+
+    @property
+    def multigrid(self) -> bool:
+        """Whether CG is preconditioned by a multigrid V-cycle (read when the kernels compile)."""
+        return self.preconditioner == "multigrid" and self.formulation == "blocks"
+
+    @property
+    def diagonal_blocks(self) -> bool:
+        """Whether `prepare_blocks` keeps D_i and D_i⁻¹ (Gauss–Seidel's and multigrid's sweeps)."""
+        return self.gauss_seidel or self.multigrid
+
+    @ti.kernel
+    def blocks_kernel(self, system: ti.template(), h: ti.f64):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            self.prepare_blocks(system, system.step_length(h))
+
+    def before_advance(self, system, h: float) -> None:
+        """Before the first steps, with multigrid: the hierarchy's numbers from this state's
+        matrix (once; `reset` keeps them)."""
+        if self.multigrid and not self.mg.ready:
+            self.blocks_kernel(system, h)
+            self.mg.build(fine_matrix(self.n, self.dblock.to_numpy(), self.linear), self.dinverse.to_numpy())
 
     @property
     def gauss_seidel(self) -> bool:

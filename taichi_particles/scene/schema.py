@@ -42,9 +42,10 @@ class SimulationSpec(Strict):
     position_limit: Real = Field(default=1e5, gt=0, description="watchdog bound on each |x_c| [m]")
     cg_tolerance: Real = Field(default=1e-6, gt=0, lt=1, description="implicit_euler: CG stops at this relative residual")
     cg_max_iterations: Int = Field(default=200, ge=1, le=100_000, description="implicit_euler: CG iteration cap per step")
-    cg_preconditioner: Literal["auto", "jacobi", "gauss_seidel"] = Field(
+    cg_preconditioner: Literal["auto", "jacobi", "gauss_seidel", "multigrid"] = Field(
         default="auto", description='implicit_euler: CG preconditioner; "auto": symmetric Gauss-Seidel where the step '
-                                    'runs serially (small scenes), Jacobi where it runs in parallel')
+                                    'runs serially (small scenes), Jacobi where it runs in parallel; "multigrid": a '
+                                    'smoothed-aggregation V-cycle (large cloths)')
 
     @field_validator("integrator")
     @classmethod
