@@ -11,7 +11,7 @@ point [m].
 - symplectic Euler: dt = 1/60 s in `substeps_for(dt, stable_dt_for(sim))` substeps, the
   fewest that keep it stable (linear theory, 10 % margin);
 - implicit Euler (Baraff & Witkin 1998) with each CG preconditioner (Jacobi; symmetric
-  Gauss–Seidel by Eisenstat's trick): h = 1/60 s, one step per frame, at cg_tolerance 1e-6
+  Gauss–Seidel by Eisenstat's trick; a smoothed-aggregation multigrid V-cycle): h = 1/60 s, one step per frame, at cg_tolerance 1e-6
   (the default), 1e-3 and 1e-2; and at longer steps, h = 1/30 s and 1/15 s (one step per 2
   and 4 frames: it is stable at any step), at cg_tolerance 1e-2; cg_max_iterations 1000 (so
   every solve reaches its tolerance).
@@ -42,7 +42,7 @@ MASSES = (0.1, 0.01)
 DIMS = (16, 32, 64)
 TOLERANCES = (1e-6, 1e-3, 1e-2)
 """implicit Euler's cg_tolerance values at one step per frame (1e-6 is the default)"""
-PRECONDITIONERS = ("jacobi", "gauss_seidel")
+PRECONDITIONERS = ("jacobi", "gauss_seidel", "multigrid")
 LONG_STEPS, LONG_TOLERANCE = (2, 4), 1e-2
 """implicit Euler's longer steps (frames per step: h = 1/30 s, 1/15 s) and their cg_tolerance"""
 MAX_ITERATIONS = 1000
@@ -89,7 +89,10 @@ class Method:
         self.sim = Simulation(scene, tunable=False)
         self.substeps, self.h = self.sim.model.substeps, scene.simulation.dt
         self.preconditioner = getattr(self.sim.integrator, "preconditioner", None)
-        self.sim.step(1)  # JIT
+        self.sim.step(1)  # JIT (and multigrid's hierarchy)
+        mg = getattr(self.sim.integrator, "mg", None)
+        self.setup_s = mg.seconds if mg is not None and self.preconditioner == "multigrid" else None
+        """[s] multigrid's one-time hierarchy build (numpy), excluded from the times like JIT"""
         self.times: list[float] = []
 
     def run(self) -> None:
@@ -154,7 +157,7 @@ def bench_cloth(dim: int, mass: float, config: dict) -> list[dict]:
                          speedup=statistics.median(ratios[m.label]) if m.label in ratios else 1.0,
                          cg_mean=cg[0] if cg else None, cg_max=cg[1] if cg else None,
                          sag=s, sag_ref=sag_ref, sag_error=abs(s - sag_ref), sag_rel_error=abs(s - sag_ref) / sag_ref,
-                         ref_residual=residual, blew_up_at=m.blew_up_at,
+                         ref_residual=residual, blew_up_at=m.blew_up_at, setup_s=m.setup_s,
                          finite=m.blew_up_at is None and bool(np.isfinite(m.x).all()),
                          rounds=config["rounds"], duration=config["duration"]))
         m.sim.close()
@@ -188,7 +191,7 @@ def markdown(rows: list[dict], config: dict, machine: str, seconds: float) -> st
              f"and bend springs, damping {DAMPING:g} N·s/m, float32) at k = {KS:g} N/m, hanging from rest at rest "
              f"length for {config['duration']:g} s. Symplectic Euler: dt = 1/{FPS} s in the fewest substeps "
              f"`stable_dt_for` allows; implicit Euler: each CG preconditioner (Jacobi; symmetric Gauss–Seidel by "
-             f"Eisenstat's trick), one step per frame (h = 1/{FPS} s) at each cg_tolerance, and one step per "
+             f"Eisenstat's trick; multigrid: a smoothed-aggregation V-cycle), one step per frame (h = 1/{FPS} s) at each cg_tolerance, and one step per "
              f"{', '.join(str(k) for k in config['long_steps'])} frames at cg_tolerance {LONG_TOLERANCE:g} "
              f"(at most {MAX_ITERATIONS} iterations). Time: ms of wall clock per simulated second, median of "
              f"{config['rounds']} alternating rounds, JIT excluded; speed-up: median of the rounds' explicit / implicit "
@@ -219,6 +222,14 @@ def markdown(rows: list[dict], config: dict, machine: str, seconds: float) -> st
         one = "none" if frame is None else (f"{frame['preconditioner']}, {frame['cg_tolerance']:g}, "
                                             f"**{frame['speedup']:.2f}×**, {frame['sag_rel_error']:.2g}")
         lines.append(f"| {x['dim']} | {x['mass']:g} | {x['sag_rel_error']:.2g} | {fair} | {one} |")
+    setups = {}
+    for r in rows:
+        if r.get("setup_s") is not None:
+            setups.setdefault((r["dim"], r["mass"]), []).append(r["setup_s"])
+    if setups:
+        lines += ["\nMultigrid's hierarchy, built once at the first step from its matrix (numpy; excluded from the "
+                  "times above, like JIT), median over its rows: " + ", ".join(
+                      f"{d} × {d}, m = {m:g}: {1e3 * statistics.median(v):.0f} ms" for (d, m), v in setups.items()) + "."]
     refs = {(r["dim"], r["mass"]): (r["sag_ref"], r["ref_residual"]) for r in rows}
     lines += ["\nStatic sag by Newton's method (float64; largest residual force on a free particle):\n",
               "| dim | m [kg] | sag [m] | residual [N] |", "|---:|---:|---:|---:|"]
@@ -230,7 +241,7 @@ def bench_implicit(out_dir, quick: bool = False, dims=None) -> dict:
     """Run the benchmark; write implicit.md and implicit.csv into out_dir.
 
     quick=True: one 16 × 16 cloth at m = 0.01 kg, cg_tolerance 1e-2 at one step per frame and per
-    4 frames, both preconditioners, 1 s, one round.
+    4 frames, every preconditioner, 1 s, one round.
     Returns {"rows", "markdown", "files"}."""
     runtime.init("cpu")
     config = dict(dims=DIMS, masses=MASSES, tolerances=TOLERANCES, long_steps=LONG_STEPS, duration=DURATION,
