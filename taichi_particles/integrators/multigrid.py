@@ -3,8 +3,9 @@ implicit Euler (implicit_euler.py), one V-cycle per CG iteration.
 
 Why: with Gauss–Seidel, CG's iterations grow with the grid and with h·ω_max (the README's
 `bench implicit`); a multigrid cycle removes the smooth error that Gauss–Seidel leaves, on
-coarser and coarser copies of the cloth, so the count stays at 3–5 a step on 32 × 32 and
-64 × 64 (docs/experiments/multigrid_model.py modelled it first).
+coarser and coarser copies of the cloth, so the count stays at 2.5–3 a step on the 32 × 32 and
+64 × 64 benchmark cloths at h = 1/15 s, where Gauss–Seidel takes 16 and 31
+(docs/experiments/multigrid_model.py modelled it first).
 
 The hierarchy (after Vaněk, Mandel & Brezina, 1996):
 
@@ -13,8 +14,8 @@ The hierarchy (after Vaněk, Mandel & Brezina, 1996):
   shortest springs (a node whose neighbours are all unassigned takes them; the rest join a
   neighbouring group), then along every coupling on the coarse levels;
 - prolongation P = (I − ω D⁻¹ A₀) T: T copies an aggregate's value to its members
-  (identity blocks), smoothed once by damped Jacobi, ω = 2/3 (4/3 over the bound ρ(D⁻¹A) ≤ 2
-  of a spring matrix), so P reproduces smooth motion between aggregates;
+  (identity blocks), smoothed once by damped Jacobi (ω: OMEGA), so P interpolates smooth
+  motion between aggregates instead of copying it in steps;
 - the coarse matrix A₁ = Pᵀ A₀ P (Galerkin), and so on down to at most COARSEST nodes, whose
   matrix is inverted densely.
 
@@ -32,6 +33,8 @@ still converges to the tolerance whatever B is, as long as it is positive defini
 per simulation; the CG iterations and V-cycles run in Taichi (serially: the sweeps run in slot
 order).
 """
+import time
+
 import numpy as np
 import scipy.sparse as sp
 import taichi as ti
@@ -206,10 +209,9 @@ class Multigrid:
         self.numpy_real = np.float32 if real == ti.f32 else np.float64
 
     def build(self, fine: sp.csr_matrix, d_inverse: np.ndarray) -> None:
-        """The numbers, from the first step's matrix `fine` (3n × 3n csr, rows and columns of the
-        particles that do not take part zero) and its diagonal blocks' inverses (n, 3, 3)."""
-        import time
-
+        """The numbers, from the first step's matrix `fine` (3n × 3n csr; the rows of particles
+        that do not take part have a zero diagonal block) and its diagonal blocks' inverses
+        (n, 3, 3; zero for those particles)."""
         start = time.perf_counter()
         matrix, inverse = fine, sp.csr_matrix(block_matrix(np.arange(self.n), np.arange(self.n), d_inverse, (self.n, self.n)))
         for l, lv in enumerate(self.patterns):
