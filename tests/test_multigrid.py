@@ -158,3 +158,8 @@ def test_a_cloth_below_the_coarsest_size_is_plain_gauss_seidel_cycles(dim):
     b = (h * (f.ravel() + h * Jx @ v.ravel()))[free]
     np.testing.assert_allclose((traj.v[1] - v).ravel()[free], np.linalg.solve(A, b), rtol=0,
                                atol=1e-9 * np.abs(b).max() / mass)
+    # a new step length rebuilds the hierarchy (its matrix is M + h c + h² K): built for h, then h/2
+    assert sim.integrator.mg.h == h
+    sim.set_dt(h / 2)
+    sim.step(1)
+    assert sim.integrator.mg.h == h / 2

@@ -89,10 +89,12 @@ class Method:
         self.sim = Simulation(scene, tunable=False)
         self.substeps, self.h = self.sim.model.substeps, scene.simulation.dt
         self.preconditioner = getattr(self.sim.integrator, "preconditioner", None)
-        self.sim.step(1)  # JIT (and multigrid's hierarchy)
-        mg = getattr(self.sim.integrator, "mg", None)
-        self.setup_s = mg.seconds if mg is not None and self.preconditioner == "multigrid" else None
-        """[s] multigrid's one-time hierarchy build (numpy), excluded from the times like JIT"""
+        self.sim.step(1)  # JIT (and multigrid's hierarchy, with its own JIT)
+        self.setup_s = None
+        """[s] multigrid's one-time hierarchy build, warm (its first includes JIT), not in the times"""
+        if self.preconditioner == "multigrid" and self.sim.integrator.multigrid:
+            self.sim.reset()  # built again from the initial state, as the first time: the same hierarchy
+            self.setup_s = self.sim.integrator.build_multigrid(self.sim.system, self.sim.model.dt / self.substeps)
         self.times: list[float] = []
 
     def run(self) -> None:
@@ -227,8 +229,9 @@ def markdown(rows: list[dict], config: dict, machine: str, seconds: float) -> st
         if r.get("setup_s") is not None:
             setups.setdefault((r["dim"], r["mass"]), []).append(r["setup_s"])
     if setups:
-        lines += ["\nMultigrid's hierarchy, built once at the first step from its matrix (numpy; excluded from the "
-                  "times above, like JIT), median over its rows: " + ", ".join(
+        lines += ["\nMultigrid's hierarchy, built once at the first step from its matrix (a kernel for the blocks, "
+                  "then numpy), not in the times above; timed warm (the first build also compiles), median over "
+                  "its rows: " + ", ".join(
                       f"{d} × {d}, m = {m:g}: {1e3 * statistics.median(v):.0f} ms" for (d, m), v in setups.items()) + "."]
     refs = {(r["dim"], r["mass"]): (r["sag_ref"], r["ref_residual"]) for r in rows}
     lines += ["\nStatic sag by Newton's method (float64; largest residual force on a free particle):\n",

@@ -61,6 +61,8 @@ Either way CG stops at `[simulation] cg_tolerance` (relative to the first residu
 preconditioned norm above) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
 exact, so the step equals the one-step map in stability.ONE_STEP.
 """
+import time
+
 import numpy as np
 import taichi as ti
 
@@ -536,10 +538,19 @@ class ImplicitEuler(Integrator):
 
     def before_advance(self, system, h: float) -> None:
         """Before the first steps, with multigrid: the hierarchy's numbers from this state's
-        matrix (once; `reset` keeps them)."""
-        if self.multigrid and not self.mg.ready:
-            self.blocks_kernel(system, h)
-            self.mg.build(fine_matrix(self.n, self.dblock.to_numpy(), self.linear), self.dinverse.to_numpy())
+        matrix (once, and again when the step h [s] changes; `reset` keeps them)."""
+        if self.multigrid and (not self.mg.ready or self.mg.h != h):
+            self.build_multigrid(system, h)
+
+    def build_multigrid(self, system, h: float) -> float:
+        """The hierarchy's numbers from the matrix at the current state and step h [s]: the
+        blocks (a kernel), the fine matrix and the coarse levels (numpy). Returns its seconds."""
+        start = time.perf_counter()
+        self.blocks_kernel(system, h)
+        self.mg.build(fine_matrix(self.n, self.dblock.to_numpy(), self.linear), self.dinverse.to_numpy())
+        self.mg.h = h
+        self.mg.seconds = time.perf_counter() - start
+        return self.mg.seconds
 
     @property
     def gauss_seidel(self) -> bool:

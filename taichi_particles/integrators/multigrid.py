@@ -33,8 +33,6 @@ still converges to the tolerance whatever B is, as long as it is positive defini
 per simulation; the CG iterations and V-cycles run in Taichi (serially: the sweeps run in slot
 order).
 """
-import time
-
 import numpy as np
 import scipy.sparse as sp
 import taichi as ti
@@ -205,14 +203,15 @@ class Multigrid:
         self.dense = arena.scalar(real, (3 * self.sizes[-1], 3 * self.sizes[-1])) if levels else None
         """the coarsest matrix's inverse"""
         self.seconds = 0.0
-        """how long `build` took [s] (numpy, once)"""
+        """how long the last build took [s] (implicit_euler.py `build_multigrid`)"""
+        self.h = None
+        """the step [s] of the matrix it was built from"""
         self.numpy_real = np.float32 if real == ti.f32 else np.float64
 
     def build(self, fine: sp.csr_matrix, d_inverse: np.ndarray) -> None:
         """The numbers, from the first step's matrix `fine` (3n × 3n csr; the rows of particles
         that do not take part have a zero diagonal block) and its diagonal blocks' inverses
         (n, 3, 3; zero for those particles)."""
-        start = time.perf_counter()
         matrix, inverse = fine, sp.csr_matrix(block_matrix(np.arange(self.n), np.arange(self.n), d_inverse, (self.n, self.n)))
         for l, lv in enumerate(self.patterns):
             agg = lv["agg"]
@@ -242,7 +241,6 @@ class Multigrid:
         if self.depth:
             self.dense.from_numpy(np.linalg.inv(matrix.toarray()).astype(self.numpy_real))
         self.ready = True
-        self.seconds = time.perf_counter() - start
 
     # -- the V-cycle (serial loops: call it inside a serialized loop) ------------------
     @ti.func
