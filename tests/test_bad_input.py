@@ -39,7 +39,7 @@ CASES = {
     "unknown_force_type": (edit('type = "gravity"', 'type = "gravty"'), ["forces.0.type", "gravty", "choose from: aerodynamic, buoyancy, central_gravity, ", "drag, gravity"]),
     "unknown_collider_type": (edit('type = "plane"', 'type = "cylinder"'), ["colliders.0.type", "cylinder", "box, plane, sphere"]),
     "unknown_preconditioner": (edit("steps = 10", 'steps = 10\ncg_preconditioner = "ssor"'),
-                               ["simulation.cg_preconditioner", "'auto', 'jacobi' or 'gauss_seidel'", "ssor"]),
+                               ["simulation.cg_preconditioner", "'auto', 'jacobi', 'gauss_seidel' or 'multigrid'", "ssor"]),
     "unknown_integrator": (edit("steps = 10", 'steps = 10\nintegrator = "rk5"'), ["simulation.integrator", "rk5", "rk4", "verlet"]),
     "short_position": (edit("[1, 1, 0]]", "[1, 1]]"), ["particles.0.position.1", "3-vector", "2 components"]),
     "long_gravity": (edit('type = "gravity"', 'type = "gravity"\ng = [0, -9.8, 0, 1]'), ["forces.0.g", "4 components"]),

@@ -163,3 +163,14 @@ def test_a_cloth_below_the_coarsest_size_is_plain_gauss_seidel_cycles(dim):
     sim.set_dt(h / 2)
     sim.step(1)
     assert sim.integrator.mg.h == h / 2
+
+
+def test_without_springs_multigrid_falls_back_to_gauss_seidel():
+    scene = Scene.create(dt=0.01, steps=5, integrator="implicit_euler", cg_preconditioner="multigrid")
+    scene.add_particles(position=[[0.0, 1.0, 0.0]])
+    scene.add_force("gravity", g=G.tolist())
+    sim = Simulation(scene)
+    assert sim.integrator.preconditioner == "gauss_seidel" and sim.integrator.mg is None
+    sim.step(5)
+    # the free fall of backward Euler with gravity only: v_n = n h g, exactly as the explicit form
+    np.testing.assert_allclose(sim.velocities()[0], 5 * 0.01 * G, rtol=1e-6)

@@ -502,8 +502,8 @@ class ImplicitEuler(Integrator):
             self.formulation = "walk"  # a force without precomputed blocks: the generic products
         if self.preconditioner == "auto":
             self.preconditioner = "gauss_seidel" if serial else "jacobi"
-        if self.preconditioner == "multigrid" and self.layout.worlds > 1:
-            self.preconditioner = "gauss_seidel"  # one hierarchy per world is not built
+        if self.preconditioner == "multigrid" and (self.layout.worlds > 1 or not self.linear):
+            self.preconditioner = "gauss_seidel"  # one hierarchy per world is not built; no springs: no levels
         if self.formulation == "walk":
             self.preconditioner = "jacobi"  # the walks have no blocks to sweep with
         if self.formulation == "blocks":
