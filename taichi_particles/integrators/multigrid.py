@@ -29,7 +29,8 @@ first step's matrix, once, in numpy, at the first `advance` (`build`). The hiera
 kept: the fine level's sweeps always use the current blocks, and the coarse levels only have
 to be close to the current matrix for B to precondition it (a lagged preconditioner; CG
 still converges to the tolerance whatever B is, as long as it is positive definite).
-`Simulation.reset` keeps it too. It is the one matrix the engine assembles on the host, once
+`Simulation.reset` keeps it too; a new step length rebuilds it (implicit_euler.py
+`before_advance`). It is the one matrix the engine assembles on the host, once
 per simulation; the CG iterations and V-cycles run in Taichi (serially: the sweeps run in slot
 order).
 """
