@@ -174,3 +174,22 @@ def test_without_springs_multigrid_falls_back_to_gauss_seidel():
     sim.step(5)
     # the free fall of backward Euler with gravity only: v_n = n h g, exactly as the explicit form
     np.testing.assert_allclose(sim.velocities()[0], 5 * 0.01 * G, rtol=1e-6)
+
+
+def test_the_parallel_path_gives_the_serial_paths_bits(monkeypatch):
+    # large scenes launch one kernel per CG iteration (each V-cycle in one serial loop): on a
+    # 12 × 12 cloth (a coarse level, inverted densely) the same iterations and the same bits
+    import math
+
+    from taichi_particles import system
+
+    out = {}
+    for parallel in (False, True):
+        if parallel:
+            monkeypatch.setitem(system.SERIAL_BELOW, "cpu", -math.inf)
+        scene, _ = stretched_cloth(12, 1e4, 0.5, 0.01, 1 / 30, 1e-10, "multigrid")
+        sim = Simulation(scene)
+        assert sim.system.serial == (not parallel) and sim.integrator.mg.depth == 1
+        sim.step(3)
+        out[parallel] = sim.velocities(), sim.integrator.iterations
+    assert np.array_equal(out[True][0], out[False][0]) and out[True][1] == out[False][1] > 3
