@@ -8,8 +8,8 @@ with f0 the force at the start of the step. ∂f/∂x and ∂f/∂v come from ea
 n-ary force's Jacobian (springs) and from each unary force's `damping`
 (drag: ∂f/∂v = −k_d I, so drag is implicit too and limits no step); the other
 unary forces and the contact forces enter f0 only (explicitly). The system A Δv = b is solved by
-conjugate gradients, matrix-free (no matrix is ever assembled), preconditioned by
-`[simulation] cg_preconditioner`:
+conjugate gradients, matrix-free (A is never assembled; only multigrid's coarse levels are,
+once), preconditioned by `[simulation] cg_preconditioner`:
 
 - "jacobi": P = diag A (M − h·diag ∂f/∂v − h²·diag ∂f/∂x);
 - "gauss_seidel": symmetric Gauss–Seidel by 3×3 blocks, P = (D + L) D⁻¹ (D + U) for
@@ -22,10 +22,10 @@ conjugate gradients, matrix-free (no matrix is ever assembled), preconditioned b
   float64). The sweeps run in slot order, so on the serial path;
 - "multigrid": one V-cycle of smoothed-aggregation multigrid (multigrid.py) per iteration,
   its sweeps block Gauss–Seidel on the current blocks, its coarse levels built once from the
-  first step's matrix: 3–5 iterations a step on the benchmark cloths where Gauss–Seidel takes
-  20–50, each ~3 Gauss–Seidel iterations' work; for cloths of ~2,000 particles and more
-  (`bench implicit`). Serial (on the parallel path, each launch's work runs in one loop);
-  batched worlds use Gauss–Seidel instead;
+  first step's matrix: 2–3 iterations a step at cg_tolerance 1e-2 on `bench implicit`'s
+  cloths, where Gauss–Seidel takes 6–31, each about four Gauss–Seidel iterations' work; so it
+  is faster from ~4,000 particles at every step, from ~1,000 at long ones. Serial (on the
+  parallel path, each launch's work runs in one loop); without springs, Gauss–Seidel;
 - "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one. (Measured on
   `bench implicit`'s cloths, all serial: 2–2.5× fewer iterations, each ~1.45 Jacobi ones; 1.1–1.65×
   less time than Jacobi at dim 32 and 64, 0.93–1.5× at 16 × 16.) "gauss_seidel" on the parallel
