@@ -213,7 +213,7 @@ class Multigrid:
         """The numbers, from the first step's matrix `fine` (3n × 3n csr; the rows of particles
         that do not take part have a zero diagonal block) and its diagonal blocks' inverses
         (n, 3, 3; zero for those particles)."""
-        matrix, inverse = fine, sp.csr_matrix(block_matrix(np.arange(self.n), np.arange(self.n), d_inverse, (self.n, self.n)))
+        matrix, inverse = fine, block_matrix(np.arange(self.n), np.arange(self.n), d_inverse, (self.n, self.n))
         for l, lv in enumerate(self.patterns):
             agg = lv["agg"]
             members = np.flatnonzero(agg >= 0)
@@ -256,15 +256,10 @@ class Multigrid:
                 above = ti.Vector.zero(self.real, 4)
                 for force in ti.static(solver.linear):
                     above += force.upper_sum(i, solver.z4)
-                res = narrow(above)
-                for k in range(self.p_offsets[0][i], self.p_offsets[0][i + 1]):
-                    self.r[1][self.p_cols[0][k]] += self.p_blocks[0][k].transpose() @ res
+                self.restrict(0, i, narrow(above))
             self.coarse_cycle()
             for i in range(n):  # y += P e
-                c = ti.Vector.zero(self.real, 3)
-                for k in range(self.p_offsets[0][i], self.p_offsets[0][i + 1]):
-                    c += self.p_blocks[0][k] @ self.e[1][self.p_cols[0][k]]
-                solver.z4[i] += widen(c)
+                solver.z4[i] += widen(self.prolonged(0, i))
         rz = ti.cast(0, self.real)
         for k in range(n):  # backward sweep: y_i = D_i⁻¹ (r_i + Σ_{j≠i} K y_j), from the top
             i = n - 1 - k
@@ -275,6 +270,20 @@ class Multigrid:
             solver.z4[i] = z
             rz += solver.r4[i].dot(z)
         return rz
+
+    @ti.func
+    def restrict(self, l: ti.template(), i, res):
+        """Node i of level l adds its residual to level l + 1's right side: r_{l+1} += P_iᵀ res."""
+        for k in range(self.p_offsets[l][i], self.p_offsets[l][i + 1]):
+            self.r[l + 1][self.p_cols[l][k]] += self.p_blocks[l][k].transpose() @ res
+
+    @ti.func
+    def prolonged(self, l: ti.template(), i):
+        """(P e_{l+1})_i: level l + 1's correction at node i of level l."""
+        c = ti.Vector.zero(self.real, 3)
+        for k in range(self.p_offsets[l][i], self.p_offsets[l][i + 1]):
+            c += self.p_blocks[l][k] @ self.e[l + 1][self.p_cols[l][k]]
+        return c
 
     @ti.func
     def row_product(self, l: ti.template(), I, first, last):
@@ -296,9 +305,7 @@ class Multigrid:
             for K in range(self.sizes[l + 1]):
                 self.r[l + 1][K] = ti.Vector.zero(self.real, 3)
             for I in range(size):  # the residual r − A e = −U e, restricted
-                res = -self.row_product(l, I, self.a_diagonal[l][I] + 1, self.a_offsets[l][I + 1])
-                for k in range(self.p_offsets[l][I], self.p_offsets[l][I + 1]):
-                    self.r[l + 1][self.p_cols[l][k]] += self.p_blocks[l][k].transpose() @ res
+                self.restrict(l, I, -self.row_product(l, I, self.a_diagonal[l][I] + 1, self.a_offsets[l][I + 1]))
         last = ti.static(self.depth)
         for I in range(self.sizes[last]):
             c = ti.Vector.zero(self.real, 3)
@@ -311,10 +318,7 @@ class Multigrid:
             l = ti.static(self.depth - m)
             size = ti.static(self.sizes[l])
             for I in range(size):
-                c = ti.Vector.zero(self.real, 3)
-                for k in range(self.p_offsets[l][I], self.p_offsets[l][I + 1]):
-                    c += self.p_blocks[l][k] @ self.e[l + 1][self.p_cols[l][k]]
-                self.e[l][I] += c
+                self.e[l][I] += self.prolonged(l, I)
             for k in range(size):
                 I = size - 1 - k
                 d = self.a_diagonal[l][I]
