@@ -120,6 +120,16 @@ def test_dense_jacobian_is_the_derivative_of_the_spring_force():
     assert np.abs(fd - Jx).max() < 1e-7 * np.abs(Jx).max()
 
 
+def dense_cloth_step(x, v, cloth: dict, mass: float, h: float, free: np.ndarray):
+    """(A, b) of (M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f + h ∂f/∂x v) for springs and gravity at
+    (x, v), built densely here, restricted to the `free` coordinates (3n,) bool."""
+    Jx, Jv = dense_jacobians(x, cloth["pairs"], cloth["ks"], cloth["kd"], cloth["rest"])
+    f = spring_force(x, v, cloth["pairs"], cloth["ks"], cloth["kd"], cloth["rest"]) + mass * G
+    A = (mass * np.eye(len(free)) - h * Jv - h * h * Jx)[np.ix_(free, free)]
+    b = (h * (f.ravel() + h * Jx @ v.ravel()))[free]
+    return A, b
+
+
 def gauss_seidel_matrix(A: np.ndarray) -> np.ndarray:
     """M = (D + L) D⁻¹ (D + U) of A by 3×3 blocks in slot order (D: the diagonal blocks, L: the
     blocks below them): the symmetric Gauss–Seidel preconditioner."""
@@ -157,10 +167,7 @@ def test_each_cg_solve_reaches_its_tolerance_in_the_dense_system(preconditioner,
     sizes, relative = [], []
     for k in range(5):
         x, v = traj.x[k], traj.v[k]
-        Jx, Jv = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"])
-        f = spring_force(x, v, c["pairs"], c["ks"], c["kd"], c["rest"]) + mass * G
-        A = (mass * np.eye(3 * n) - h * Jv - h * h * Jx)[np.ix_(free, free)]
-        b = (h * (f.ravel() + h * Jx @ v.ravel()))[free]
+        A, b = dense_cloth_step(x, v, c, mass, h, free)
         exact = np.linalg.solve(A, b)
         engine = (traj.v[k + 1] - v).ravel()[free]
         assert np.all((traj.v[k + 1] - v).ravel()[~free] == 0.0)

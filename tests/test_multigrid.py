@@ -10,7 +10,7 @@ from taichi_particles.meshes import cloth_grid
 from taichi_particles.scene import Scene
 from taichi_particles.simulation import Simulation
 
-from test_implicit_cloth import dense_jacobians, spring_force
+from test_implicit_cloth import dense_cloth_step
 
 G = np.array([0.0, -9.81, 0.0])
 
@@ -74,10 +74,7 @@ def test_multigrid_cg_gives_the_dense_backward_euler_step():
     free = np.repeat(~np.isin(np.arange(n), c["pinned"]), 3)
     for k in range(3):
         x, v = traj.x[k], traj.v[k]
-        Jx, Jv = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"])
-        f = spring_force(x, v, c["pairs"], c["ks"], c["kd"], c["rest"]) + mass * G
-        A = (mass * np.eye(3 * n) - h * Jv - h * h * Jx)[np.ix_(free, free)]
-        b = (h * (f.ravel() + h * Jx @ v.ravel()))[free]
+        A, b = dense_cloth_step(x, v, c, mass, h, free)
         exact = np.linalg.solve(A, b)
         dv = (traj.v[k + 1] - v).ravel()
         assert np.all(dv[~free] == 0.0)  # pinned particles stay put
@@ -88,6 +85,14 @@ def test_multigrid_cg_gives_the_dense_backward_euler_step():
     check_hierarchy(sim, c, dim)
 
 
+def read_back(offsets, cols, blocks, shape) -> np.ndarray:
+    """A block-CSR matrix of the hierarchy's fields (row offsets, columns, 3×3 blocks; the last two
+    padded) as a dense 3N × 3M array."""
+    offsets, cols, blocks = offsets.to_numpy(), cols.to_numpy(), blocks.to_numpy()
+    rows = np.repeat(np.arange(shape[0]), np.diff(offsets))
+    return block_matrix(rows, cols[:len(rows)], blocks[:len(rows)], shape).toarray()
+
+
 def check_hierarchy(sim, c, dim):
     """The engine's hierarchy, read back: A1 = Pᵀ A0 P for the first step's A0 (rebuilt here
     from the engine's own blocks of the initial state), P's rows for a free particle sum to
@@ -96,16 +101,12 @@ def check_hierarchy(sim, c, dim):
     from taichi_particles.integrators.multigrid import fine_matrix
 
     mg, n = sim.integrator.mg, dim * dim
-    offsets, cols, blocks = (f.to_numpy() for f in (mg.p_offsets[0], mg.p_cols[0], mg.p_blocks[0]))
-    rows = np.repeat(np.arange(n), np.diff(offsets))
-    P = block_matrix(rows, cols[:len(rows)], blocks[:len(rows)], (n, mg.sizes[1])).toarray()
+    P = read_back(mg.p_offsets[0], mg.p_cols[0], mg.p_blocks[0], (n, mg.sizes[1]))
     pinned = np.isin(np.arange(n), c["pinned"])
     assert np.all(P.reshape(n, 3, -1)[pinned] == 0)
     sums = P.reshape(n, 3, mg.sizes[1], 3).sum(axis=2)  # Σ_J P_iJ, (n, 3, 3)
     assert np.abs(sums[~pinned] - np.eye(3)).max() < 0.5
-    a_off, a_cols, a_blocks = (f.to_numpy() for f in (mg.a_offsets[1], mg.a_cols[1], mg.a_blocks[1]))
-    a_rows = np.repeat(np.arange(mg.sizes[1]), np.diff(a_off))
-    A1 = block_matrix(a_rows, a_cols[:len(a_rows)], a_blocks[:len(a_rows)], (mg.sizes[1], mg.sizes[1])).toarray()
+    A1 = read_back(mg.a_offsets[1], mg.a_cols[1], mg.a_blocks[1], (mg.sizes[1], mg.sizes[1]))
     np.testing.assert_allclose(A1, A1.T, rtol=0, atol=1e-9 * np.abs(A1).max())
     assert np.linalg.eigvalsh(A1).min() > 0
     sim.reset()
@@ -152,10 +153,7 @@ def test_a_cloth_below_the_coarsest_size_is_plain_gauss_seidel_cycles(dim):
     n = dim * dim
     free = np.repeat(~np.isin(np.arange(n), c["pinned"]), 3)
     x, v = traj.x[0], traj.v[0]
-    Jx, Jv = dense_jacobians(x, c["pairs"], c["ks"], c["kd"], c["rest"])
-    f = spring_force(x, v, c["pairs"], c["ks"], c["kd"], c["rest"]) + mass * G
-    A = (mass * np.eye(3 * n) - h * Jv - h * h * Jx)[np.ix_(free, free)]
-    b = (h * (f.ravel() + h * Jx @ v.ravel()))[free]
+    A, b = dense_cloth_step(x, v, c, mass, h, free)
     np.testing.assert_allclose((traj.v[1] - v).ravel()[free], np.linalg.solve(A, b), rtol=0,
                                atol=1e-9 * np.abs(b).max() / mass)
     # a new step length rebuilds the hierarchy (its matrix is M + h c + h² K): built for h, then h/2
