@@ -128,7 +128,9 @@ class ImplicitEuler(Integrator):
     def step(self, system, step, h, check: ti.template()):
         """The whole step inside one kernel (the serial path: its loops run in order)."""
         done = 0
-        if ti.static(self.formulation == "blocks"):
+        if ti.static(self.multigrid):
+            done = self.multigrid_solve(system, h)
+        elif ti.static(self.formulation == "blocks"):
             self.prepare_blocks(system, h)
             while done < ti.static(self.max_iterations) and self.unconverged():
                 self.swept_iteration(system, h)
@@ -270,9 +272,7 @@ class ImplicitEuler(Integrator):
             self.r4[i], self.z4[i] = r, z
             self.dv4[i], self.p4[i] = ti.Vector.zero(s.real, 4), ti.Vector.zero(s.real, 4)
             self.rz[None] += r.dot(z)
-        if ti.static(self.multigrid):
-            self.rz[None] = self.mg.cycle(self, system.live_end())
-        self.rz_start[None] = self.rz[None]
+        self.rz_start[None] = self.rz[None]  # multigrid: 0 until its first cycle (precondition_multigrid)
         self.beta[None] = 0
 
     @ti.func
@@ -280,8 +280,6 @@ class ImplicitEuler(Integrator):
         """One CG iteration on the serial path, with the chosen preconditioner."""
         if ti.static(self.gauss_seidel):
             self.eisenstat_iteration(system)
-        elif ti.static(self.multigrid):
-            self.multigrid_iteration(system, h)
         else:
             self.jacobi_iteration(system, h)
 
@@ -292,15 +290,45 @@ class ImplicitEuler(Integrator):
         self.update(system, self.rz[None] / self.product_pass(system, h))
 
     @ti.func
+    def multigrid_solve(self, system, h):
+        """The serial path's whole solve with multigrid, the V-cycle at one place in the code (each
+        copy of it is seconds of compiling): `prepare_blocks`, then z = B r and the stopping test,
+        then an iteration's descent, until converged. Returns the iterations."""
+        self.prepare_blocks(system, h)
+        done, going = 0, True
+        while going:
+            self.precondition_multigrid(system)
+            if done < ti.static(self.max_iterations) and self.unconverged():
+                self.descend(system, h)
+                done += 1
+            else:
+                going = False
+        return done
+
+    @ti.func
     def multigrid_iteration(self, system, h):
-        """One CG iteration preconditioned by a V-cycle: `product_pass`; α = r·z / p·q;
-        Δv += α p; r −= α q; z = B r (multigrid.py) and r·z; β."""
+        """One CG iteration preconditioned by a V-cycle (the parallel path's launch): the descent,
+        then z = B r."""
+        self.descend(system, h)
+        self.precondition_multigrid(system)
+
+    @ti.func
+    def descend(self, system, h):
+        """`product_pass`; α = r·z / p·q; Δv += α p; r −= α q."""
         alpha = self.rz[None] / self.product_pass(system, h)
         for i in range(system.live_end()):
             self.dv4[i] += alpha * self.p4[i]
             self.r4[i] -= alpha * self.q4[i]
+
+    @ti.func
+    def precondition_multigrid(self, system):
+        """z = B r (multigrid.py) and r·z; β = r·z / the last r·z. The first after
+        `prepare_blocks` (r·z_start still 0) sets the start instead, with β = 0."""
         rz = self.mg.cycle(self, system.live_end())
-        self.beta[None] = rz / self.rz[None]
+        if self.rz_start[None] > 0:
+            self.beta[None] = rz / self.rz[None]
+        else:
+            self.rz_start[None] = rz
         self.rz[None] = rz
 
     @ti.func
@@ -464,6 +492,8 @@ class ImplicitEuler(Integrator):
             ti.loop_config(serialize=True)
             for _ in range(1):
                 self.prepare_blocks(system, system.step_length(h))
+                if ti.static(self.multigrid):
+                    self.precondition_multigrid(system)
         elif ti.static(self.formulation == "blocks"):
             self.prepare_blocks(system, system.step_length(h))
         else:
