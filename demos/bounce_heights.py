@@ -8,8 +8,7 @@ ball's bottom above the floor). tests/test_demos.py checks the ratio of successi
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 G = 9.81  # [m/s²]
 RESTITUTION = (0.9, 0.7, 0.5)  # e of each ball's strip of floor

@@ -6,8 +6,7 @@ holds the top of the drape.
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 
 def build(small: bool = False) -> Scene:

@@ -1,11 +1,9 @@
 """A curtain pinned along its top edge: a gusty breeze (air pressure on its triangles)
 billows it against a ball behind it, over and over."""
+import math
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
-
-import math
+from taichi_particles import Scene, demo_main
 
 
 def build(small: bool = False) -> Scene:

@@ -12,8 +12,7 @@ from 1e-9 m past 1e-3 m and that a line fitted to log δ(t) rises (λ > 0).
 import math
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 G = 9.81  # [m/s²]
 L, MASS, KS = 1.0, 1.0, 2.0e4  # arm length [m], bob mass [kg], arm stiffness [N/m]

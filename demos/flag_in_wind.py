@@ -8,8 +8,7 @@ wind's velocity with `sim.set_param` — no recompiling.
 import math
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 NX, NY = 30, 20  # particles along the flag, and down the pole
 NX_SMALL, NY_SMALL = 10, 7

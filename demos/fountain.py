@@ -7,8 +7,7 @@ drag: the jet's top is set by its fastest drops); tests/test_demos.py checks tha
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 G = 9.81  # [m/s²]
 NOZZLE = (0.0, 0.62, 0.0)  # [m], the top of the pedestal plus a little

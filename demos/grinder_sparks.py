@@ -5,8 +5,7 @@ each hit, and dies on its third (the "sparks" preset's on_collision rule).
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 NOZZLE = (-0.5, 0.6, 0.0)  # [m]: where the disc meets the block's top edge
 AIM = (1.0, -1.0, 0.3)  # down, sideways and a little towards the camera

@@ -50,13 +50,14 @@ def film_orbits(out, small: bool = False, renderer: str = "auto", frames=None, q
     """Run the four integrators, write the tiled video `out` (and PNG `frames`); returns, per
     integrator, {"drift": (E − E0)/|E0| after each orbit (list), "worst": max |drift| over the
     run, "return": |x(T) − x(0)| after the first orbit [m]}."""
-    from taichi_particles.film import SMALL_VIDEO
-    from taichi_particles.jobs import check_outputs
-    from taichi_particles.movie import draw_frame, look_for_simulation
-    from taichi_particles.overlays import Overlays
+    from taichi_particles.app.demos import SMALL_VIDEO
+    from taichi_particles.app.run import check_outputs
+    from taichi_particles.engine.simulation import Simulation
     from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.render.draw import draw_frame
+    from taichi_particles.render.look import look_for_simulation
+    from taichi_particles.render.overlays import Overlays
     from taichi_particles.render.tiles import tile
-    from taichi_particles.simulation import Simulation
 
     where = "kepler_integrators.py"
     check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",))})

@@ -13,8 +13,7 @@ every recorded position of the flight against x(t).
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 G = (0.0, -9.81, 0.0)  # [m/s²]
 WIND = (0.0, 0.0, 3.0)  # u [m/s]: a crosswind, across the throw (+x)

@@ -8,8 +8,7 @@ every [[cloth]], then every [[rope]] (README, "Cloth, ropes and soft bodies").
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 SPAN, ROWS = 3.0, 4  # [m], deck particles across
 DECK_Y, ROPE_Y = 1.0, 1.7  # [m]

@@ -7,8 +7,7 @@ u = Γ/(2π r) (1 − exp(−r²/r_c²)) θ̂, rolls the plume over as it passes
 """
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 WIND = (1.0, 0.0, 0.0)  # [m/s], u_air: the crosswind, towards +x
 VORTEX = {"center": [1.4, 2.7, 0.0], "axis": [0.0, 0.0, 1.0], "strength": -14.0, "falloff": 0.5, "k": 0.03}

@@ -3,8 +3,7 @@ assets/) falls, squashes, bounces and settles."""
 import sys
 from pathlib import Path
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 

@@ -13,8 +13,7 @@ settle under strong air drag (set_param, no recompile) and checks every mass's h
 import math
 import sys
 
-from taichi_particles import Scene
-from taichi_particles.film import demo_main
+from taichi_particles import Scene, demo_main
 
 G = 9.81  # [m/s²]
 N, MASS, KS, REST = 6, 0.1, 60.0, 0.25  # masses, [kg] each, [N/m], rest length L [m]

@@ -10,15 +10,14 @@ import math
 import sys
 import warnings
 
-from .errors import SceneError, SceneWarning
+from .errors import BAD_INPUT, InputError, one_line_warnings
 from .scene.schema import MAX_STEPS
 from .types import I32_MAX
 
-BAD_INPUT = 2
-
 
 def cmd_run(args) -> int:
-    from .jobs import run_scene, show_scene
+    from .app.run import run_scene
+    from .app.window import show_scene
 
     if args.show:
         return show_scene(args.scene, args.set, args.show_frames)
@@ -27,13 +26,13 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .bundled import list_lines, run_demo
+    from .app.demos import list_lines, run_demo
 
     if args.list:
         print("\n".join(list_lines()))
         return 0
     if args.stills:
-        from .gallery import make_stills
+        from .app.gallery import make_stills
 
         return make_stills(args.stills, [args.name] if args.name else None, args.renderer, args.quiet)
     return run_demo(args.name or "bouncing_balls", args.out, args.set, args.dump, args.frames, args.small,
@@ -41,32 +40,32 @@ def cmd_demo(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .jobs import render_trajectory
+    from .app.replay import render_trajectory
 
     return render_trajectory(args.trajectory, args.out, args.frames, args.renderer, args.quiet, speed=args.speed,
                              camera=args.camera, fps=args.fps, width=args.width, height=args.height)
 
 
 def cmd_check(args) -> int:
-    from .jobs import check_scene
+    from .app.check import check_scene
 
     return check_scene(args.scene, args.set)
 
 
 def cmd_export(args) -> int:
-    from .io.export import export_job
+    from .app.export import export_job
 
     return export_job(args.trajectory, args.format, args.out, args.quiet)
 
 
 def cmd_plot(args) -> int:
-    from .plot import plot_trajectory
+    from .app.plot import plot_trajectory
 
     return plot_trajectory(args.trajectory, args.what, args.out, args.particles, args.quiet)
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_benchmark
+    from .tools.bench import run_benchmark
 
     return run_benchmark(args.what, args)
 
@@ -103,17 +102,6 @@ def particle_counts(text: str) -> str:
     for part in text.split(","):
         count(part)
     return text
-
-
-def one_line_warnings(scene, fallback):
-    """A warnings.showwarning that prints a SceneWarning as `warning: FILE: KEY: message`."""
-    def show(message, category, filename, lineno, file=None, line=None):
-        if not issubclass(category, SceneWarning):
-            return fallback(message, category, filename, lineno, file, line)
-        if message.file is None and scene is not None:
-            message.file = str(scene)
-        print(f"warning: {message}", file=sys.stderr)
-    return show
 
 
 def add_common(parser) -> None:
@@ -195,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     check.set_defaults(func=cmd_check)
 
-    from .sweep.command import add_parser as add_sweep
+    from .tools.sweep.command import add_parser as add_sweep
 
     add_sweep(sub, whole_number, add_common, MAX_STEPS, I32_MAX)  # taichi-particles sweep (sweep/command.py)
 
@@ -226,7 +214,7 @@ def main(argv=None) -> int:
         warnings.showwarning = one_line_warnings(getattr(args, "scene", None), warnings.showwarning)
         try:
             return args.func(args)
-        except SceneError as err:
+        except InputError as err:
             if err.file is None and getattr(args, "scene", None):
                 err.file = str(args.scene)  # e.g. too big for memory: found while building, after loading
             print(f"error: {err}", file=sys.stderr)

@@ -1,7 +1,18 @@
-"""Errors a user can act on: each names the file, the key path and what is wrong."""
+"""Errors a user can act on: each names the file, the key path and what is wrong; the exit
+statuses of the commands; one-line warnings.
+
+    InputError                 bad input (exit status 2): a file, a key in it or an option, and what is wrong
+      SceneError               a scene's content: `path` is the key path, e.g. ("forces", 1, "kd")
+        ParameterError         a bad `Simulation.set_param` / `set_dt`: `path` is the parameter path
+      TrajectoryError          a trajectory file, or an entry stored in it, that cannot be read
+      OptionError              a command-line option or argument (--particles, --camera, a demo name)
+      OutputPathError          an output path that cannot be written, found before anything runs
+    SimulationBlowUp           the watchdog stopped the run (exit status 3)
+"""
 from __future__ import annotations
 
 import re
+import sys
 import types
 import typing
 
@@ -25,8 +36,33 @@ class _AtKeyPath:
         return ": ".join(parts + [self.message])
 
 
-class SceneError(_AtKeyPath, Exception):
+BAD_INPUT = 2
+"""exit status: bad input (one line naming the file, the key and the problem)"""
+BLOW_UP = 3
+"""exit status: the numerical watchdog stopped the run (the good frames are kept)"""
+OUTPUT_FAULT = 4
+"""exit status: an output could not be written (disk full, I/O error)"""
+
+
+class InputError(_AtKeyPath, Exception):
+    """Bad input a user can fix: `file` (a scene, a trajectory, a script), the key `path` in
+    it or the option, and what is wrong. The commands print it as one line, exit status 2."""
+
+
+class SceneError(InputError):
     """Bad scene input. `path` is the key path, e.g. ("forces", 1, "kd")."""
+
+
+class TrajectoryError(InputError):
+    """A trajectory file that cannot be read, or an entry stored in it (`path`: the entry)."""
+
+
+class OptionError(InputError):
+    """A bad command-line option or argument (`path`: the option, e.g. ("--particles",))."""
+
+
+class OutputPathError(InputError):
+    """An output path that cannot be written, found before anything is simulated."""
 
 
 class SceneWarning(_AtKeyPath, UserWarning):
@@ -43,6 +79,18 @@ class SimulationBlowUp(Exception):
     def __init__(self, step: int, particle: int, what: str, hint: str):
         super().__init__(f"numerical blow-up at step {step}: particle {particle} {what}; {hint}")
         self.step, self.particle = step, particle
+
+
+def one_line_warnings(where, fallback):
+    """A warnings.showwarning that prints a SceneWarning as `warning: FILE: KEY: message`
+    (`where` names the file when the warning does not)."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, SceneWarning):
+            return fallback(message, category, filename, lineno, file, line)
+        if message.file is None and where is not None:
+            message.file = str(where)
+        print(f"warning: {message}", file=sys.stderr)
+    return show
 
 
 def _inner(annotation):

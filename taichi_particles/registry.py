@@ -1,4 +1,9 @@
-"""Name → class tables for forces, colliders and integrators."""
+"""Name → class tables of the parts a scene names: forces, colliders, integrators.
+
+The tables live here, below every layer, so the scene schema can check a name
+(`[[forces]] type = "drag"`) without importing the engine that fills them: each
+engine module registers its classes when it is imported (the package imports them all).
+"""
 
 
 def registry(attribute: str):
@@ -15,3 +20,11 @@ def registry(attribute: str):
         return add
 
     return table, register
+
+
+FORCES, register_force = registry("type_name")
+"""Force types usable in `[[forces]]` entries, by name; `@register_force("name")` adds one."""
+COLLIDERS, register_collider = registry("type_name")
+"""Collider types usable in `[[colliders]]` entries; `@register_collider("name")` adds one."""
+INTEGRATORS, register_integrator = registry("name")
+"""Integrators usable as `integrator = "<name>"`; `@register_integrator("name")` adds one."""

@@ -6,11 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from taichi_particles.bench.accuracy import bench_accuracy, integrator_names
-from taichi_particles.bench.problems import (PROBLEMS, convergence_order, eccentric_anomaly, phase_errors, scale,
-                                             solve)
-from taichi_particles.integrators import INTEGRATORS
-from taichi_particles.simulation import Simulation
+from taichi_particles.engine.integrators import INTEGRATORS
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.tools.bench.accuracy import bench_accuracy, integrator_names
+from taichi_particles.tools.bench.problems import (
+    PROBLEMS,
+    convergence_order,
+    eccentric_anomaly,
+    phase_errors,
+    scale,
+    solve,
+)
 
 # Steps dt = T·2^-k in the asymptotic range of each method (same range rule as the benchmark).
 # Kepler over one period: over ten, symplectic Euler's secular O(h²) phase error still

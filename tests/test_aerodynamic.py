@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from taichi_particles import Scene, SceneError, Simulation
-from taichi_particles.trajectory import start_static
+from taichi_particles.engine.header import start_static
 
 
 def pressure_forces(x, v, triangles, wind, rho, cd):

@@ -2,13 +2,12 @@
 import numpy as np
 import pytest
 import taichi as ti
+from helpers import PARALLEL_COUNT, run
 
-from taichi_particles.forces import ParamsModel, UnaryForce, register_force
+from taichi_particles.engine.forces import ParamsModel, UnaryForce, register_force
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.scene import Scene, load_scene
 from taichi_particles.scene.schema import Vec3
-from taichi_particles.simulation import Simulation
-
-from helpers import PARALLEL_COUNT, run
 
 
 @register_force("spring_to_origin")

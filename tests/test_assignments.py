@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from taichi_particles.testing import check_file
+from taichi_particles.tools.grader import check_file
 
 SOLUTIONS = Path(__file__).parent / "assignment_solutions"
 STARTERS = Path(__file__).parent.parent / "docs" / "assignments"

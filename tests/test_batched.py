@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_particles.batch import BatchedSimulation
-from taichi_particles.bench import sweep
+from taichi_particles.engine.batch import BatchedSimulation
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import ParameterError, SceneError, SimulationBlowUp
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
+from taichi_particles.tools.bench import sweep
 
 STEPS = 60
 

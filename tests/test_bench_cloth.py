@@ -6,13 +6,13 @@ from argparse import Namespace
 import numpy as np
 import pytest
 
-from taichi_particles.bench import cloth
-from taichi_particles.meshes import cloth_grid
+from taichi_particles.scene.builders import cloth_grid
+from taichi_particles.tools.bench import cloth
 
 
 def test_warp_side_springs_are_the_cloth_builders_springs():
     pytest.importorskip("warp")
-    from taichi_particles.bench.warp_cloth import grid_springs
+    from taichi_particles.tools.bench.warp_cloth import grid_springs
 
     for dim in (3, 7):
         ours = cloth_grid(dim, dim, 0.1, ks=1.0)["pairs"]

@@ -5,8 +5,8 @@ import statistics
 
 import pytest
 
-from taichi_particles.bench import emitters
 from taichi_particles.scene import load_scene
+from taichi_particles.tools.bench import emitters
 
 CAPACITY = 2_000
 

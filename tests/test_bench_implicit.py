@@ -2,7 +2,7 @@
 error of every row, multigrid's setup time) and its files."""
 import csv
 
-from taichi_particles.bench.implicit import bench_implicit, equal_error
+from taichi_particles.tools.bench.implicit import bench_implicit, equal_error
 
 
 def test_quick_bench_reports_every_preconditioner_at_each_step_with_their_sag_errors(tmp_path):

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from taichi_particles.meshes import add_cloth, cloth_grid
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.stability import omega_max
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles.stability import omega_max
+from taichi_particles.scene.builders import add_cloth, cloth_grid
 
 
 @pytest.mark.parametrize("nx,ny", [(2, 2), (3, 5), (10, 7)])

@@ -7,17 +7,17 @@ import math
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from helpers import run
 
 from taichi_particles.cli import main
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import SceneError
 from taichi_particles.io import read_trajectory
-from taichi_particles.movie import COLLIDER_COLOR, camera_for, look_for_simulation, look_for_trajectory
+from taichi_particles.render.draw import COLLIDER_COLOR
+from taichi_particles.render.look import camera_for, look_for_simulation, look_for_trajectory
+from taichi_particles.render.scenery import colliders_from_json, colliders_json
 from taichi_particles.scene import Scene, load_scene
 from taichi_particles.scene.schema import RenderSpec
-from taichi_particles.scenery import colliders_from_json, colliders_json
-from taichi_particles.simulation import Simulation
-
-from helpers import run
 
 G = 9.81
 R = 2.0**-5  # particle radius [m], exact in float32 (the record stores radii as f32)
@@ -352,7 +352,7 @@ def test_stored_collider_with_bad_parameters_is_a_scene_error_naming_it(tmp_path
 
 
 def test_surfaces_face_their_free_side():
-    from taichi_particles.collisions import COLLIDERS
+    from taichi_particles.engine.collisions import COLLIDERS
 
     def normals(vertices, triangles):
         a, b, c = (vertices[triangles[:, k]] for k in range(3))

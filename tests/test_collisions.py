@@ -3,10 +3,9 @@
 Particles have radius R: their centre meets the plane offset by R, so at rest it sits at y = R."""
 import numpy as np
 import pytest
+from helpers import INTEGRATORS, run
 
 from taichi_particles.scene import Scene
-
-from helpers import INTEGRATORS, run
 
 G = 9.81
 R = 2.0**-5  # particle radius [m], exact in float32 (the record stores radii as f32)

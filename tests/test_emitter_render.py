@@ -12,11 +12,12 @@ import json
 import numpy as np
 import pytest
 
-from taichi_particles.errors import SceneError
-from taichi_particles.movie import EmitterLook, Look, draw_frame, look_for_trajectory
+from taichi_particles.errors import TrajectoryError
+from taichi_particles.io.trajectory import Trajectory
 from taichi_particles.render import Camera, SoftwareRenderer, make_renderer, probe_info, vulkan_available
+from taichi_particles.render.draw import draw_frame
+from taichi_particles.render.look import EmitterLook, Look, look_for_trajectory
 from taichi_particles.scene.schema import RenderSpec, validated
-from taichi_particles.trajectory import Trajectory
 
 W, H = 160, 90
 EYE = dict(position=[0.0, 0.0, 3.0], lookat=[0.0, 0.0, 0.0], fov=45.0)
@@ -206,7 +207,7 @@ def test_a_malformed_emitter_table_in_a_file_is_a_scene_error(tmp_path, table, w
     from taichi_particles.io import read_trajectory
 
     path = write(tmp_path, table)
-    with read_trajectory(path) as data, pytest.raises(SceneError) as err:
+    with read_trajectory(path) as data, pytest.raises(TrajectoryError) as err:
         look_for_trajectory(data, {}, str(path))
     assert str(err.value).startswith(f"{path}: {where}: ") and "\n" not in str(err.value)
 

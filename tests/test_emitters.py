@@ -8,13 +8,13 @@ import textwrap
 import numpy as np
 import pytest
 
-import taichi_particles.system as system
-from taichi_particles.emitters.curves import curve_numpy
-from taichi_particles.emitters.emitter import PoolOverflow
+import taichi_particles.engine.system as system
+from taichi_particles.engine.emitters.curves import curve_numpy
+from taichi_particles.engine.emitters.emitter import PoolOverflow
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import ParameterError, SceneError, SceneWarning
 from taichi_particles.scene import load_scene
 from taichi_particles.scene.schema import Scene
-from taichi_particles.simulation import Simulation
 
 DT = 0.01
 
@@ -127,10 +127,10 @@ def test_one_thread_gives_the_same_bits_as_two(tmp_path):
         sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
         from taichi_particles import runtime
         runtime.init("cpu", cpu_max_num_threads=int(sys.argv[1]))
-        import taichi_particles.system as system
+        import taichi_particles.engine.system as system
         system.SERIAL_BELOW["cpu"] = -math.inf
         from test_emitters import determinism_scene, final_state
-        from taichi_particles.simulation import Simulation
+        from taichi_particles.engine.simulation import Simulation
         sim = Simulation(determinism_scene())
         sim.step(60)
         np.savez(sys.argv[2], **final_state(sim))
@@ -338,7 +338,7 @@ def test_bad_emitter_input_names_the_key(tmp_path):
 
 
 def test_the_window_offers_sliders_for_rate_lifespan_speed_and_spread():
-    from taichi_particles.window import has_slider, slider_label, slider_range
+    from taichi_particles.app.window import has_slider, slider_label, slider_range
 
     scene = emitter_scene(capacity=100, rate=50, lifespan=[1, 2], speed=3.0, spread=[5, 20])
     scene.add_force("turbulence", amplitude=1.0, scale=0.5)
@@ -428,8 +428,8 @@ def test_a_rule_for_one_collider_leaves_the_others_bouncing():
 
 def test_the_bundled_campfire_offers_an_artists_sliders():
     """`taichi-particles run --show scenes/campfire.toml`: rate, lifespan, speed, spread and buoyancy."""
-    from taichi_particles.bundled import bundled_scene
-    from taichi_particles.window import has_slider
+    from taichi_particles.app.demos import bundled_scene
+    from taichi_particles.app.window import has_slider
 
     sim = Simulation(load_scene(bundled_scene("campfire")))
     paths = {p for p, _ in sim.tunables() if has_slider(sim, p)}
@@ -446,7 +446,8 @@ def test_f32_scenes_sample_in_f32_to_within_rounding_of_f64(monkeypatch):
     # shapes.py computes in the scene's precision; an f32 scene's births then differ from the
     # same births sampled in float64 only by float32 rounding (the random numbers are the same).
     import taichi as ti
-    from taichi_particles.emitters.emitter import Emitter
+
+    from taichi_particles.engine.emitters.emitter import Emitter
 
     scene = emitter_scene(steps=1, precision="f32", capacity=2000, bursts=[{"time": 0, "count": 2000}], speed=[1, 3],
                           spread=30.0, lifespan=10.0, direction=[1, 2, 2], shape={"type": "sphere", "radius": 0.3})
@@ -541,7 +542,7 @@ def test_big_scenes_free_slots_alike_on_one_or_two_threads_and_the_serial_path(t
         from taichi_particles import runtime
         runtime.init("cpu", cpu_max_num_threads=1)
         from test_emitters import big_scene, final_state
-        from taichi_particles.simulation import Simulation
+        from taichi_particles.engine.simulation import Simulation
         sim = Simulation(big_scene())
         assert not sim.system.serial
         sim.step(40)

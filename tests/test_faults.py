@@ -12,15 +12,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import PARALLEL_COUNT
+from test_watchdog import UNSTABLE  # explicit Euler on a stiff spring: blows up
 
 import taichi_particles
 from taichi_particles.cli import main
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import ParameterError
 from taichi_particles.io import OutputError, read_trajectory
 from taichi_particles.scene import Scene, load_scene
-from taichi_particles.simulation import Simulation
-from helpers import PARALLEL_COUNT
-from test_watchdog import UNSTABLE  # explicit Euler on a stiff spring: blows up
 
 ROOT = Path(taichi_particles.__file__).resolve().parent.parent
 
@@ -249,7 +249,7 @@ def video_fails(self, *args, **kwargs):
 def break_video(monkeypatch, where: str) -> None:
     """FrameWriter.write raises OutputError; or its close finds the MP4 unfinished (as when ffmpeg fails),
     raising OutputError after removing its temporary file."""
-    from taichi_particles.render import video as video_module
+    from taichi_particles.render import frame_writer as video_module
 
     if where == "write":
         monkeypatch.setattr(video_module.FrameWriter, "write", video_fails)
@@ -594,7 +594,7 @@ def test_untunable_simulation_refuses_set_param_and_set_dt():
 CLOSED_CHILD = """
 import sys
 from taichi_particles.scene import Scene, load_scene
-from taichi_particles.simulation import Simulation
+from taichi_particles.engine.simulation import Simulation
 
 scene = Scene.create(dt=1e-3, steps=10).add_particles(position=[[0, 1, 0], [1, 1, 0]])
 sim = Simulation(scene)

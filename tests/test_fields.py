@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import taichi as ti
 
+from taichi_particles.engine.forces.flows import turbulence_velocity, vortex_velocity
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import ParameterError, SceneError
-from taichi_particles.forces.fields import turbulence_velocity, vortex_velocity
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
 
 TURBULENCE = dict(amplitude=0.8, scale=0.5, speed=2.0, k=0.3, seed=5)
 VORTEX = dict(center=[0.3, -0.2, 0.1], axis=[1.0, 2.0, 2.0], strength=1.7, falloff=0.4, k=0.6)

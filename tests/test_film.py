@@ -2,8 +2,9 @@
 import imageio.v3 as iio
 import numpy as np
 
-from taichi_particles import Scene, film
-from taichi_particles.trajectory import load_trajectory
+from taichi_particles import Scene
+from taichi_particles.app import film
+from taichi_particles.io.trajectory import load_trajectory
 
 
 def falling_ball(fps=10.0, duration=0.5):

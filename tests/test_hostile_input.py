@@ -7,16 +7,15 @@ import warnings
 from pathlib import Path
 
 import pytest
+from test_bad_input import BASE, edit, run_cli
 
 import taichi_particles
 from taichi_particles import types
 from taichi_particles.cli import main
+from taichi_particles.engine.forces import ParamsModel
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import SceneError, SceneWarning
-from taichi_particles.forces import ParamsModel
 from taichi_particles.scene import Scene, load_scene
-from taichi_particles.simulation import Simulation
-
-from test_bad_input import BASE, edit, run_cli
 
 BOX = "count = 4\nbox = [[0, 0, 0], [1, 1, 1]]"
 POSITIONS = "position = [[0, 1, 0], [1, 1, 0]]"
@@ -229,7 +228,7 @@ def test_bad_command_line_arguments(argv, fragments, tmp_path, capsys):
 
 @pytest.mark.parametrize("make_out", ["missing_parent_file", "existing_file"])
 def test_bench_refuses_an_unwritable_out_before_it_measures(make_out, tmp_path, capsys, monkeypatch):
-    from taichi_particles.bench import core
+    from taichi_particles.tools.bench import core
 
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
@@ -243,7 +242,7 @@ def test_bench_refuses_an_unwritable_out_before_it_measures(make_out, tmp_path, 
 def test_bench_whose_write_fails_says_so_in_one_line_and_keeps_its_printed_results(tmp_path, capsys, monkeypatch):
     import errno
 
-    from taichi_particles.bench import core
+    from taichi_particles.tools.bench import core
 
     def full_disk(args):
         print("| the table |")  # what write_result prints before it writes
@@ -276,9 +275,9 @@ def imports_of(module) -> set[str]:
 
 
 def test_shared_number_types_sit_below_schema_and_forces():
-    from taichi_particles import params
-    from taichi_particles.collisions import plane
-    from taichi_particles.forces import unary
+    from taichi_particles.engine import params
+    from taichi_particles.engine.collisions import plane
+    from taichi_particles.engine.forces import unary
     from taichi_particles.scene import schema
 
     assert not any(name.startswith(".") or name.startswith("taichi_particles") for name in imports_of(types))

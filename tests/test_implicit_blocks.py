@@ -9,12 +9,11 @@ import math
 
 import numpy as np
 import pytest
-
-from taichi_particles import system
-from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-
 from test_implicit_cloth import dense_jacobians, spring_force
+
+from taichi_particles.engine import system
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.scene import Scene
 
 H, DRAG, G = 1 / 60, 0.3, np.array([0.0, -9.81, 0.0])
 
@@ -89,7 +88,7 @@ def test_precomputed_blocks_give_the_dense_backward_euler_step_and_the_walks(par
 def test_block_iterations_match_the_walks_on_a_cloth(monkeypatch):
     # the same CG in exact arithmetic: on a float64 cloth at the default tolerance the
     # iteration counts agree step by step (up to one iteration, from rounding)
-    from taichi_particles.meshes import add_cloth
+    from taichi_particles.scene.builders import add_cloth
 
     counts = {}
     for formulation in ("walk", "blocks"):

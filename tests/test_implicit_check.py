@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from taichi_particles.cli import main
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.stability import check, stable_dt_for
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles.stability import check, stable_dt_for
 
 STIFF_SPRING = """
 [simulation]

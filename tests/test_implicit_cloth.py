@@ -14,12 +14,12 @@ import json
 import numpy as np
 import pytest
 
-from taichi_particles.bench.equilibrium import static_equilibrium
 from taichi_particles.cli import main
-from taichi_particles.meshes import add_cloth, cloth_grid
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.stability import check, stable_dt_for
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles.stability import check, stable_dt_for
+from taichi_particles.scene.builders import add_cloth, cloth_grid
+from taichi_particles.tools.bench.equilibrium import static_equilibrium
 
 G = np.array([0.0, -9.81, 0.0])
 
@@ -194,7 +194,7 @@ def test_gauss_seidel_takes_fewer_cg_iterations_than_jacobi_on_the_stiff_cloth()
     # the bench's cloth (bench/implicit.py) at 16 × 16, m = 0.1 kg, k_s = 1e5 N/m, in float64, ten steps
     # at the default tolerance 1e-6: measured 52–57 Jacobi iterations a step, 35–37 Gauss–Seidel
     # (0.67× in all); the same solution to the tolerance
-    from taichi_particles.bench.implicit import cloth_scene
+    from taichi_particles.tools.bench.implicit import cloth_scene
 
     counts, x = {}, {}
     for preconditioner in ("jacobi", "gauss_seidel"):

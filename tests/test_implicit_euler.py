@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.stability import amplification, check, stable_dt_for
 from taichi_particles.errors import SimulationBlowUp
-from taichi_particles.meshes import add_cloth
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles.stability import amplification, check, stable_dt_for
+from taichi_particles.scene.builders import add_cloth
 
 
 def test_one_newton_step_is_exact_backward_euler_on_a_linear_spring():

@@ -1,11 +1,10 @@
 """Integrators against closed forms: free fall, projectile with drag and wind, oscillator orders."""
 import numpy as np
 import pytest
-
-from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-
 from helpers import INTEGRATORS, PARALLEL_COUNT, convergence_order, oscillator, oscillator_error, run
+
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.scene import Scene
 
 G = np.array([0.0, -9.81, 0.0])
 

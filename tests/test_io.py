@@ -9,9 +9,18 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_particles.errors import SceneError
-from taichi_particles.io import (H5Writer, Interrupted, OutputError, atomic_output, check_output, interruptible,
-                                 open_writer, read_trajectory, shielded)
+from taichi_particles.errors import OutputPathError, TrajectoryError
+from taichi_particles.io import (
+    H5Writer,
+    Interrupted,
+    OutputError,
+    atomic_output,
+    check_output,
+    interruptible,
+    open_writer,
+    read_trajectory,
+    shielded,
+)
 from taichi_particles.render import FrameWriter
 
 N = 6
@@ -317,7 +326,7 @@ def test_read_trajectory_refuses_with_one_line(tmp_path, name):
     path = tmp_path / name
     if make:
         make(path)
-    with pytest.raises(SceneError) as err:
+    with pytest.raises(TrajectoryError) as err:
         read_trajectory(path)
     text = one_line(err)
     assert err.value.file == str(path) and err.value.path == ()
@@ -357,7 +366,7 @@ CHECKS = {
 def test_check_output_refuses_with_one_line(tmp_path, case):
     make, expect = CHECKS[case]
     path, kind = make(tmp_path)
-    with pytest.raises(SceneError) as err:
+    with pytest.raises(OutputPathError) as err:
         check_output(path, kind, where="scene.toml", key=("output", kind))
     text = one_line(err)
     assert expect in text and str(path) in text
@@ -370,7 +379,7 @@ def test_check_output_tries_a_write_even_as_root(tmp_path, monkeypatch):
     def denied(**kw):
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
     monkeypatch.setattr(tempfile, "mkstemp", denied)
-    with pytest.raises(SceneError, match=f"cannot write trajectory {tmp_path}/t.npz: Permission denied"):
+    with pytest.raises(OutputPathError, match=f"cannot write trajectory {tmp_path}/t.npz: Permission denied"):
         check_output(tmp_path / "t.npz", "trajectory")
 
 

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 import trimesh
 
+from taichi_particles.engine.forces import spring_arrays
+from taichi_particles.engine.record import initial_values
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import SceneError
-from taichi_particles.forces import spring_arrays
-from taichi_particles.meshes.cloth import grid_pairs
-from taichi_particles.meshes.soft_body import lattice_body
-from taichi_particles.meshes.topology import enclosed_volume, signed_volumes
-from taichi_particles.record import initial_values
+from taichi_particles.io.trajectory import load_trajectory
 from taichi_particles.scene import Scene, load_scene
+from taichi_particles.scene.builders.cloth import grid_pairs
+from taichi_particles.scene.builders.soft_body import lattice_body
+from taichi_particles.scene.builders.topology import enclosed_volume, signed_volumes
 from taichi_particles.scene.meshes import mesh_parts, mesh_surfaces
-from taichi_particles.simulation import Simulation
-from taichi_particles.trajectory import load_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
 ASSETS = REPO / "assets"
@@ -391,7 +391,7 @@ def test_strain_limiting_corrects_velocities_and_is_deterministic():
 
 
 def test_strain_limiting_is_the_same_in_the_parallel_and_the_serial_path(monkeypatch):
-    from taichi_particles import system
+    from taichi_particles.engine import system
 
     def run():
         scene = Scene.create(dt=2e-3, steps=60, precision="f64")

@@ -4,13 +4,12 @@ and the hierarchy's own algebra (P's aggregates, the Galerkin coarse matrix, sym
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
-from taichi_particles.integrators.multigrid import COARSEST, aggregate, block_matrix, symbolic
-from taichi_particles.meshes import cloth_grid
-from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-
 from test_implicit_cloth import dense_cloth_step
+
+from taichi_particles.engine.integrators.multigrid import COARSEST, aggregate, block_matrix, symbolic
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.scene import Scene
+from taichi_particles.scene.builders import cloth_grid
 
 G = np.array([0.0, -9.81, 0.0])
 
@@ -98,7 +97,7 @@ def check_hierarchy(sim, c, dim):
     from the engine's own blocks of the initial state), P's rows for a free particle sum to
     nearly I (a uniform motion is copied, but for the smoothing's correction), pinned rows
     are 0, A1 symmetric positive definite."""
-    from taichi_particles.integrators.multigrid import fine_matrix
+    from taichi_particles.engine.integrators.multigrid import fine_matrix
 
     mg, n = sim.integrator.mg, dim * dim
     P = read_back(mg.p_offsets[0], mg.p_cols[0], mg.p_blocks[0], (n, mg.sizes[1]))
@@ -119,7 +118,7 @@ def test_multigrid_takes_far_fewer_iterations_than_gauss_seidel_on_the_bench_clo
     # the bench's stiff cloth (bench/implicit.py), 32 × 32, m = 0.1 kg, k_s = 1e5 N/m, h = 1/15 s,
     # cg_tolerance 1e-2, in float64, ten steps from rest: measured 2.9 multigrid iterations a
     # step against 22.5 Gauss–Seidel ones; both land on the same cloth to the tolerance's level
-    from taichi_particles.bench.implicit import cloth_scene
+    from taichi_particles.tools.bench.implicit import cloth_scene
 
     counts, x = {}, {}
     for preconditioner in ("gauss_seidel", "multigrid"):
@@ -179,7 +178,7 @@ def test_the_parallel_path_gives_the_serial_paths_bits(monkeypatch):
     # 12 × 12 cloth (a coarse level, inverted densely) the same iterations and the same bits
     import math
 
-    from taichi_particles import system
+    from taichi_particles.engine import system
 
     out = {}
     for parallel in (False, True):

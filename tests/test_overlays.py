@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from taichi_particles.cli import main
-from taichi_particles.movie import Look, draw_frame
-from taichi_particles.overlays import ARROW_COLOR, HUD_COLOR, LEGEND_MARGIN, Overlays, round_length, scale_bar
+from taichi_particles.io.trajectory import Trajectory
 from taichi_particles.render import Camera, SoftwareRenderer
+from taichi_particles.render.draw import draw_frame
+from taichi_particles.render.look import Look
+from taichi_particles.render.overlays import ARROW_COLOR, HUD_COLOR, LEGEND_MARGIN, Overlays, round_length, scale_bar
 from taichi_particles.scene.schema import RenderSpec, validated
-from taichi_particles.trajectory import Trajectory
 
 W, H = 160, 120
 CAM = dict(position=[0.0, 1.0, 6.0], lookat=[0.0, 1.0, 0.0], fov=45.0)
@@ -109,7 +110,7 @@ def test_color_by_speed_gives_the_fastest_the_top_colour_and_the_slowest_the_bot
 
 
 def test_an_automatic_range_is_fixed_after_the_first_frames_and_a_given_one_is_kept(sr):
-    from taichi_particles.overlays import AUTO_FRAMES
+    from taichi_particles.render.overlays import AUTO_FRAMES
 
     look, ov = make(2, color_by="height")
     for k in range(AUTO_FRAMES):
@@ -228,15 +229,16 @@ def test_bad_vectors_are_one_line_errors_naming_the_key(tmp_path, capsys):
 
 
 def test_bench_trails_times_full_rings():
-    from taichi_particles.render.bench import bench_trails
+    from taichi_particles.tools.bench.render_timing import bench_trails
 
     rows = bench_trails(sizes=(200,), width=64, height=48, repeats=2, trails=4)
     assert [(r["n"], r["drawn"], r["frames"], r["status"]) for r in rows] == [(200, "opaque + trails 4", 2, "ok")]
 
 
 def test_the_readme_example_is_a_valid_render_table():
-    import tomllib
     from pathlib import Path
+
+    import tomllib
 
     readme = (Path(__file__).parent.parent / "README.md").read_text()
     section = readme.split("### Showing the physics", 1)[1]

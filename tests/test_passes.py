@@ -3,15 +3,14 @@ runs that copy nothing off the device unless an output asks."""
 import numpy as np
 import pytest
 import taichi as ti
-
-from taichi_particles.forces import NaryForce, ParamsModel, UnaryForce, register_force
-from taichi_particles.integrators import Integrator, register_integrator
-from taichi_particles.run import RunPlan, execute
-from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles.system import ParticleSystem
-
 from helpers import PARALLEL_COUNT
+
+from taichi_particles.engine.forces import NaryForce, ParamsModel, UnaryForce, register_force
+from taichi_particles.engine.integrators import Integrator, register_integrator
+from taichi_particles.engine.plan import RunPlan, execute
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.system import ParticleSystem
+from taichi_particles.scene import Scene
 
 
 @register_force("test_pull_to_centre")
@@ -251,7 +250,7 @@ def test_an_unfused_integrator_owns_its_step():
 
 def test_frames_in_flight_stay_within_the_budget():
     # a chunk's frames are held until it returns: bounded, so a long recorded run keeps flat memory
-    from taichi_particles.run import FRAMES_IN_FLIGHT_BYTES
+    from taichi_particles.engine.plan import FRAMES_IN_FLIGHT_BYTES
 
     scene = Scene.create(dt=1e-3, steps=10)
     scene.add_particles(count=PARALLEL_COUNT * 10, box=[[0, 0, 0], [1, 1, 1]])

@@ -9,10 +9,11 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from taichi_particles import jobs
+from taichi_particles.app import replay
+from taichi_particles.app import run as jobs
 from taichi_particles.cli import main
+from taichi_particles.engine.plan import RunPlan
 from taichi_particles.io import read_trajectory
-from taichi_particles.run import RunPlan
 
 SMALL = ["--set", "render.width=64", "--set", "render.height=36"]
 
@@ -137,10 +138,10 @@ def test_run_records_frames_at_fps_in_simulated_time():
 
 def test_playback_picks_the_nearest_frames():
     t = np.arange(301) * 0.01  # 3 s recorded every 10 ms
-    shown = jobs.playback(t, 30.0, 1.0)
+    shown = replay.playback(t, 30.0, 1.0)
     assert shown.sum() == 91 and np.flatnonzero(shown).tolist() == [round(j * 100 / 30) for j in range(91)]
-    assert jobs.playback(t, 30.0, 0.5).sum() == 181
-    sparse = jobs.playback(np.arange(4) * 1.0, 2.0, 1.0)  # 1 frame per s shown at 2 fps: each repeats
+    assert replay.playback(t, 30.0, 0.5).sum() == 181
+    sparse = replay.playback(np.arange(4) * 1.0, 2.0, 1.0)  # 1 frame per s shown at 2 fps: each repeats
     assert sparse.tolist() == [2, 2, 2, 1]  # t = 0.5, 1.5, 2.5 are ties: the earlier frame; 7 in all
 
 

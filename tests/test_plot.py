@@ -4,12 +4,12 @@ against the trajectory, bad input, and the figure being a real image."""
 import imageio.v3 as iio
 import numpy as np
 import pytest
-
 from helpers import oscillator
+
 from taichi_particles.cli import main
-from taichi_particles.energy import NO_SCENE
+from taichi_particles.engine.energy import NO_SCENE
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
 
 K, M = 4.0, 1.0  # the oscillator's spring [N/m] and mass [kg]: ω = 2 rad/s
 H = 0.05  # [s]: ωh = 0.1

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from taichi_particles.render import Camera, SoftwareRenderer, auto_frame, make_renderer
-from taichi_particles.render.bench import bench_render
+from taichi_particles.tools.bench.render_timing import bench_render
 
 W, H = 160, 90
 BLACK = (0.0, 0.0, 0.0)

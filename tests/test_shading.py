@@ -1,11 +1,11 @@
 """Shading that reads: soft ground shadows, supersampling (aa) and motion blur, checked
-on pixels against the closed forms of taichi_particles.render._soft_shadow and base."""
+on pixels against the closed forms of taichi_particles.render.kernels.shadow and base."""
 import numpy as np
 import pytest
 
 from taichi_particles.render import Camera, SoftwareRenderer, make_renderer
-from taichi_particles.render import _soft_shadow as SH
 from taichi_particles.render.base import AMBIENT, DIFFUSE, MOTION_BLUR_ALPHA, MOTION_BLUR_SHADE, light_world
+from taichi_particles.render.kernels import shadow as SH
 
 W, H = 160, 90
 GREY = (0.6, 0.6, 0.6)

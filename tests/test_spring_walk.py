@@ -4,13 +4,12 @@ the serial/parallel choice by estimated cost."""
 import numpy as np
 import pytest
 import taichi as ti
-
-from taichi_particles import system
-from taichi_particles.meshes import add_cloth
-from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-
 from helpers import PARALLEL_COUNT
+
+from taichi_particles.engine import system
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.scene import Scene
+from taichi_particles.scene.builders import add_cloth
 
 
 def network(seed: int = 5, n: int = 40):

@@ -1,10 +1,9 @@
 """Damped springs: the force formula against numpy, momentum conservation, pinned particles."""
 import numpy as np
 import pytest
+from helpers import INTEGRATORS, run
 
 from taichi_particles.scene import Scene
-
-from helpers import INTEGRATORS, run
 
 
 def spring_force_numpy(xa, xb, va, vb, ks, kd, rest):

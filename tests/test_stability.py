@@ -4,13 +4,20 @@ import math
 import numpy as np
 import pytest
 
-from taichi_particles.bench.stability import bisect, cloth_fails, cloth_scene, spring_limits
-from taichi_particles.integrators import INTEGRATORS
+from taichi_particles.engine import stability
+from taichi_particles.engine.integrators import INTEGRATORS
+from taichi_particles.engine.simulation import Simulation
+from taichi_particles.engine.stability import (
+    ONE_STEP,
+    amplification,
+    check_report,
+    omega_max,
+    stable_dt_for,
+    stable_step,
+    theory_limit,
+)
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-from taichi_particles import stability
-from taichi_particles.stability import (ONE_STEP, amplification, check_report, omega_max, stable_dt_for, stable_step,
-                                        theory_limit)
+from taichi_particles.tools.bench.stability import bisect, cloth_fails, cloth_scene, spring_limits
 
 # Reference limits (h·ω). Verlet at ζ = 0.1: the engine evaluates a(t+h) with the predicted
 # velocity v + h a(t), whose limit is 1.8435; 1.91 belongs to the v + h/2 a(t) predictor (below).

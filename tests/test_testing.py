@@ -1,4 +1,4 @@
-"""taichi_particles.testing: the checker flags a sign error, a pair force that breaks momentum
+"""taichi_particles.tools.grader: the checker flags a sign error, a pair force that breaks momentum
 and an integrator whose declared order is wrong; the package's own forces and integrators pass;
 the command line exits 0 / 1 / 2."""
 import subprocess
@@ -8,12 +8,12 @@ from pathlib import Path
 import pytest
 import taichi as ti
 
-from taichi_particles.forces import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
-from taichi_particles.integrators import INTEGRATORS, register_integrator
-from taichi_particles.integrators.explicit_euler import ExplicitEuler
-from taichi_particles.testing import check_force, check_integrator
-from taichi_particles.testing.__main__ import main
-from taichi_particles.testing.bank import oscillator_force
+from taichi_particles.engine.forces import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
+from taichi_particles.engine.integrators import INTEGRATORS, register_integrator
+from taichi_particles.engine.integrators.explicit_euler import ExplicitEuler
+from taichi_particles.tools.grader import check_force, check_integrator
+from taichi_particles.tools.grader.__main__ import main
+from taichi_particles.tools.grader.bank import oscillator_force
 
 SOLUTIONS = Path(__file__).parent / "assignment_solutions"
 
@@ -136,7 +136,7 @@ def test_the_command_line_exits_0_1_and_2(tmp_path, capsys):
     # through the same main(argv) the __main__ runs
     bad = tmp_path / "broken.py"
     bad.write_text("def force(:\n")
-    run = subprocess.run([sys.executable, "-m", "taichi_particles.testing", str(bad)], capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-m", "taichi_particles.tools.grader", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert run.stderr.strip() == f"error: {bad}: syntax error at line 1: invalid syntax"
     nothing = tmp_path / "nothing.py"

@@ -2,14 +2,13 @@
 import numpy as np
 import pytest
 import taichi as ti
+from helpers import PARALLEL_COUNT
 
 from taichi_particles.cli import main
+from taichi_particles.engine.forces import ParamsModel, UnaryForce, register_force
+from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import SimulationBlowUp
-from taichi_particles.forces import ParamsModel, UnaryForce, register_force
 from taichi_particles.scene import Scene
-from taichi_particles.simulation import Simulation
-
-from helpers import PARALLEL_COUNT
 
 UNSTABLE = """
 [simulation]

@@ -32,7 +32,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
-from taichi_particles.meshes import cloth_grid
+from taichi_particles.scene.builders import cloth_grid
 
 
 def system(cloth, x, v, h):

@@ -10,7 +10,9 @@ Nothing here imports h5py until an HDF5 file is opened.
 """
 from .interrupt import Interrupted, interruptible, shielded
 from .paths import OutputError, atomic_output, check_output
+from .trajectory import Trajectory, load_trajectory
 from .trajectory_file import H5Writer, NpzWriter, TrajectoryData, TrajectoryWriter, open_writer, read_trajectory
 
 __all__ = ["H5Writer", "Interrupted", "NpzWriter", "OutputError", "TrajectoryData", "TrajectoryWriter",
-           "atomic_output", "check_output", "interruptible", "open_writer", "read_trajectory", "shielded"]
+           "Trajectory", "atomic_output", "check_output", "interruptible", "load_trajectory", "open_writer",
+           "read_trajectory", "shielded"]

@@ -23,54 +23,16 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import OptionError, TrajectoryError
 from .csv_rows import format_rows
-from .interrupt import Interrupted, interruptible, shielded
+from .frames import frame_name, living, reindex
+from .interrupt import Interrupted, shielded
 from .paths import atomic_output, writable_folder
 
 FORMATS = ("ply", "vtu", "csv", "usd")
 """what --format accepts"""
 CSV_COLUMNS = ("frame", "t", "particle", "x", "y", "z", "vx", "vy", "vz")
 """the CSV's header"""
-NAMES = {"v": "velocity"}
-"""point-data names of per-frame arrays that are not called what the record calls them"""
-
-
-def frame_name(k: int, count: int, suffix: str) -> str:
-    """frame_00000.vtu: the frame number zero-padded to 5 digits (more if the run has more frames)."""
-    width = max(5, len(str(max(count - 1, 0))))
-    return f"frame_{k:0{width}d}.{suffix}"
-
-
-def living(frame: dict, static: dict) -> dict:
-    """The living particles of one frame.
-
-    Returns {"ids": (m,) particle indices, "points": (m, 3) [m], "data": name → (m, ...)}:
-    velocity, color, radius, age and the other per-frame arrays, colour and radius from
-    `static` when they are stored once.
-    """
-    alive = np.asarray(frame["alive"], bool)
-    ids = np.flatnonzero(alive)
-    data = {}
-    for key in ("v", "color", "radius"):  # first, in this order, where the trajectory has them
-        source = frame if key in frame else static
-        if key in source:
-            data[NAMES.get(key, key)] = np.asarray(source[key])[ids]
-    for key, value in frame.items():
-        if key not in ("x", "v", "alive", "color", "radius"):
-            data[NAMES.get(key, key)] = np.asarray(value)[ids]
-    return {"ids": ids, "points": np.asarray(frame["x"])[ids], "data": data}
-
-
-def reindex(cells, alive: np.ndarray) -> np.ndarray:
-    """Cells (C, k) of global particle indices whose every corner lives, as indices into the
-    living points: remap[cells], remap = cumsum(alive) − 1. Returns (C', k) int32."""
-    cells = np.asarray(cells)
-    if not cells.size:
-        return np.zeros((0, cells.shape[1]), np.int32)
-    remap = np.cumsum(alive) - 1
-    keep = alive[cells].all(axis=1)
-    return remap[cells[keep]].astype(np.int32)
 
 
 def _portable(a: np.ndarray) -> np.ndarray:
@@ -189,13 +151,13 @@ def export_csv(data, out: Path, on_file=None) -> list[Path]:
 def export_trajectory(traj, fmt: str, out, on_file=None, where: str | None = None) -> list[Path]:
     """Export a trajectory (a path or an open TrajectoryData) as `fmt` into folder `out`.
 
-    Returns the files written. Raises SceneError (bad format, unwritable folder, no frames,
+    Returns the files written. Raises an InputError (bad format, unwritable folder, no frames,
     usd-core missing), OutputError (a write failed), Interrupted (Ctrl-C: finished files stay).
     """
     from .trajectory_read import TrajectoryData, read_trajectory
 
     if fmt not in FORMATS:
-        raise SceneError(("--format",), f"unknown format {fmt!r} (choose from: {', '.join(FORMATS)})", file=where)
+        raise OptionError(("--format",), f"unknown format {fmt!r} (choose from: {', '.join(FORMATS)})", file=where)
     if fmt == "usd":
         from .export_usd import require_pxr
 
@@ -204,7 +166,7 @@ def export_trajectory(traj, fmt: str, out, on_file=None, where: str | None = Non
     try:
         folder = writable_folder(out, "export", where)
         if not len(data):
-            raise SceneError((), "the trajectory has no frames: nothing to export", file=where or str(data.path))
+            raise TrajectoryError((), "the trajectory has no frames: nothing to export", file=where or str(data.path))
         if fmt == "csv":
             return export_csv(data, folder, on_file)
         if fmt == "usd":
@@ -217,32 +179,3 @@ def export_trajectory(traj, fmt: str, out, on_file=None, where: str | None = Non
             data.close()
 
 
-def export_job(path, fmt: str, out, quiet: bool = False) -> int:
-    """`taichi-particles export`: the exit status (0; 4 a write failed; 130/143 interrupted,
-    finished files kept). Bad input raises SceneError (the CLI prints it, exit 2)."""
-    import sys
-    import time
-
-    from ..jobs import OUTPUT_FAULT
-    from .paths import OutputError
-
-    where, count = str(path), [0]
-    t0 = time.perf_counter()
-
-    def on_file(k):
-        count[0] = k + 1
-
-    try:
-        with interruptible():
-            files = export_trajectory(path, fmt, out, on_file, where)
-    except Interrupted as err:
-        print(f"{where}: interrupted by {err.signal_name}: {count[0]} frames exported to {out}", file=sys.stderr)
-        return err.status
-    except OutputError as err:
-        print(f"error: {err} ({count[0]} frames were exported before)", file=sys.stderr)
-        return OUTPUT_FAULT
-    if not quiet:
-        shown = files[0].name + (f" … {files[-1].name}" if len(files) > 1 else "")
-        print(f"exported {count[0]} frames as {fmt} to {out}: {len(files)} file{'s' if len(files) > 1 else ''} ({shown}) "
-              f"in {time.perf_counter() - t0:.2f} s")
-    return 0

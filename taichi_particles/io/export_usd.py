@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
-from .export import living
+from ..errors import OptionError
+from .frames import living
 from .interrupt import Interrupted, shielded
 from .paths import atomic_output
 
@@ -29,11 +29,11 @@ INSTALL = "pip install 'taichi_particles[usd]' (or: pip install usd-core)"
 
 
 def require_pxr():
-    """The pxr package, or a one-line SceneError saying how to install it."""
+    """The pxr package, or a one-line OptionError saying how to install it."""
     try:
         from pxr import Usd, UsdGeom, Vt  # noqa: F401  (submodules: `import pxr` alone loads none)
     except ImportError:
-        raise SceneError(("--format",), f"usd export needs Pixar's usd-core, which is not installed: {INSTALL}") from None
+        raise OptionError(("--format",), f"usd export needs Pixar's usd-core, which is not installed: {INSTALL}") from None
     import pxr
 
     return pxr

@@ -20,7 +20,7 @@ from .layout import FRAME_REQUIRED
 from .paths import PendingOutput, output_error
 from .writer import TrajectoryWriter
 
-FORMAT = "taichi_particles.trajectory"
+FORMAT = "taichi_particles.io.trajectory"
 """the root attribute `format` of the file"""
 VERSION = 1
 

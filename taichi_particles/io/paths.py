@@ -16,7 +16,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import SceneError
+from ..errors import OutputPathError
 
 SUFFIXES = {"trajectory": (".npz", ".h5", ".hdf5"), "video": (".mp4", ".gif")}
 """the file suffixes each kind of output accepts ("frames" is a folder)"""
@@ -137,7 +137,7 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
     tell whether root can write, nor whether the filesystem is read-only.
 
     Raises:
-        SceneError: one line naming the path: wrong suffix, a folder where a
+        OutputPathError: one line naming the path: wrong suffix, a folder where a
         file goes (or a file where the frames folder goes), a parent that is a
         file, or a folder that cannot be created or written.
     """
@@ -147,7 +147,7 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
         raise ValueError(f"unknown output kind {kind!r} (trajectory, video or frames)")
 
     def refuse(message: str):
-        raise SceneError(key, f"cannot write {what} {p}: {message}", file=where)
+        raise OutputPathError(key, f"cannot write {what} {p}: {message}", file=where)
 
     if kind == "frames":
         if p.exists() and not p.is_dir():
@@ -168,13 +168,13 @@ def check_output(path, kind: str, where: str | None = None, key: tuple = ()) -> 
 
 def writable_folder(out, what: str, where: str | None = None) -> Path:
     """Create the output folder `out` (key --out) if needed and prove it writable (a temporary
-    file is made and removed); otherwise a SceneError, e.g. "--out: cannot write the sweep
+    file is made and removed); otherwise an OutputPathError, e.g. "--out: cannot write the sweep
     folder /proc/x: No such file or directory". what: "sweep", "export", "benchmark"; where:
     the file the error names first (the scene), if any."""
     folder = Path(out)
 
     def refuse(message: str):
-        raise SceneError(("--out",), f"cannot write the {what} folder {folder}: {message}", file=where)
+        raise OutputPathError(("--out",), f"cannot write the {what} folder {folder}: {message}", file=where)
 
     if folder.exists() and not folder.is_dir():
         refuse("it is an existing file, not a folder")

@@ -16,7 +16,7 @@ layout is in layout.py; HDF5 datasets have the same names as the .npz entries:
     /<extra>        (F, N, ...) likewise, for each per-frame extra (e.g. /color, /age)
     /color, /radius, /springs, /ground, ...   static arrays
     /render         scalar UTF-8 string dataset (JSON)
-    attributes of /: format = "taichi_particles.trajectory", version = 1,
+    attributes of /: format = "taichi_particles.io.trajectory", version = 1,
                      frame_keys = the per-frame dataset names (x, v, alive first)
 """
 from __future__ import annotations

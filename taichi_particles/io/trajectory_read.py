@@ -14,7 +14,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import TrajectoryError
 from .layout import FRAME_REQUIRED, META, layout_problem
 from .paths import os_reason
 
@@ -49,7 +49,7 @@ class TrajectoryData:
             return np.asarray(self._arrays[key][index])
         except OSError as err:
             where = "" if index == () else f" at frame {index}"
-            raise SceneError((), f"not a readable trajectory ({key}{where}: {os_reason(err)})",
+            raise TrajectoryError((), f"not a readable trajectory ({key}{where}: {os_reason(err)})",
                              file=str(self.path)) from None
 
     def frame(self, k: int) -> dict[str, np.ndarray]:
@@ -87,8 +87,8 @@ class TrajectoryData:
         self.close()
 
 
-def _unreadable(path: Path, why: str) -> SceneError:
-    return SceneError((), f"not a readable trajectory ({why})", file=str(path))
+def _unreadable(path: Path, why: str) -> TrajectoryError:
+    return TrajectoryError((), f"not a readable trajectory ({why})", file=str(path))
 
 
 def _read_npz(path: Path):
@@ -138,7 +138,7 @@ def read_trajectory(path) -> TrajectoryData:
     """Open and check a trajectory file (.npz or HDF5).
 
     Raises:
-        SceneError((), one line, file=str(path)): no such file; not a trajectory
+        TrajectoryError((), one line, file=str(path)): no such file; not a trajectory
         (an .npy, a text file, a damaged or truncated file); missing arrays; or
         arrays that disagree (x not (F, N, 3), alive not (F, N), t not (F,),
         color / radius not N long, springs not (S, 2) or indices outside 0..N-1).
@@ -147,14 +147,14 @@ def read_trajectory(path) -> TrajectoryData:
 
     path = Path(path)
     if not path.exists():
-        raise SceneError((), "no such file", file=str(path))
+        raise TrajectoryError((), "no such file", file=str(path))
     if path.is_dir():
-        raise SceneError((), "is a folder, not a trajectory file", file=str(path))
+        raise TrajectoryError((), "is a folder, not a trajectory file", file=str(path))
     try:
         with open(path, "rb") as fh:
             head = fh.read(8)
     except OSError as err:
-        raise SceneError((), f"cannot read it: {os_reason(err)}", file=str(path)) from None
+        raise TrajectoryError((), f"cannot read it: {os_reason(err)}", file=str(path)) from None
     if head.startswith(b"PK"):
         t, keys, arrays, static, f = _read_npz(path)
     elif h5py.is_hdf5(path):

@@ -42,10 +42,10 @@ import math
 import numpy as np
 import taichi as ti
 
-from . import _soft_common as C
-from ._trans_layer import TransparentLayer, compose_over, depth_from_ggui
 from .base import AMBIENT, DIFFUSE, Ground, Renderer, light_world
 from .camera import Camera
+from .kernels import common as C
+from .kernels.transparent import TransparentLayer, compose_over, depth_from_ggui
 
 nd_any1 = ti.types.ndarray(ndim=1)
 nd_any2 = ti.types.ndarray(ndim=2)

@@ -41,16 +41,16 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from . import _soft_common as C
-from . import _soft_raster as R
-from . import _soft_shade as S
-from . import _soft_shadow as SH
-from . import _soft_bands as SB
-from ._soft_common import Buffers as _Buffers
-from ._trans_layer import TransparentLayer
 from .. import runtime
 from .base import Ground, Renderer, light_world
 from .camera import Camera
+from .kernels import bands as SB
+from .kernels import common as C
+from .kernels import raster as R
+from .kernels import shade as S
+from .kernels import shadow as SH
+from .kernels.common import Buffers as _Buffers
+from .kernels.transparent import TransparentLayer
 
 
 def _has_int64_atomics() -> bool:

@@ -57,7 +57,7 @@ def _label(sheet: np.ndarray, labels, rows: int, cols: int, h: int, w: int, gap:
     background), in matplotlib's DejaVu font at a size that scales with the tile."""
     from PIL import Image, ImageDraw
 
-    from ..overlays import font
+    from .overlays import font
 
     pil = Image.fromarray(sheet)
     draw = ImageDraw.Draw(pil)

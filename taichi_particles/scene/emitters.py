@@ -21,8 +21,8 @@ from typing import Annotated, Literal, Union
 
 from pydantic import AfterValidator, BeforeValidator, Discriminator, Field, Tag, model_validator
 
-from ..emitters.effects import PRESETS
 from ..types import I32_MAX, Color, Int, NonNegative, Real, Vec3, check_number, norm
+from .effects import PRESETS
 from .strict import Strict
 
 

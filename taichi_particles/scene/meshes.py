@@ -19,9 +19,11 @@ from typing import Annotated, ClassVar, Literal, Union
 import numpy as np
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from ..meshes import cloth as cloth_mesh
-from ..meshes import obj, rope as rope_mesh, soft_body as soft_mesh
 from ..types import I32_MAX, Color, Int, NonNegative, Real, Vec3
+from .builders import cloth as cloth_mesh
+from .builders import obj
+from .builders import rope as rope_mesh
+from .builders import soft_body as soft_mesh
 from .strict import Strict
 
 MESH_KEYS = ("cloth", "rope", "soft_body")

@@ -15,8 +15,20 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import SceneError, SceneWarning, from_validation_error
-from ..types import (FLOAT_MAX, FLOAT_TINY, I32_MAX, Color, Int, OneOrListNonNegative, OneOrListReal,
-                     OneOrListVec3, Real, Vec3, norm)
+from ..registry import COLLIDERS, FORCES, INTEGRATORS
+from ..types import (
+    FLOAT_MAX,
+    FLOAT_TINY,
+    I32_MAX,
+    Color,
+    Int,
+    OneOrListNonNegative,
+    OneOrListReal,
+    OneOrListVec3,
+    Real,
+    Vec3,
+    norm,
+)
 from .emitters import EmitterSpec
 from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
 from .strict import Strict
@@ -50,8 +62,6 @@ class SimulationSpec(Strict):
     @field_validator("integrator")
     @classmethod
     def _known_integrator(cls, name: str) -> str:
-        from ..integrators import INTEGRATORS
-
         if name not in INTEGRATORS:
             raise ValueError(f"unknown integrator {name!r} (choose from: {', '.join(sorted(INTEGRATORS))})")
         return name
@@ -436,11 +446,7 @@ class Scene(Strict):
 
 
 def _registry(key: str) -> dict:
-    if key == "forces":
-        from ..forces import FORCES
-        return FORCES
-    from ..collisions import COLLIDERS
-    return COLLIDERS
+    return FORCES if key == "forces" else COLLIDERS
 
 
 def entry_params(registry: dict, entry: TypedSpec, path: tuple):

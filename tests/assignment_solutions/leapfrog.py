@@ -2,7 +2,7 @@
 import taichi as ti
 
 from taichi_particles import register_integrator
-from taichi_particles.integrators import StagedIntegrator
+from taichi_particles.engine.integrators import StagedIntegrator
 
 
 @register_integrator("leapfrog")

@@ -2,7 +2,7 @@
 import taichi as ti
 
 from taichi_particles import ParamsModel, register_force
-from taichi_particles.forces import NaryForce
+from taichi_particles.engine.forces import NaryForce
 
 
 @register_force("stiffening_chain")

@@ -5,12 +5,12 @@ l = x_a − x_b, L = |l|, d = l/L and stretch s = L − r:
 
     f_a = −k (s + α s³) d,    f_b = −f_a,    U = k (½ s² + ¼ α s⁴).
 
-Check it: python -m taichi_particles.testing docs/assignments/force/my_force.py
+Check it: python -m taichi_particles.tools.grader docs/assignments/force/my_force.py
 """
 import taichi as ti
 
 from taichi_particles import ParamsModel, register_force
-from taichi_particles.forces import NaryForce
+from taichi_particles.engine.forces import NaryForce
 
 
 @register_force("stiffening_chain")

@@ -1,0 +1,34 @@
+"""`taichi-particles export TRAJ --format ply|vtu|csv|usd --out DIR` (the exporters: io/export.py)."""
+from __future__ import annotations
+
+import sys
+import time
+
+from ..errors import OUTPUT_FAULT
+from ..io import Interrupted, OutputError, interruptible
+from ..io.export import export_trajectory
+
+
+def export_job(path, fmt: str, out, quiet: bool = False) -> int:
+    """`taichi-particles export`: the exit status (0; 4 a write failed; 130/143 interrupted,
+    finished files kept). Bad input raises an InputError (the CLI prints it, exit 2)."""
+    where, count = str(path), [0]
+    t0 = time.perf_counter()
+
+    def on_file(k):
+        count[0] = k + 1
+
+    try:
+        with interruptible():
+            files = export_trajectory(path, fmt, out, on_file, where)
+    except Interrupted as err:
+        print(f"{where}: interrupted by {err.signal_name}: {count[0]} frames exported to {out}", file=sys.stderr)
+        return err.status
+    except OutputError as err:
+        print(f"error: {err} ({count[0]} frames were exported before)", file=sys.stderr)
+        return OUTPUT_FAULT
+    if not quiet:
+        shown = files[0].name + (f" … {files[-1].name}" if len(files) > 1 else "")
+        print(f"exported {count[0]} frames as {fmt} to {out}: {len(files)} file{'s' if len(files) > 1 else ''} ({shown}) "
+              f"in {time.perf_counter() - t0:.2f} s")
+    return 0

@@ -1,0 +1,116 @@
+"""`taichi-particles plot TRAJ energy | position | speed`: a figure (matplotlib, Agg) and its
+data as CSV beside it (fig.png → fig.csv, one row per recorded frame).
+
+- energy: t [s], kinetic [J], potential_<force> [J] per conservative force, potential, total
+  (energy.py: the forces' own `potential`s); notes on what does not conserve energy.
+- position: t, then p<i>_x, p<i>_y, p<i>_z [m] per chosen particle (empty while dead).
+- speed: t, then p<i>_speed = |v_i| [m/s] per chosen particle.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import OptionError, OutputPathError, TrajectoryError
+
+KINDS = ("energy", "position", "speed")
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+DEFAULT_PARTICLES = 3
+"""--particles default: the first few"""
+
+
+def chosen_particles(text: str | None, n: int, where: str) -> list[int]:
+    """Particle indices from "0,5" (default: the first DEFAULT_PARTICLES); each in [0, n)."""
+    if text is None:
+        return list(range(min(DEFAULT_PARTICLES, n)))
+    chosen = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part.lstrip("-").isdigit():
+            raise OptionError(("--particles",), f"expected particle indices like 0,5, got {text!r}", file=where)
+        if not 0 <= int(part) < n:
+            raise OptionError(("--particles",), f"no particle {part}: the trajectory has {n} "
+                                               f"(0 to {n - 1})", file=where)
+        chosen.append(int(part))
+    return chosen
+
+
+def table(data, kind: str, particles: list[int], where: str) -> tuple[list[str], np.ndarray, list[str]]:
+    """(column names, rows (F, C), notes) of one plot's data."""
+    t = np.asarray(data.t, np.float64)
+    if kind == "energy":
+        from ..engine.energy import trajectory_energies
+
+        e = trajectory_energies(data, where)
+        names = ["t", "kinetic", *(f"potential_{k}" for k in e.potentials), "potential", "total"]
+        return names, np.column_stack([t, e.kinetic, *e.potentials.values(), e.potential, e.total]), e.notes
+    alive = data.stacked("alive")[:, particles]  # (F, P)
+    if kind == "position":
+        x = data.stacked("x")[:, particles].astype(np.float64)  # (F, P, 3)
+        x[~alive] = np.nan
+        names = ["t", *(f"p{i}_{c}" for i in particles for c in "xyz")]
+        return names, np.column_stack([t, x.reshape(len(t), -1)]), []
+    speed = np.linalg.norm(data.stacked("v")[:, particles].astype(np.float64), axis=2)  # (F, P)
+    speed[~alive] = np.nan
+    return ["t", *(f"p{i}_speed" for i in particles)], np.column_stack([t, speed]), []
+
+
+def figure(kind: str, names: list[str], rows: np.ndarray, notes: list[str], title: str):
+    """A matplotlib Figure of the table (Agg: no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    t = rows[:, 0]
+    if kind == "position":
+        fig = Figure(figsize=(8, 7), layout="constrained")
+        axes = fig.subplots(3, 1, sharex=True)
+        for c, ax in enumerate(axes):
+            for col in range(1 + c, len(names), 3):
+                ax.plot(t, rows[:, col], label=names[col].rsplit("_", 1)[0])
+            ax.set_ylabel(f"{'xyz'[c]} [m]")
+        axes[0].legend(loc="best", fontsize="small")
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(title)
+        return fig
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for col in range(1, len(names)):
+        style = {"linewidth": 2.5, "color": "black"} if names[col] == "total" else {}
+        ax.plot(t, rows[:, col], label=names[col], **style)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("energy [J]" if kind == "energy" else "speed [m/s]")
+    ax.legend(loc="best", fontsize="small", title="\n".join(notes) or None, title_fontsize="x-small")
+    ax.set_title(title)
+    return fig
+
+
+def plot_trajectory(path, kind: str, out, particles: str | None = None, quiet: bool = False) -> int:
+    """Write the plot to `out` (.png, .pdf or .svg) and its data to out with suffix .csv."""
+    from ..io import read_trajectory
+
+    where, out = str(path), Path(out)
+    if kind not in KINDS:
+        raise OptionError((), f"unknown plot {kind!r} (choose from: {', '.join(KINDS)})", file=where)
+    if out.suffix.lower() not in FIGURE_SUFFIXES:
+        raise OptionError(("--out",), f"a figure is {', '.join(FIGURE_SUFFIXES)}, got {out}", file=where)
+    with read_trajectory(path) as data:
+        if not len(data):
+            raise TrajectoryError((), "the trajectory has no frames: nothing to plot", file=where)
+        chosen = chosen_particles(particles, data.n, where) if kind != "energy" else []
+        names, rows, notes = table(data, kind, chosen, where)
+    csv = out.with_suffix(".csv")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(csv, rows, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+        figure(kind, names, rows, notes, f"{Path(where).name}: {kind}").savefig(out, dpi=120)
+    except OSError as err:
+        raise OutputPathError(("--out",), f"cannot write {out}: {err.strerror or err}", file=where) from None
+    for note in notes:
+        if not quiet:
+            print(f"{where}: note: {note}")
+    if not quiet:
+        print(f"wrote {out} and {csv} ({len(rows)} frames)")
+    return 0

@@ -1,9 +1,0 @@
-"""Colliders. To add one: a small module with a class derived from `Collider` (or
-`SurfaceCollider`, which applies the point-plane rules to a signed distance) and
-decorated by `@register_collider("name")`, imported below."""
-from .base import COLLIDERS, Collider, SurfaceCollider, register_collider
-from . import plane  # noqa: F401  (registers "plane")
-from . import sphere  # noqa: F401  (registers "sphere")
-from . import box  # noqa: F401  (registers "box")
-
-__all__ = ["COLLIDERS", "Collider", "SurfaceCollider", "register_collider"]

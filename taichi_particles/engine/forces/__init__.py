@@ -1,0 +1,16 @@
+"""Forces. To add one: write a small class in a module here (see unary.py for a
+unary force, springs.py for an n-ary one), decorate it with
+`@register_force("name")`, and import the module below."""
+from . import aerodynamic  # noqa: F401  (registers aerodynamic)
+from . import central  # noqa: F401  (registers central_gravity)
+from . import flows  # noqa: F401  (registers turbulence, vortex)
+from . import thermal  # noqa: F401  (registers buoyancy)
+from . import unary  # noqa: F401  (registers gravity, drag, wind)
+from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
+from .springs import Springs, spring_arrays
+
+SCENE_FORCES = [Springs]
+"""n-ary forces built from the scene's topology rather than a [[forces]] entry (see NaryForce.from_scene)"""
+
+__all__ = ["FORCES", "SCENE_FORCES", "NaryForce", "ParamsModel", "UnaryForce", "register_force", "Springs",
+           "spring_arrays"]

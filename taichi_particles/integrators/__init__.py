@@ -1,7 +1,0 @@
-"""Integrators. To add one: a small module with a class derived from
-`StagedIntegrator` and decorated by `@register_integrator("name")` (see
-symplectic_euler.py), imported below."""
-from .base import INTEGRATORS, Integrator, StagedIntegrator, register_integrator
-from . import explicit_euler, implicit_euler, midpoint, rk4, symplectic_euler, verlet  # noqa: F401
-
-__all__ = ["INTEGRATORS", "Integrator", "StagedIntegrator", "register_integrator"]

@@ -1,0 +1,102 @@
+"""One picture of a recorded frame: `draw_frame(renderer, look, frame)` draws the floor, the
+colliders, springs, meshes, particles and emitters' particles, then the overlays."""
+import math
+
+import numpy as np
+
+from .camera import Camera
+from .look import Look
+
+SPRING_COLOR = (0.75, 0.78, 0.85)
+
+
+COLLIDER_COLOR = (0.52, 0.58, 0.66)
+"""RGB of the colliders' surfaces (spheres, boxes, tilted planes): a neutral blue-grey"""
+
+
+def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlays=None, t: float | None = None):
+    """One picture, (H, W, 3) uint8, of a recorded frame ({"x": (N, 3), "alive": (N,), and
+    "color", "radius", "opacity" when they change during the run, else the look's); with
+    `present`, shown in the renderer's window instead (returns None). Emitters' particles
+    are drawn last (draw_emitters). `overlays` (overlays.Overlays, kept by a Movie) adds
+    colour by a quantity, trails, arrows and, into the picture, the legend and the HUD
+    (simulated time `t` [s])."""
+    x, alive = frame["x"], np.asarray(frame["alive"], bool)
+    color, radius = frame.get("color", look.color), frame.get("radius", look.radius)
+    if overlays is not None:
+        color = overlays.colors(frame, color, alive)
+    renderer.begin_frame(look.camera, background=look.spec.background)
+    if look.spec.ground:
+        for height in look.ground:
+            renderer.ground(height=height, tile=ground_tile(look.camera))
+    draw_colliders(renderer, look)
+    springs = look.shown_springs
+    if look.spec.springs and len(springs):
+        pairs = springs[alive[springs[:, 0]] & alive[springs[:, 1]]]
+        renderer.lines(x[pairs[:, 0]], x[pairs[:, 1]], color=SPRING_COLOR)
+    draw_mesh(renderer, look, x, alive, color)
+    shown = alive if look.shown is None else alive & look.shown
+    if shown.all():
+        renderer.particles(x, color, radius, velocities=frame.get("v"))
+    elif shown.any():
+        renderer.particles(x[shown], color[shown], radius[shown],
+                           velocities=None if frame.get("v") is None else frame["v"][shown])
+    draw_emitters(renderer, look, frame, alive, color, radius)
+    if overlays is None:
+        return renderer.present() if present else renderer.end_frame()
+    overlays.draw_scene(renderer, frame, alive, color, look.spec.background, t)
+    if present:
+        return renderer.present()
+    return overlays.draw_image(renderer.end_frame(), look.camera, t)
+
+
+def draw_emitters(renderer, look: Look, frame: dict, alive: np.ndarray, color: np.ndarray,
+                  radius: np.ndarray) -> None:
+    """Each emitter's living slots with its blend mode and per-particle alpha = the frame's
+    "opacity" (N,) (1 without): discs (balls when opaque), or, when streak > 0 [s], streaks
+    from x − v·streak to x [m]. Dead slots are not drawn."""
+    x, opacity = frame["x"], frame.get("opacity")
+    for e in look.emitters:
+        live = alive[e.offset:e.offset + e.capacity]
+        if live.all():  # views, no copies
+            pick = slice(e.offset, e.offset + e.capacity)
+        elif live.any():
+            pick = np.flatnonzero(live) + e.offset
+        else:
+            continue
+        alpha = None if opacity is None else np.asarray(opacity)[pick]
+        col, rad, head = np.asarray(color)[pick], np.asarray(radius)[pick], x[pick]
+        if e.streak > 0:
+            renderer.streaks(head - frame["v"][pick] * e.streak, head, col, rad, blend=e.blend, alpha=alpha)
+        else:
+            renderer.particles(head, col, rad, blend=e.blend, alpha=alpha)
+
+
+def draw_mesh(renderer, look: Look, x: np.ndarray, alive: np.ndarray, color: np.ndarray) -> None:
+    """The look's surfaces over particle positions x [m] (N, 3), front coloured per vertex by
+    `color` (N, 3); triangles touching a dead slot are left out."""
+    tris, back = look.triangles, look.back_color
+    if len(tris) and not alive.all():
+        keep = alive[tris].all(axis=1)
+        tris = tris[keep]
+        back = back[keep] if back is not None and back.ndim == 2 else back
+    if len(tris):
+        renderer.mesh(x, tris, color, back_color=back)
+
+
+def draw_colliders(renderer, look: Look) -> None:
+    """The colliders' surfaces (spheres, boxes, tilted planes), lit, in COLLIDER_COLOR, each
+    seen from its free side only (triangles facing away from the camera are left out), so a
+    wall or a container's near side never hides the particles."""
+    eye = np.asarray(look.camera.position, np.float64)
+    for vertices, triangles in look.colliders:
+        a, b, c = (vertices[triangles[:, k]] for k in range(3))
+        facing = np.einsum("ij,ij->i", np.cross(b - a, c - a), eye - a) > 0
+        if facing.any():
+            renderer.mesh(vertices, triangles[facing], color=COLLIDER_COLOR)
+
+
+def ground_tile(camera: Camera) -> float:
+    """A checker size that reads well at the camera's distance [m]."""
+    distance = float(np.linalg.norm(np.subtract(camera.position, camera.lookat)))
+    return 10 ** math.floor(math.log10(max(distance, 1e-3) / 3))
