@@ -10,6 +10,7 @@ tests/test_demos.py checks both.
 import math
 import sys
 
+from taichi_particles import demo_main
 from taichi_particles.app.demos import bundled_scene
 from taichi_particles.scene import Scene, load_scene
 

@@ -14,19 +14,8 @@ import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # before taichi is imported: no banner (runtime.init prints it with --verbose)
 
-from .engine import (
-    BatchedSimulation,
-    Collider,
-    Integrator,
-    NaryForce,
-    ParamsModel,
-    Simulation,
-    StagedIntegrator,
-    UnaryForce,
-    register_collider,
-    register_force,
-    register_integrator,
-)
+from .engine import (BatchedSimulation, Collider, Integrator, Model, NaryForce, ParamsModel, Part, Simulation,
+                     StagedIntegrator, UnaryForce, build, register_collider, register_force, register_integrator)
 from .errors import InputError, ParameterError, SceneError, SceneWarning, SimulationBlowUp
 from .io import Trajectory, load_trajectory, read_trajectory
 from .runtime import init
@@ -35,7 +24,7 @@ from .scene import Scene, load_scene
 __all__ = ["init", "Scene", "load_scene", "Simulation", "BatchedSimulation", "Trajectory", "read_trajectory",
            "load_trajectory", "InputError", "SceneError", "ParameterError", "SceneWarning", "SimulationBlowUp",
            "register_force", "register_collider", "register_integrator", "UnaryForce", "NaryForce", "Collider",
-           "Integrator", "StagedIntegrator", "ParamsModel", "film", "demo_main", "check_file"]
+           "Integrator", "StagedIntegrator", "ParamsModel", "Part", "build", "Model", "film", "demo_main", "check_file"]
 __version__ = "0.1.0"
 
 _APP = {"film": ".app.run", "demo_main": ".app.demos", "check_file": ".tools.grader"}

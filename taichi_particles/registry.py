@@ -28,3 +28,17 @@ COLLIDERS, register_collider = registry("type_name")
 """Collider types usable in `[[colliders]]` entries; `@register_collider("name")` adds one."""
 INTEGRATORS, register_integrator = registry("name")
 """Integrators usable as `integrator = "<name>"`; `@register_integrator("name")` adds one."""
+SCENE_PARTS: dict[type, int] = {}
+"""Part classes whose parts the scene's structure implies rather than an entry naming their
+type (springs, strain limits, aging, emitters), each with its place in the step's order:
+the build stage asks each, in that order, for `from_scene(model)` (engine/build.py)."""
+
+
+def register_scene_part(order: int):
+    """Class decorator: list the class in SCENE_PARTS at `order` (lower: earlier in the step's
+    lists of n-ary forces and passes)."""
+    def add(cls):
+        SCENE_PARTS[cls] = order
+        return cls
+
+    return add

@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from taichi_particles import Scene, SceneError, Simulation
-from taichi_particles.engine.header import start_static
 
 
 def pressure_forces(x, v, triangles, wind, rho, cd):
@@ -37,7 +36,7 @@ def test_one_step_from_the_pressure_force_matches_the_formula(tilt):
     wind = (1.0, -2.0, -6.0)
     sim = sheet(wind, velocity=(0.3, 0.0, 0.5), tilt=tilt)
     x0, v0 = sim.positions().astype(np.float64), sim.velocities().astype(np.float64)
-    triangles = start_static(sim)["triangles"]
+    triangles = sim.model.header.triangles
     sim.step(1)
     dv = (sim.velocities() - v0) / sim.dt * 0.01  # m Δv / h: the force (symplectic Euler, no other force)
     expected = pressure_forces(x0, v0, triangles, wind, 1.2, 1.3)

@@ -11,11 +11,11 @@ from helpers import run
 
 from taichi_particles.cli import main
 from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import SceneError
+from taichi_particles.errors import SceneError, TrajectoryError
+from taichi_particles.registry import COLLIDERS
 from taichi_particles.io import read_trajectory
 from taichi_particles.render.draw import COLLIDER_COLOR
 from taichi_particles.render.look import camera_for, look_for_simulation, look_for_trajectory
-from taichi_particles.render.scenery import colliders_from_json, colliders_json
 from taichi_particles.scene import Scene, load_scene
 from taichi_particles.scene.schema import RenderSpec
 
@@ -310,12 +310,21 @@ def test_trajectory_keeps_the_colliders(tmp_path, suffix):
     scene.add_collider("box", center=[0, 0, 1], half_extents=[1, 2, 3], axis=[1, 1, 0], angle=30.0)
     path = Simulation(scene).run(every=1).save(tmp_path / ("t" + suffix))
     with read_trajectory(path) as data:
-        stored = colliders_from_json(data.static["colliders"])
-        assert json.loads(str(data.static["colliders"])) == json.loads(colliders_json(scene))
+        header = data.header()
         look = look_for_trajectory(data, {})
     expected = scene.typed_params("colliders")
-    assert [(c.type_name, p) for c, p in stored] == [(c.type_name, p) for c, p in expected]
-    assert stored[1][1].inside is True and stored[2][1].angle == 30.0
+    stored = [(entry["type"], COLLIDERS[entry["type"]].Params.model_validate(
+        {k: v for k, v in entry.items() if k != "type"})) for entry in header.colliders]
+    assert stored == [(c.type_name, p) for c, p in expected]
+    assert header.colliders[1]["inside"] is True and header.colliders[2]["angle"] == 30.0
+    shapes = header.collider_shapes  # what is drawn and framed, stored at build time: no collider classes to read it
+    assert shapes[0].floor == 0.0 and shapes[0].surface(1.0) is None and shapes[0].extent is None
+    sphere, box = (cls.surface(p, 1.0) for cls, p in expected[1:])
+    for shape, (vertices, triangles) in zip(shapes[1:], (sphere, box)):
+        got = shape.surface(5.0)  # closed shapes do not grow with the particles' reach
+        np.testing.assert_array_equal(got[0], vertices)
+        np.testing.assert_array_equal(got[1], triangles)
+    np.testing.assert_allclose(shapes[1].extent, [[0.75, -0.25, -0.25], [1.25, 0.25, 0.25]])
     assert len(look.colliders) == 2  # the sphere and the box; the floor is the ground
     assert look.ground == [0.0]
 
@@ -342,18 +351,32 @@ def test_unreadable_colliders_entry_is_refused(tmp_path, text, words):
         traj.save(tmp_path / "t.npz")
 
 
-def test_stored_collider_with_bad_parameters_is_a_scene_error_naming_it(tmp_path):
-    with pytest.raises(SceneError) as err:
-        colliders_from_json('[{"type": "sphere", "radius": -1}]', "t.npz")
-    assert err.value.path == ("colliders", 0, "radius") and err.value.file == "t.npz"
-    with pytest.raises(SceneError) as err:
-        colliders_from_json('[{"type": "cone"}]', "t.npz")
-    assert err.value.path == ("colliders", 0, "type") and "box, plane, sphere" in err.value.message
+def test_a_stored_collider_shape_that_cannot_be_read_is_refused_naming_it(tmp_path):
+    scene = Scene.create(dt=1e-3, steps=1)
+    scene.add_particles(position=[[0, 1, 0]])
+    scene.add_collider("sphere", radius=0.5)
+    traj = Simulation(scene).run(every=1)
+    traj.static["collider_shapes"] = json.dumps([{"floor": None, "vertices": [[0, 0]], "triangles": []}])
+    path = traj.save(tmp_path / "t.npz")
+    with read_trajectory(path) as data, pytest.raises(TrajectoryError) as err:
+        data.header()
+    assert err.value.path[:3] == ("collider_shapes", 0, "vertices") and err.value.file == str(path)
+
+
+def test_a_tilted_plane_grows_with_the_particles_reach_as_its_class_draws_it():
+    from taichi_particles.engine.build import collider_shape
+
+    cls = COLLIDERS["plane"]
+    params = cls.Params(point=[0, 0, -2], normal=[0, 1, 1])
+    shape = collider_shape(cls, params)
+    for reach in (1.0, 3.5):
+        vertices, triangles = cls.surface(params, reach)
+        got = shape.surface(reach)
+        np.testing.assert_allclose(got[0], vertices, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(got[1], triangles)
 
 
 def test_surfaces_face_their_free_side():
-    from taichi_particles.engine.collisions import COLLIDERS
-
     def normals(vertices, triangles):
         a, b, c = (vertices[triangles[:, k]] for k in range(3))
         return np.cross(b - a, c - a), (a + b + c) / 3

@@ -16,7 +16,8 @@ from taichi_particles.errors import TrajectoryError
 from taichi_particles.io.trajectory import Trajectory
 from taichi_particles.render import Camera, SoftwareRenderer, make_renderer, probe_info, vulkan_available
 from taichi_particles.render.draw import draw_frame
-from taichi_particles.render.look import EmitterLook, Look, look_for_trajectory
+from taichi_particles.io.header import EmitterLook
+from taichi_particles.render.look import Look, look_for_trajectory
 from taichi_particles.scene.schema import RenderSpec, validated
 
 W, H = 160, 90

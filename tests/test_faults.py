@@ -562,12 +562,12 @@ def test_tiny_dt_warns_and_bad_dt_refuses():
     try:
         with pytest.warns(UserWarning, match="dt = 1e-50"):
             sim64.set_dt(1e-50)
-        assert sim64.dt == sim64.model.dt == 1e-50
+        assert sim64.dt == sim64.system.dt == 1e-50
         sim64.set_dt(1e-3)
         for bad in (0.0, -1e-3, float("inf"), float("nan"), "1e-3", True, None):
             with pytest.raises(ParameterError, match="dt"):
                 sim64.set_dt(bad)
-        assert sim64.dt == sim64.model.dt == 1e-3
+        assert sim64.dt == sim64.system.dt == 1e-3
     finally:
         sim64.close()
 
@@ -575,7 +575,7 @@ def test_tiny_dt_warns_and_bad_dt_refuses():
 def test_dt_below_the_f32_range_is_a_parameter_error_and_changes_nothing(sim):
     with pytest.raises(ParameterError, match="simulation.dt"):
         sim.set_dt(1e-50)
-    assert sim.dt == sim.model.dt == 1e-3
+    assert sim.dt == sim.system.dt == 1e-3
 
 
 def test_untunable_simulation_refuses_set_param_and_set_dt():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
+from taichi_particles import Part
 from taichi_particles.engine.forces.flows import turbulence_velocity, vortex_velocity
 from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import ParameterError, SceneError
@@ -198,7 +199,7 @@ def test_drag_relaxes_to_the_air_velocity(integrator):
 
 
 # -- buoyancy ---------------------------------------------------------------------
-class SetTemperature:
+class SetTemperature(Part):
     """A test pre-step pass: slot i has T = 250 + 20 i + 5·step [K] during step `step`."""
 
     writes = ("temperature",)

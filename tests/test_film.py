@@ -2,8 +2,7 @@
 import imageio.v3 as iio
 import numpy as np
 
-from taichi_particles import Scene
-from taichi_particles.app import film
+from taichi_particles import Scene, film
 from taichi_particles.io.trajectory import load_trajectory
 
 

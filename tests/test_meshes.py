@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from taichi_particles.engine.forces import spring_arrays
-from taichi_particles.engine.record import initial_values
+from taichi_particles.engine.build import build
 from taichi_particles.engine.simulation import Simulation
 from taichi_particles.errors import SceneError
 from taichi_particles.io.trajectory import load_trajectory
@@ -170,7 +169,8 @@ def test_global_layout_of_particles_cloth_rope_and_soft_body():
             .add_springs(pairs=[[0, 20]], ks=1.0)
     parts = mesh_parts(scene)
     assert [(p.key, p.offset) for p in parts] == [("cloth", 2), ("rope", 8), ("soft_body", 12)]
-    v = initial_values(scene)
+    model = build(scene)
+    v = model.initial
     for p in parts:
         np.testing.assert_array_equal(v["x"][p.offset:p.offset + p.particle_count], p.arrays["positions"])
     assert v["mass"].tolist() == [2.0] * 2 + [0.1] * 6 + [0.3] * 4 + [0.4] * 8
@@ -178,14 +178,14 @@ def test_global_layout_of_particles_cloth_rope_and_soft_body():
     np.testing.assert_array_equal(v["v"][2:8], [[0, 0, 0], [0, 0, 1], [0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 1]])
     assert v["radius"][8:12].tolist() == [0.05] * 4 and np.all(np.isinf(v["lifespan"])) and v["alive"].all()
     np.testing.assert_allclose(v["color"][2:8], [[0.2, 0.4, 0.6]] * 6)
-    springs = spring_arrays(scene, v["x"])
+    springs = model.springs
     assert springs["pairs"][:2].tolist() == [[0, 2], [1, 17]]
     cloth_pairs = grid_pairs(3, 2)["structural"] + 2
     np.testing.assert_array_equal(springs["pairs"][2:2 + len(cloth_pairs)], cloth_pairs)
     rope = springs["pairs"][2 + len(cloth_pairs):2 + len(cloth_pairs) + 3]
     assert rope.tolist() == [[8, 9], [9, 10], [10, 11]]
     assert len(springs["pairs"]) == 2 + 7 + 3 + 28 and springs["ks"][-28:].tolist() == [30.0] * 28
-    tris, back = mesh_surfaces(scene)
+    tris, back = mesh_surfaces(parts)
     assert tris.min() == 2 and tris[:4].max() == 7 and tris[4:].min() == 12 and tris.max() == 19
     assert len(tris) == 4 + 12 and back.dtype == np.float32
     np.testing.assert_allclose(back[:4], [[0.1, 0.1, 0.1]] * 4)

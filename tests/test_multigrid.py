@@ -109,7 +109,7 @@ def check_hierarchy(sim, c, dim):
     np.testing.assert_allclose(A1, A1.T, rtol=0, atol=1e-9 * np.abs(A1).max())
     assert np.linalg.eigvalsh(A1).min() > 0
     sim.reset()
-    sim.integrator.blocks_kernel(sim.system, sim.model.dt)
+    sim.integrator.blocks_kernel(sim.system, sim.system.dt)
     A0 = fine_matrix(n, sim.integrator.dblock.to_numpy(), sim.integrator.linear).toarray()
     np.testing.assert_allclose(P.T @ A0 @ P, A1, rtol=0, atol=1e-8 * np.abs(A1).max())
 

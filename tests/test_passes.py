@@ -5,6 +5,7 @@ import pytest
 import taichi as ti
 from helpers import PARALLEL_COUNT
 
+from taichi_particles import Part
 from taichi_particles.engine.forces import NaryForce, ParamsModel, UnaryForce, register_force
 from taichi_particles.engine.integrators import Integrator, register_integrator
 from taichi_particles.engine.plan import RunPlan, execute
@@ -168,7 +169,7 @@ def test_frozen_run_matches_the_tunable_one():
 
 
 @ti.data_oriented
-class BirthAtStep:
+class BirthAtStep(Part):
     """A pre-step pass: slot k (dead at the start) is born at step k, at rest at
     `height`, and drawn red: the shape an emitter plugs in with."""
 

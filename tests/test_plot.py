@@ -7,7 +7,7 @@ import pytest
 from helpers import oscillator
 
 from taichi_particles.cli import main
-from taichi_particles.engine.energy import NO_SCENE
+from taichi_particles.engine.energy import NO_FORCES
 from taichi_particles.engine.simulation import Simulation
 from taichi_particles.scene import Scene
 
@@ -117,10 +117,10 @@ def test_bad_input_is_one_line_exit_2(runs, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--particles" in err and "no particle 7" in err
     traj = Simulation(projectile("verlet")).run(steps=1)
-    del traj.static["scene"]  # as a file written before trajectories carried their scene
+    del traj.static["forces"]  # as a file written before trajectories carried their forces
     old = traj.save(tmp_path / "old.npz")
     assert plot(old, "energy", tmp_path / "e.png") == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and err.endswith(NO_SCENE)
+    assert err.count("\n") == 0 and err.endswith(NO_FORCES)
     assert plot(runs["verlet"], "energy", tmp_path / "e.mp4") == 2
     assert "--out" in capsys.readouterr().err

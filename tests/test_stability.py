@@ -151,7 +151,7 @@ def test_auto_substeps_make_a_too_large_step_stable():
     with pytest.raises(Exception):
         Simulation(oscillator("symplectic_euler", dt=dt)).run(steps=400)
     sim = Simulation(oscillator("symplectic_euler", dt=dt, substeps="auto"))
-    assert sim.model.substeps == math.ceil(dt / (0.9 * 0.1))
+    assert sim.system.substeps == math.ceil(dt / (0.9 * 0.1))
     x = sim.run(steps=400).x[:, 1, 0]
     # stable: bounded near the exact amplitude v0/ω = 0.025 m (symplectic Euler at h·ω = 1.67
     # stretches it by 1/√(1 − (hω/2)²) = 1.8 along x)

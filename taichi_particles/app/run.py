@@ -13,7 +13,7 @@ import time
 import warnings
 
 from ..engine.plan import RunPlan, execute
-from ..errors import BAD_INPUT, BLOW_UP, OUTPUT_FAULT, InputError, OptionError, SimulationBlowUp, one_line_warnings
+from ..errors import BAD_INPUT, BLOW_UP, OUTPUT_FAULT, InputError, OptionError, SceneError, SimulationBlowUp, one_line_warnings
 
 
 def say(quiet: bool, message: str) -> None:
@@ -131,7 +131,6 @@ def run_loaded(scene, where: str, steps=None, dump=None, out=None, frames=None, 
     from ..engine.simulation import Simulation
     from ..engine.stability import warning_line
     from ..render.look import look_for_simulation
-    from ..render.movie import steps_per_frame
 
     outputs = {"trajectory": asked(dump, scene.output.trajectory, "--dump", ("output", "trajectory")),
                "video": asked(out, scene.output.video, "--out", ("output", "video")),
@@ -169,7 +168,6 @@ def movie_cadence(spec, dt: float, movie) -> dict:
 
 def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_frame=None) -> int:
     """Run the plan into the outputs; report what was written and how the run ended."""
-    from ..engine.header import start_static
     from ..io import Interrupted, OutputError, interruptible, open_writer
     from .progress import RunProgress
 
@@ -178,7 +176,7 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_f
     t0 = time.perf_counter()
     try:
         with interruptible():
-            writer = open_writer(dump, start_static(sim)) if dump else None
+            writer = open_writer(dump, sim.header_static()) if dump else None
 
             def on_frame(step, frame, record, film):
                 if record and writer is not None:
@@ -247,9 +245,8 @@ def summary(sim, movie, wall: float, where: str) -> str:
     if movie:
         share = (f", render {movie.render_s:.2f} s ({100 * movie.render_s / max(wall, 1e-9):.0f}% of the run)"
                  f", encode {movie.write_s:.2f} s")
-    solver = sim.integrator
-    if getattr(solver, "solves", 0):
-        share += f", CG {solver.iterations / solver.solves:.1f} iterations per step (at most {solver.most_iterations})"
+    method = sim.integrator.summary()  # implicit Euler: its CG iterations, formulation and preconditioner
+    share += f", {method}" if method else ""
     pools = "".join(f"\n{where}: {line}" for line in sim.emitter_report())  # born, dropped, alive per emitter
     return (f"{where}: {st.steps} steps of {sim.state.n} particles ({spec.integrator}, {spec.precision}): "
             f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}{pools}")

@@ -42,8 +42,8 @@ import numpy as np
 
 from ..errors import ParameterError, SceneError
 from ..scene.schema import Scene, validated
-from .forces import FORCES, spring_arrays
-from .record import initial_values
+from ..registry import FORCES
+from .build import build
 from .simulation import Simulation
 
 SEGMENT_KEYS = ("color", "radius", "lifespan", "alive")
@@ -74,8 +74,8 @@ def replicated(scene: Scene, worlds: int) -> Scene:
     of slots with equal colour, radius, lifespan and aliveness (initial values exactly as the
     scene's: positions drawn in a box are written out), and one [[springs]] set holding every
     spring of the scene (its sets and meshes) at offset w·n, each with its ks, kd and rest length."""
-    a = initial_values(scene)
-    springs = spring_arrays(scene, a["x"])
+    model = build(scene)
+    a, springs = model.initial, model.springs
     n = len(a["x"])
     change = np.zeros(n, dtype=bool)
     for key in SEGMENT_KEYS:
@@ -112,7 +112,6 @@ class BatchedSimulation(Simulation):
     def __init__(self, scene: Scene, worlds: int):
         if not isinstance(worlds, (int, np.integer)) or isinstance(worlds, bool) or worlds < 1:
             raise ValueError(f"worlds must be an integer >= 1, got {worlds!r}")
-        scene = validated(Scene, scene.model_dump(exclude_none=True))
         check_batchable(scene)
         self.source = scene
         """the scene one world runs"""
@@ -134,7 +133,7 @@ class BatchedSimulation(Simulation):
     def world_params(self, owner, world, keys: tuple):
         """World w's parameters of `owner` (for Simulation.set_param); refused for shared ones."""
         world = self.check_world(world, keys)
-        if not getattr(owner, "per_world", False):
+        if not owner.per_world:
             raise ParameterError(keys, f"{owner.type_name} has one value for every world (it does not read its "
                                        f"parameters per world): set it with world=None")
         return owner.world_params[world]

@@ -1,4 +1,4 @@
-"""Energy bookkeeping of a recorded run, by the engine's own forces.
+"""Energy bookkeeping of a run, by the engine's own forces.
 
 Per frame, for the living particles:
 
@@ -11,22 +11,28 @@ Per frame, for the living particles:
 Each conservative force reports its own U (`potential`, forces/base.py); the others
 (drag, wind, turbulence, vortex, buoyancy, aerodynamic) have none and are listed in
 `Energies.notes`, with colliders, spring damping and emitters: with any of them E is
-not conserved. The trajectory's scene (static["scene"]) is rebuilt as a Simulation and
-each frame's x, v (and alive) are loaded into its State before one reduction kernel.
+not conserved. A running Simulation is measured in place (`EnergyMeter(sim)`); a recorded
+trajectory from its header alone (`trajectory_energies`): its masses, springs and
+[[forces]] tables give the conservative forces again, over a state of the recorded slots
+that each frame's x, v and alive are loaded into before one reduction kernel.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
 import taichi as ti
+from pydantic import ValidationError
 
-from ..errors import SceneError
+from ..errors import TrajectoryError, from_validation_error
+from ..registry import FORCES
 from .arena import FieldArena, adopt
+from .forces.springs import Springs
+from .parts import Making
 from .record import RECORD, field_dtype
+from .state import State
 
-NO_SCENE = "this trajectory has no scene; re-run with a newer taichi-particles"
+NO_FORCES = "this trajectory does not record its forces and masses; re-run with a newer taichi-particles"
 
 
 @dataclass
@@ -50,44 +56,32 @@ class Energies:
         return self.kinetic + self.potential
 
 
-def _drop_none(value):
-    """A JSON scene without its null keys (the schema's 'not given', as Simulation dumps it)."""
-    if isinstance(value, dict):
-        return {k: _drop_none(v) for k, v in value.items() if v is not None}
-    if isinstance(value, list):
-        return [_drop_none(v) for v in value]
-    return value
-
-
-def scene_of(data, where: str):
-    """The validated Scene stored in a trajectory (TrajectoryData); SceneError if it has none."""
-    from ..scene.schema import Scene, validated
-
-    if "scene" not in data.static:
-        raise SceneError((), NO_SCENE, file=where)
-    try:
-        return validated(Scene, _drop_none(json.loads(str(data.static["scene"]))))
-    except (ValueError, SceneError) as err:
-        raise SceneError(("scene",), f"the stored scene is not valid: {err}", file=where) from None
-
-
 @ti.data_oriented
 class EnergyMeter:
-    """One reduction kernel over a Simulation's State: totals[0] = K, totals[1 + k] = U of
-    the k-th conservative force (unary ones first, then n-ary)."""
+    """One reduction kernel over a State: totals[0] = K, totals[1 + k] = U of the k-th
+    conservative force (unary ones first, then n-ary). `EnergyMeter(sim)`: a Simulation's."""
 
     def __init__(self, sim):
-        model = sim.model
-        self.state = sim.state
-        self.unary = [f for f in model.unary if f.conservative]
-        self.nary = [f for f in model.nary if f.conservative]
+        self.setup(sim.state, [*sim.parts.unary, *sim.parts.nary], notes_for(sim.model.header))
+
+    @classmethod
+    def over(cls, state, forces: list, notes: list[str]) -> "EnergyMeter":
+        """A meter of the conservative ones among `forces` over `state`."""
+        meter = cls.__new__(cls)
+        meter.setup(state, forces, notes)
+        return meter
+
+    def setup(self, state, forces: list, notes: list[str]) -> None:
+        self.state = state
+        self.unary = [f for f in forces if f.kind == "unary" and f.conservative]
+        self.nary = [f for f in forces if f.kind == "nary" and f.conservative]
         self.names = [f.type_name for f in self.unary + self.nary]
         arena = FieldArena()
         self.totals = arena.scalar(ti.f64, 1 + len(self.names))
         """[K, U_1, ...] [J] of the last `measure`"""
         arena.finalize()
         adopt(self, arena)  # freed at a later reap (destroying a tree drops every compiled kernel)
-        self.notes = notes_for(sim)
+        self.notes = notes
 
     @ti.kernel
     def measure(self):
@@ -113,31 +107,64 @@ class EnergyMeter:
         return self.totals.to_numpy()
 
 
-def notes_for(sim) -> list[str]:
-    """Why a run's total energy may change: forces without a potential, damping, collisions, emitters."""
+def notes_for(header) -> list[str]:
+    """Why a run's total energy may change (from its header, io/header.py): forces without a
+    potential, spring damping, collisions, emitters."""
     notes = []
-    without = sorted({f.type_name for f in sim.model.unary + sim.model.nary if not f.conservative})
+    without = sorted({entry["type"] for entry in header.forces
+                      if entry["type"] in FORCES and not FORCES[entry["type"]].conservative})
     if without:
         notes.append(f"no potential for {', '.join(without)}: energy is not conserved with them")
-    if sim.springs is not None and np.any(sim.springs.arrays()["kd"] > 0):
+    if header.spring_kd is not None and np.any(header.spring_kd > 0):
         notes.append("springs are damped (kd > 0): energy decreases")
-    if sim.colliders:
+    if header.colliders:
         notes.append("colliders change energy at contacts (restitution, friction)")
-    if sim.emitters:
+    if header.emitters:
         notes.append("emitters add and remove particles (masses drawn at birth are not recorded)")
     return notes
 
 
-def trajectory_energies(data, where: str) -> Energies:
-    """Energies of every frame of a trajectory (TrajectoryData), from its stored scene."""
-    from .simulation import Simulation
+def recorded_forces(header, making: Making, where: str) -> list:
+    """The conservative forces of a recording, made again from its header: its [[forces]] tables
+    (each through its type's parameter model) and its springs."""
+    forces = []
+    for k, entry in enumerate(header.forces):
+        cls = FORCES.get(entry.get("type"))
+        if cls is None:
+            raise TrajectoryError(("forces", k, "type"), f"unknown force type {entry.get('type')!r} (this process "
+                                                         f"knows: {', '.join(sorted(FORCES))})", file=where)
+        if not cls.conservative:
+            continue
+        try:
+            params = cls.Params.model_validate({key: value for key, value in entry.items() if key != "type"})
+        except ValidationError as err:
+            bad = from_validation_error(err, cls.Params, ("forces", k))
+            raise TrajectoryError(bad.path, bad.message, file=where) from None
+        forces.append(cls.make(cls.spec_for(params, None, ("forces", k)), making))
+    if len(header.springs):
+        forces.append(Springs(header.springs, header.spring_ks, header.spring_kd, header.spring_rest, header.n,
+                              making.real, making.arena))
+    return forces
 
-    scene = scene_of(data, where)
-    sim = Simulation(scene)
-    if sim.state.n != data.n:
-        raise SceneError(("scene",), f"the stored scene has {sim.state.n} particle slots, the frames "
-                                     f"{data.n}", file=where)
-    meter = EnergyMeter(sim)
+
+def trajectory_energies(data, where: str) -> Energies:
+    """Energies of every frame of a trajectory (TrajectoryData), from its header and frames."""
+    header = data.header(where)
+    if "forces" not in data.static or header.mass is None or (len(header.springs) and header.spring_ks is None):
+        raise TrajectoryError((), NO_FORCES, file=where)
+    real = ti.f64 if data.frame(0)["x"].dtype == np.float64 else ti.f32
+    arena = FieldArena()
+    mass = np.asarray(header.mass, np.float64)
+    initial = {"mass": mass, "inv_mass": np.where(mass > 0, 1.0 / np.where(mass > 0, mass, 1.0), 0.0)}
+    state = State(header.n, real, arena, initial, {"x", "v", "alive"})
+    forces = recorded_forces(header, Making(real, arena, header.n, tunable=False), where)
+    arena.finalize()
+    adopt(state, arena)
+    state.load()  # the masses (a field when they differ)
+    for force in forces:
+        force.bind(state, None)
+        force.upload()
+    meter = EnergyMeter.over(state, forces, notes_for(header))
     rows = np.array([meter.frame(frame) for frame in data.frames()]).reshape(len(data), -1)
     potentials = {}
     for k, name in enumerate(meter.names):  # two forces of one type: gravity, gravity_2

@@ -4,10 +4,10 @@
 (plain Python floats in a kernel are float32 literals, Taichi's default_fp,
 which would round a float64 scene's constants).
 
-`freeze(part, real)` compiles a force's or collider's current parameters in
-as constants. A run that nothing will tune (no window, no sweep, no
-`set_param`) needs no tunability, and the compiler can then fold the values
-(g's zero components, say) as it would in a hand-written kernel.
+`Frozen(value, real)` stands in for a parameter's field with a constant: a run that
+nothing will tune (no window, no sweep, no `set_param`) compiles its parameters in
+(`Part.freeze`), and the compiler can then fold the values (g's zero components, say) as
+it would in a hand-written kernel.
 """
 import numpy as np
 import taichi as ti
@@ -29,9 +29,3 @@ class Frozen:
 
     def __getitem__(self, index):
         return constant(self.value, self.real)
-
-
-def freeze(part, real) -> None:
-    """Replace each of a Parametric's parameter fields by its current value, compiled in."""
-    for name in part.params.model_dump():
-        setattr(part, name, Frozen(part.prepare(name, getattr(part.params, name)), real))

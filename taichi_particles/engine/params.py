@@ -6,6 +6,8 @@ from pydantic import BaseModel, ConfigDict, model_validator
 from taichi.lang.util import to_numpy_type
 
 from ..types import check_number
+from .frozen import Frozen
+from .parts import Part, PartSpec
 
 
 class ParamsModel(BaseModel):
@@ -28,8 +30,9 @@ class ParamsModel(BaseModel):
 
 
 @ti.data_oriented
-class Parametric:
-    """Creates one 0-d field per parameter of `Params` and keeps them in sync.
+class Parametric(Part):
+    """A part with tunable parameters (forces, colliders): creates one 0-d field per parameter
+    of `Params` and keeps them in sync.
 
     A scalar parameter becomes `ti.field(real, ())`, a 3-vector a
     `ti.Vector.field(3, real, ())`; read them in a `@ti.func` as `self.kd[None]`.
@@ -45,8 +48,18 @@ class Parametric:
     per_world = False
     """whether the @ti.funcs read parameters through `param(name, i)` (so worlds can differ)"""
 
+    @classmethod
+    def spec_for(cls, params: ParamsModel, model, where: tuple) -> PartSpec:
+        """The PartSpec of a scene entry of this type with validated `params` (model: the Model
+        being built, for a part that needs its topology, such as aerodynamic's triangles)."""
+        return PartSpec(cls, params, {}, where)
+
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "Parametric":
+        return cls(spec.params, making.real, making.arena)
+
     def __init__(self, params: ParamsModel, real, arena):
-        self.params = params
+        self.params, self.real = params, real
         self.layout = arena.layout
         """the arena's worlds (fields.WorldLayout)"""
         self.worlds = self.layout.worlds if self.per_world else 1
@@ -94,6 +107,11 @@ class Parametric:
             field.from_numpy(np.ascontiguousarray(np.broadcast_to(stored, field.shape + stored.shape)))
         else:
             field[world] = self.prepare(name, getattr(self.world_params[world], name))
+
+    def freeze(self) -> None:
+        """Replace each parameter field by its current value, compiled in (frozen.py)."""
+        for name in self.params.model_dump():
+            setattr(self, name, Frozen(self.prepare(name, getattr(self.params, name)), self.real))
 
     def prepare(self, name: str, value):
         """Hook to transform a validated value before it is stored (e.g. normalise)."""

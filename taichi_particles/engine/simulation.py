@@ -1,8 +1,8 @@
-"""Simulation: builds Model, State and ParticleSystem from a Scene and runs it."""
+"""Simulation: a Model (build.py) made runnable: its fields, parts, State, integrator and
+ParticleSystem; `Simulation(scene)` builds the Model first."""
 from __future__ import annotations
 
 import math
-import os
 import time
 import warnings
 from dataclasses import dataclass
@@ -13,27 +13,21 @@ from pydantic import BaseModel, ValidationError
 from .. import runtime
 from ..errors import ParameterError, SceneError, SceneWarning, SimulationBlowUp, from_validation_error
 from ..io.trajectory import Trajectory
-from ..scene.emitters import emitter_offsets
-from ..scene.schema import Scene, validated
+from ..registry import INTEGRATORS
+from ..scene.schema import validated
 from .arena import FieldArena, adopt, reap
+from .build import build
 from .clock import Clock
-from .collisions import COLLIDERS  # noqa: F401  (registers the colliders the schema names)
-from .emitters.emitter import Emitter, PoolOverflow
-from .forces import SCENE_FORCES
-from .frozen import Frozen, freeze
-from .header import start_static
-from .integrators import INTEGRATORS
+from .emitters.emitter import PoolOverflow
+from .frozen import Frozen
 from .model import Model
-from .passes.aging import Aging
-from .passes.strain_limit import StrainLimit
+from .parts import Making, Parts
 from .plan import RunPlan, execute
-from .record import RECORD, bytes_per_slot, initial_values, numpy_dtype
+from .record import RECORD, bytes_per_slot, numpy_dtype
 from .stability import stable_dt_for, substeps_for
 from .state import State
 from .system import WATCH_EVERY, ParticleSystem
 
-SCENE_PASSES = [StrainLimit]
-"""post-step passes built from the scene (like forces.SCENE_FORCES): cloths' strain limiting"""
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
 HOST_BYTES_PER_SLOT = 8 * 16  # the float64 initial values kept on the host for reset()
 
@@ -50,7 +44,7 @@ def available_memory() -> int:
     return 2**62
 
 
-def check_fits(scene: Scene, real) -> None:
+def check_fits(scene, real) -> None:
     """Refuse, before allocating, a scene whose fields and initial arrays would not fit in memory."""
     n = scene.particle_count
     need = n * (bytes_per_slot(real, RECORD) + HOST_BYTES_PER_SLOT)
@@ -73,81 +67,65 @@ class RunStats:
 
 
 class Simulation:
-    """A scene made runnable. `Simulation(scene).run()` returns a Trajectory.
+    """A Model made runnable. `Simulation(scene).run()` returns a Trajectory.
 
-    Building validates the scene again through `Scene.model_validate`, so a
-    scene built in code passes exactly the checks a scene file does.
-    `tunable=False` compiles every parameter and the step in as constants (for
-    runs nothing will tune: `set_param` and `set_dt` then refuse). `passes` are
-    extra pass objects with a `pre_step(system, step, h)` and/or
-    `post_step(system, step, h)` @ti.func and the record attributes they `writes`
-    (the shape emitters plug in with).
+    `model`: a Model (build.py), or a Scene, built first. `tunable=False` compiles every
+    parameter and the step in as constants (for runs nothing will tune: `set_param` and
+    `set_dt` then refuse). `passes` are extra parts (parts.Part) with a `pre_step(system,
+    step, h)` and/or `post_step(system, step, h)` @ti.func and the record attributes they
+    `writes` (the shape emitters plug in with).
     """
 
     worlds = 1
     """copies of the scene simulated side by side (BatchedSimulation, batch.py: more than 1)"""
 
-    def __init__(self, scene: Scene, tunable: bool = True, passes=()):
-        with warnings.catch_warnings():  # its SceneWarnings were given when it was built (Scene validates each change)
-            warnings.simplefilter("ignore", SceneWarning)
-            self.scene = scene = validated(Scene, scene.model_dump(exclude_none=True))
+    def __init__(self, model: Model, tunable: bool = True, passes=()):
+        scene = model.scene if isinstance(model, Model) else model
+        real = runtime.real_type(scene.simulation.precision)
+        check_fits(scene, real)  # before expanding meshes or allocating anything
+        self.model = model if isinstance(model, Model) else build(scene)
+        """what the simulation was made from (build.py), shared with every other made from it"""
+        model = self.model
+        self.scene = scene = model.scene.model_copy(update={"simulation": model.scene.simulation.model_copy()})
+        """the model's scene, with a [simulation] table of its own (set_dt changes its dt)"""
         sim = scene.simulation
         arch = runtime.init(sim.arch)
-        real = runtime.real_type(sim.precision)
-        check_fits(scene, real)
-        self.arrays = initial = initial_values(scene)
+        self.arrays = dict(model.initial)
+        """this simulation's initial values (the Model's arrays; replace one to change what `reset` loads)"""
         reap()  # free the fields of simulations that are gone (a safe moment: nothing is compiling)
-        self.arena = arena = FieldArena(self.worlds, len(initial["x"]) // self.worlds)  # (worlds: batch.py)
+        self.arena = arena = FieldArena(self.worlds, model.n // self.worlds)  # (worlds: batch.py)
         with arena.building():  # a SceneError while building leaves no half-built field tree behind
-            self.forces = [cls(params, real, arena) for cls, params in scene.typed_params("forces")]
-            for k, force in enumerate(self.forces):
-                if hasattr(force, "attach"):  # an n-ary force that acts on the scene's topology (aerodynamic)
-                    force.attach(scene, initial, arena, ("forces", k))
-            self.colliders = [cls(params, real, arena) for cls, params in scene.typed_params("colliders")]
-            self.emitters = [Emitter(k, spec, offset, sim.seed, arena, collides=bool(scene.colliders),
-                                     frozen=not tunable)
-                             for k, (spec, offset) in enumerate(zip(scene.emitters, emitter_offsets(scene)))]
-            scene_forces = [f for f in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_FORCES) if f]
-            scene_passes = [p for p in (cls.from_scene(scene, initial, real, arena) for cls in SCENE_PASSES) if p]
-            aging = [Aging(self.emitters)] if np.isfinite(initial["lifespan"]).any() or self.emitters else []
-            self.model = Model(unary=[f for f in self.forces if f.kind == "unary"],
-                               nary=[f for f in self.forces if f.kind == "nary"] + scene_forces,
-                               colliders=self.colliders,
-                               after_step=aging + [e for e in self.emitters if e.over_life],
-                               pre_step=self.emitters + [p for p in passes if hasattr(p, "pre_step")],
-                               hit_listeners=[e for e in self.emitters if e.rules],
-                               looks=aging + [e for e in self.emitters if e.has_looks],
-                               post_step=scene_passes + [p for p in passes if hasattr(p, "post_step")],
-                               position_limit=sim.position_limit, dt=sim.dt)
-            self.springs = next((f for f in scene_forces if f.type_name == "springs"), None)
+            making = Making(real, arena, model.n, tunable)
+            made = [spec.cls.make(spec, making) for spec in model.parts] + list(passes)
+            for part in made:
+                part.link(made)
+            self.parts = parts = Parts.sort(made)
+            """the parts by the role each plays in a step (parts.py)"""
+            self.forces = [part for part, spec in zip(made, model.parts) if spec.where[:1] == ("forces",)]
+            """the [[forces]] entries' parts, in file order (set_param's forces.K)"""
+            self.colliders = parts.colliders
+            self.emitters = parts.pools
+            self.springs = next((f for f in parts.nary if f.type_name == "springs"), None)
             """the scene's Springs (an n-ary force), or None"""
-            self.state = State(len(initial["x"]), real, arena, initial, self.model.writes())
-            self.clock = Clock(arena) if any(getattr(p, "uses_clock", False) for p in self.model.parts()) else None
-            """the device clock (clock.py), made when some pass or force reads the time"""
-            for part in self.model.parts():
-                if getattr(part, "uses_clock", False):
-                    part.clock = self.clock
-                if getattr(part, "reads", ()):  # a force that reads record attributes (buoyancy: temperature)
-                    part.state = self.state
+            self.state = State(model.n, real, arena, self.arrays, parts.writes())
+            self.clock = Clock(arena) if any(part.uses_clock for part in parts.every) else None
+            """the device clock (clock.py), made when some part reads the time"""
+            for part in parts.every:
+                part.bind(self.state, self.clock)
             self.integrator = INTEGRATORS[sim.integrator](self.state, arena)
-            if hasattr(self.integrator, "tolerance"):  # an iterative solver (implicit_euler), compiled in
-                self.integrator.tolerance, self.integrator.max_iterations = sim.cg_tolerance, sim.cg_max_iterations
-                self.integrator.preconditioner = sim.cg_preconditioner  # "auto" resolved by the system (bind)
-            self.system = ParticleSystem(self.model, self.state, self.integrator, arena, arch, self.clock)
+            self.integrator.configure(sim)
+            self.system = ParticleSystem(parts, self.state, self.integrator, arena, arch, self.clock, dt=sim.dt,
+                                         position_limit=sim.position_limit)
             arena.finalize()  # every field exists: allocate them as one SNode tree
         adopt(self, arena)
-        for part in self.model.parts():
-            if hasattr(part, "upload"):
-                part.upload()  # parameters and data into the fields just allocated
-        self.model.substeps = self.resolve_substeps(sim.substeps)
+        for part in parts.every:
+            part.upload()  # parameters and data into the fields just allocated
+        self.system.substeps = self.resolve_substeps(sim.substeps)
         self.tunable = tunable
         if not tunable:
-            for part in [*self.forces, *self.colliders]:
-                freeze(part, real)
-            for part in scene_forces:
-                if hasattr(part, "freeze"):
-                    part.freeze()  # springs: parameters the same for every spring are compiled in
-            self.model.frozen_h = Frozen(sim.dt / self.model.substeps, real)
+            for part in parts.every:
+                part.freeze()  # parameters compiled in (springs: those the same for every spring)
+            self.system.frozen_h = Frozen(sim.dt / self.system.substeps, real)
         self.closed = False
         self.stats = RunStats()
         self.reset()
@@ -189,9 +167,9 @@ class Simulation:
             warnings.warn(f"dt = {dt:g} s is below the {spec.precision} resolution of this scene's time scale "
                           f"({duration:g} s × ε = {eps * duration:.3g} s): particles may not move", stacklevel=2)
         if self.clock is not None:
-            self.clock.rebase(self.model.dt / self.model.substeps)
+            self.clock.rebase(self.system.dt / self.system.substeps)
         spec.dt = float(dt)
-        self.model.dt = float(dt)
+        self.system.dt = float(dt)
 
     def reset(self) -> None:
         """Back to the initial state (same compiled kernels)."""
@@ -199,9 +177,8 @@ class Simulation:
         self.state.load()
         if self.clock is not None:
             self.clock.reset()
-        for part in self.model.parts():
-            if hasattr(part, "reset"):  # device state of passes (emitters' counters)
-                part.reset()
+        for part in self.parts.every:
+            part.reset()  # device state of passes (emitters' counters)
         self.system.reset_watchdog()
         self.step_count = 0
         self._pools_full = set()
@@ -320,7 +297,7 @@ class Simulation:
         if bad is not None:
             step, particle, kind = bad
             what = ("is not finite (NaN or inf in position or velocity)" if kind == "nonfinite" else
-                    f"left the position limit |x| <= {self.model.position_limit:g} m (simulation.position_limit)")
+                    f"left the position limit |x| <= {self.system.position_limit:g} m (simulation.position_limit)")
             if not self.system.serial:
                 what += f" (seen at a watchdog check; they run every {WATCH_EVERY} steps)"
             err = SimulationBlowUp(step + 1, particle, what, HINT)
@@ -336,7 +313,7 @@ class Simulation:
             if tick < 0 or k in self._pools_full:
                 continue
             self._pools_full.add(k)
-            step = tick // self.model.substeps
+            step = tick // self.system.substeps
             spec = emitter.params
             if spec.overflow == "error":
                 err = PoolOverflow(step + 1, f"emitters.{k}", spec.capacity, (step + 1) * self.dt)
@@ -359,6 +336,11 @@ class Simulation:
                          f"{emitter.capacity:,} slots alive at the end")
         return lines
 
+    def header_static(self) -> dict:
+        """What a trajectory of this simulation stores once (the Model's header, io/header.py),
+        without colour and radius when every frame records them."""
+        return self.model.header.to_static(self.state.frame_keys)
+
     def snapshot(self) -> dict[str, np.ndarray]:
         """The recorded frame now, copied off the device: x, v, alive and what record.py adds."""
         self._usable()
@@ -376,7 +358,7 @@ class Simulation:
         every = self.scene.output.every if every is None else every
         plan = RunPlan(steps, record_every=every)
         check_output(path, "trajectory")
-        with open_writer(path, start_static(self)) as writer:
+        with open_writer(path, self.header_static()) as writer:
             execute(self, plan, on_frame=lambda k, frame, record, film: writer.add(k * self.dt, frame))
         return writer.frames
 
@@ -404,7 +386,7 @@ class Simulation:
             raise MemoryError(f"keeping {kept:,} frames of {self.state.n:,} particles in memory needs "
                               f"{need / 2**30:.1f} GiB (half the available memory is {budget / 2**30:.1f} GiB): "
                               f"keep fewer frames (keep_every) or stream them to a .h5 file")
-        traj = Trajectory(start_static(self))
+        traj = Trajectory(self.header_static())
         start = self.step_count
         end = start + steps
 

@@ -1,10 +1,10 @@
 """Stable time steps: linear stability of the integrators and the fastest spring mode of a scene.
 
 Theory. On the linear test system ẍ = −ω² x − c ẋ (damping ratio ζ = c/2ω)
-one step of an integrator is y' = M(h) y with y = (x, v). `ONE_STEP` holds,
-per integrator name, a numpy transcription of the engine's update (including
-how it evaluates velocity-dependent forces); M(h) is built by applying it to
-the unit vectors. A step h is stable when both eigenvalues of M(h) lie in the
+one step of an integrator is y' = M(h) y with y = (x, v). Each integrator gives,
+beside its stage, `one_step`: a numpy transcription of its update (including how it
+evaluates velocity-dependent forces), read here through `ONE_STEP`; M(h) is built by
+applying it to the unit vectors. A step h is stable when both eigenvalues of M(h) lie in the
 closed unit disc (Jury's test |det M| ≤ 1, |tr M| ≤ 1 + det M, to a
 tolerance of 1e-13·max(1, max|M_ij|²)). `theory_limit(name, ζ)` is the largest
 h·ω below which every step is stable, scanned from h·ω = 1e-3 upwards: 0.0
@@ -22,13 +22,15 @@ Forces other than springs and drag (gravity, wind, custom forces, colliders)
 are not part of the estimate.
 """
 import math
+from collections.abc import MutableMapping
 from functools import lru_cache
 
 import numpy as np
 
+from ..registry import INTEGRATORS
 from ..scene.schema import Scene
-from .forces import spring_arrays
-from .record import initial_values
+from .build import build
+from .model import Model
 
 TOL = 1e-13  # on the Jury conditions, times max(1, max|M_ij|²) (the rounding of det M)
 SCAN = np.geomspace(1e-3, 100.0, 20001)  # h·ω (or h·c) grid
@@ -36,69 +38,43 @@ POWER_ITERATIONS = 1000  # at most; fewer for very large scenes (POWER_WORK spri
 POWER_WORK = 3e7
 POWER_TOL = 1e-5  # stop when the Rayleigh quotient changes less than this (relative) over 50 iterations
 
-# -- one-step maps of the integrators on y' = A y, y = (x, v) ----------------------------------
-ONE_STEP: dict = {}
+# -- the integrators' one-step maps on y' = A y, y = (x, v) ------------------------------------
+class LinearModels(MutableMapping):
+    """integrator name -> its one-step map on ẏ = A y: each registered integrator's own
+    `one_step` (integrators/base.py), read live, so a method and its model live in one file.
+    A map set here models a method that is not registered (to compare variants); deleting a
+    name hides its model (the method is then "not assessed")."""
+
+    def __init__(self):
+        self.extra, self.hidden = {}, set()
+
+    def __getitem__(self, name: str):
+        if name in self.extra:
+            return self.extra[name]
+        cls = INTEGRATORS.get(name)
+        if name in self.hidden or cls is None or cls.one_step is None:
+            raise KeyError(name)
+        return cls.one_step
+
+    def __setitem__(self, name: str, step) -> None:
+        self.extra[name] = step
+        self.hidden.discard(name)
+
+    def __delitem__(self, name: str) -> None:
+        self[name]  # KeyError when there is none
+        if self.extra.pop(name, None) is None:
+            self.hidden.add(name)
+
+    def __iter__(self):
+        registered = [n for n, cls in INTEGRATORS.items() if cls.one_step is not None and n not in self.hidden]
+        return iter(dict.fromkeys([*registered, *self.extra]))
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+ONE_STEP = LinearModels()
 """integrator name -> step(A (2, 2), y (N, 2), h (N,)) -> y' (N, 2); numpy, vectorised over h"""
-
-
-def one_step_map(name: str):
-    """Decorator: the linear model of integrator `name` (add one beside each new integrator)."""
-
-    def register(fn):
-        ONE_STEP[name] = fn
-        return fn
-
-    return register
-
-
-def _acc(A, x, v):
-    return A[1, 0] * x + A[1, 1] * v
-
-
-@one_step_map("explicit_euler")
-def _explicit_euler(A, y, h):
-    return y + h[:, None] * (y @ A.T)
-
-
-@one_step_map("symplectic_euler")
-def _symplectic_euler(A, y, h):
-    x, v = y[:, 0], y[:, 1]
-    v1 = v + h * _acc(A, x, v)
-    return np.stack([x + h * v1, v1], axis=1)
-
-
-@one_step_map("midpoint")
-def _midpoint(A, y, h):
-    mid = y + 0.5 * h[:, None] * (y @ A.T)
-    return y + h[:, None] * (mid @ A.T)
-
-
-@one_step_map("rk4")
-def _rk4(A, y, h):
-    hh = h[:, None]
-    k1 = y @ A.T
-    k2 = (y + 0.5 * hh * k1) @ A.T
-    k3 = (y + 0.5 * hh * k2) @ A.T
-    k4 = (y + hh * k3) @ A.T
-    return y + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
-@one_step_map("verlet")
-def _verlet(A, y, h):
-    # the engine's velocity Verlet: a(t+h) is evaluated with the predicted velocity v + h a(t)
-    x, v = y[:, 0], y[:, 1]
-    a0 = _acc(A, x, v)
-    x1 = x + h * v + 0.5 * h * h * a0
-    a1 = _acc(A, x1, v + h * a0)
-    return np.stack([x1, v + 0.5 * h * (a0 + a1)], axis=1)
-
-
-@one_step_map("implicit_euler")
-def _implicit_euler(A, y, h):
-    # y' = y + h A y'  ⇒  y' = (I − h A)⁻¹ y   (backward Euler: springs, their damping and drag;
-    # the engine's one Newton step is exact on this linear system)
-    lhs = np.eye(2)[None] - h[:, None, None] * A[None]
-    return np.linalg.solve(lhs, y[:, :, None])[:, :, 0]
 
 
 def amplification(name: str, h, omega: float = 1.0, c: float = 0.0) -> np.ndarray:
@@ -161,18 +137,19 @@ def stable_step(name: str, omega: float, c: float = 0.0) -> float:
 
 # -- the scene's springs, linearised ------------------------------------------------------
 def spring_data(obj) -> dict:
-    """Numpy arrays of a Scene or Simulation at its initial configuration.
+    """Numpy arrays of a Scene, Model or Simulation at its initial configuration.
 
     Returns x (n, 3) [m], mass (n,) [kg], pinned (n,) bool, pairs (S, 2), ks [N/m],
     kd [N·s/m], rest [m] (S,), drag (total drag coefficient [N·s/m], float).
     A Simulation's spring and drag parameters are read from its live fields."""
     if isinstance(obj, Scene):
-        arrays = initial_values(obj)
-        springs = spring_arrays(obj, arrays["x"])
-        drag = sum(cls.damping_rate(params) for cls, params in obj.typed_params("forces"))
+        obj = build(obj)
+    if isinstance(obj, Model):
+        arrays, springs = obj.initial, obj.springs
+        drag = sum(spec.cls.damping_rate(spec.params) for spec in obj.parts if spec.cls.kind == "unary")
     else:
         arrays = obj.arrays
-        springs = obj.springs.arrays() if obj.springs is not None else spring_arrays(obj.scene, arrays["x"])
+        springs = obj.springs.arrays() if obj.springs is not None else obj.model.springs
         drag = sum(f.damping_rate(f.params) for f in obj.forces if f.kind == "unary")
     data = {"x": arrays["x"], "mass": arrays["mass"], "pinned": arrays["pinned"]}
     data.update(pairs=springs["pairs"], ks=springs["ks"], kd=springs["kd"], rest=springs["rest"], drag=float(drag))
@@ -334,7 +311,7 @@ def check(sim) -> dict:
     (see top_mode), zeta, limit and limit_safe [s] (power estimate / Gershgorin bound), bound_by
     ("springs" or "drag"), verdict: "ok", "unstable", "never_stable", "no_limit" or "no_model"."""
     name = sim.scene.simulation.integrator
-    substeps = max(1, int(getattr(sim.model, "substeps", 1)))
+    substeps = sim.system.substeps
     mode = top_mode(sim)
     out = {"integrator": name, "dt": sim.dt, "substeps": substeps, "h": sim.dt / substeps, "mode": mode,
            "zeta": mode["c_mode"] / (2 * mode["omega"]) if mode["omega"] > 0 else 0.0}
@@ -371,7 +348,7 @@ def check_report(sim) -> str:
     text += f"Integrator {name}, {step}. "
     verdict = c["verdict"]
     if verdict == "no_model":
-        return text + f"No linear model for {name} (stability.ONE_STEP): not assessed."
+        return text + f"No linear model for {name} (its `one_step`, integrators/base.py): not assessed."
     if verdict == "no_limit":
         return text + no_limit_note(sim, c) + ("Largest stable step: unbounded. Verdict: OK (forces other than "
                                                 "springs and drag, and collisions, are not assessed).")
@@ -391,8 +368,8 @@ def check_report(sim) -> str:
 def no_limit_note(sim, c: dict) -> str:
     """For an implicit method with no step limit: what the step costs instead (CG iterations,
     growing with h·ω_max) and how many substeps symplectic Euler would need at this dt."""
-    solver = getattr(sim, "integrator", None)
-    if not hasattr(solver, "tolerance") or c["mode"]["omega"] <= 0:
+    solver = sim.integrator
+    if not solver.iterative or c["mode"]["omega"] <= 0:
         return ""
     m = c["mode"]
     explicit = stable_step("symplectic_euler", m["omega"], m["c_mode"])

@@ -16,7 +16,7 @@ def _uniform(values: np.ndarray) -> bool:
 class State:
     """Every slot's record attributes; `capacity` slots, float type `real`.
 
-    `initial` holds each attribute's starting values (see record.initial_values);
+    `initial` holds each attribute's starting values (see build.initial_values);
     `written` names the attributes some pass changes during a run. An attribute
     that is written, or differs between slots, becomes a field (`state.x`,
     `state.mass`, ...); any other one is a constant compiled into the kernels.

@@ -2,7 +2,7 @@
 
 One step (Witkin & Baraff's loop), each pass compiled in only when the scene uses it:
 
-    pre_step       global passes (emitters give birth)                     [model.pre_step]
+    pre_step       global passes (emitters give birth)                     [parts.pre_step]
     integrator     the solver owns the step (integrators/base.py); the explicit
                    methods' default, per stage:
                      accumulate_forces   n-ary forces (springs, ...) into state.f
@@ -10,7 +10,7 @@ One step (Witkin & Baraff's loop), each pass compiled in only when the scene use
                      stage               x, v = integrator.stage(...)
                    and after the last stage, per particle, `after_step`:
                      collide, after-step passes (aging), watchdog
-    post_step      global passes                                          [model.post_step]
+    post_step      global passes                                          [parts.post_step]
 
 On the serial path, one-stage methods compute the springs inside the particle
 loop instead of in passes before it (a sweep, `sweeps`, forces/springs.py): it
@@ -73,8 +73,18 @@ HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial r
 
 @ti.data_oriented
 class ParticleSystem:
-    def __init__(self, model, state, integrator, arena, arch: str = "cpu", clock=None):
-        self.model, self.state, self.integrator = model, state, integrator
+    def __init__(self, parts, state, integrator, arena, arch: str = "cpu", clock=None, dt: float = 1e-3,
+                 position_limit: float = 1e5):
+        self.parts, self.state, self.integrator = parts, state, integrator
+        """the simulation's parts by role (parts.Parts), its State and its Integrator"""
+        self.dt = dt
+        """time step [s]; a kernel argument, so `Simulation.set_dt` does not recompile"""
+        self.substeps = 1
+        """integrator steps of length dt/substeps per step (a runtime setting, no recompile)"""
+        self.position_limit = position_limit
+        """watchdog bound on |x| [m], compiled in"""
+        self.frozen_h = None
+        """in a run that nothing tunes: the integrator step h [s] as a frozen.Frozen, compiled in"""
         self.clock = clock
         self.timed = clock is not None
         """the device clock (clock.py) when some pass or force reads the time, else None"""
@@ -83,18 +93,16 @@ class ParticleSystem:
         self.bound_key = arena.scalar(ti.i64)
         """min over (step·n + particle) with |x| beyond the position limit"""
         self.layout = arena.layout
-        self.pools = sorted((p for p in model.pre_step if getattr(p, "type_name", None) == "emitter"),
-                            key=lambda e: e.offset)
+        self.pools = parts.pools
         """the emitters, by offset (the last one's high-water mark bounds the step's loops)"""
         self.last_pool = self.pools[-1] if self.pools else None
-        self.by_world = runs_by_world(model, integrator, arena.layout, clock)
+        self.by_world = runs_by_world(parts, integrator, arena.layout, clock)
         """batched worlds (batch.py) stepped in parallel over the worlds, each world's chunk of
         steps serially while its data stay in cache (steps_serial)"""
         self.serial = integrator.fused and (self.by_world or
-                                            serial_is_cheaper(model, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
-        if hasattr(integrator, "bind"):
-            integrator.bind(model, self.serial)
-        self.swept = [force for force in model.nary if self.serial and sweeps(model, integrator, force)]
+                                            serial_is_cheaper(parts, state, integrator, SERIAL_BELOW.get(arch, 0.0)))
+        integrator.bind(parts, self.serial)
+        self.swept = [force for force in parts.nary if self.serial and sweeps(parts, integrator, force)]
         """n-ary forces that the serial launch computes in its particle loop (`sweep`), not in passes"""
         if self.swept:
             self.x4, self.v4 = arena.vector(4, state.real, state.n), arena.vector(4, state.real, state.n)
@@ -127,7 +135,7 @@ class ParticleSystem:
     def accumulate_forces(self):
         """Every n-ary force adds into state.f (each with its own loop), or precomputes what its
         `gather` reads in the per-particle loop (springs)."""
-        for force in ti.static(self.model.nary):
+        for force in ti.static(self.parts.nary):
             if ti.static(self.in_sweep(force)):
                 pass  # computed in the particle loop (swept_derivative)
             elif ti.static(gathered(force)):
@@ -145,7 +153,7 @@ class ParticleSystem:
 
     def uses_accumulator(self) -> bool:
         """Whether some n-ary force adds into state.f (the others are gathered)."""
-        return self.state.is_field("f") and not all(gathered(force) for force in self.model.nary)
+        return self.state.is_field("f") and not all(gathered(force) for force in self.parts.nary)
 
     @ti.func
     def total_force(self, i, x, v):
@@ -156,7 +164,7 @@ class ParticleSystem:
     @ti.func
     def free_force(self, i, x, v):
         """total_force before the colliders' contact forces (and without the swept forces)."""
-        s, m = self.state, self.model
+        s, m = self.state, self.parts
         mass = s.get("mass", i)
         f = ti.Vector.zero(s.real, 3)
         if ti.static(self.uses_accumulator()):
@@ -171,7 +179,7 @@ class ParticleSystem:
     @ti.func
     def contact_forces(self, i, x, v, f):
         """The force f [N] on particle i after each collider's contact force (which reads it)."""
-        for collider in ti.static(self.model.colliders):
+        for collider in ti.static(self.parts.colliders):
             f = collider.contact_force(i, x, v, f, self.particle_radius(i))
         return f
 
@@ -189,7 +197,7 @@ class ParticleSystem:
         for force in ti.static(self.swept):
             f += force.sweep(self.state, i, x, v, self.x4, self.v4)
         x3, v3 = narrow(x), narrow(v)
-        if ti.static(self.model.colliders):
+        if ti.static(self.parts.colliders):
             f = widen(self.contact_forces(i, x3, v3, narrow(f) + self.free_force(i, x3, v3)))
         else:
             f += widen(self.free_force(i, x3, v3))
@@ -201,7 +209,7 @@ class ParticleSystem:
         on the step's `last` substep (where the watchdog and the history read it), or on every
         substep when some other n-ary force reads it."""
         self.x4[i], self.v4[i] = x, v
-        if ti.static(last or len(self.swept) < len(self.model.nary)):
+        if ti.static(last or len(self.swept) < len(self.parts.nary)):
             self.state.x[i], self.state.v[i] = narrow(x), narrow(v)
 
     @ti.func
@@ -232,7 +240,7 @@ class ParticleSystem:
 
     def has_after_step(self, check: bool) -> bool:
         """Whether after_step does anything (collisions, after-step passes, or the watchdog)."""
-        return bool(check or self.model.colliders or self.model.after_step)
+        return bool(check or self.parts.colliders or self.parts.after_step)
 
     @ti.func
     def particle_radius(self, i):
@@ -253,17 +261,17 @@ class ParticleSystem:
     @ti.func
     def after_step(self, i, x, v, h, step, check: ti.template()):
         """Collision response, after-step passes and the watchdog; returns the new (x, v)."""
-        for k in ti.static(range(len(self.model.colliders))):
-            collider = self.model.colliders[k]
+        for k in ti.static(range(len(self.parts.colliders))):
+            collider = self.parts.colliders[k]
             if ti.static(self.listens(k)):  # some emitter counts hits on this collider
                 hit = collider.hit(i, x, v, self.particle_radius(i))
                 x, v = collider.respond(i, x, v, self.particle_radius(i))
                 if hit:
-                    for part in ti.static(self.model.hit_listeners):
+                    for part in ti.static(self.parts.hit_listeners):
                         part.on_hit(self.state, i, k)
             else:
                 x, v = collider.respond(i, x, v, self.particle_radius(i))
-        for part in ti.static(self.model.after_step):
+        for part in ti.static(self.parts.after_step):
             x, v = part.after_step(self.state, i, x, v, h)
         if ti.static(check):
             self.watch(i, x, v, step)
@@ -271,7 +279,7 @@ class ParticleSystem:
 
     def listens(self, k: int) -> bool:
         """Whether a hit listener has a rule for collider k."""
-        return any(part.has_rule(k) for part in self.model.hit_listeners)
+        return any(part.has_rule(k) for part in self.parts.hit_listeners)
 
     @ti.func
     def watch(self, i, x, v, step):
@@ -282,7 +290,7 @@ class ParticleSystem:
         itype = ti.i64 if ti.static(real == ti.f64) else ti.i32
         abs_mask = ti.static(0x7FFFFFFFFFFFFFFF if real == ti.f64 else 0x7FFFFFFF)
         exponent = ti.static(0x7FF0000000000000 if real == ti.f64 else 0x7F800000)
-        limit = ti.static(float_bits(self.model.position_limit, real))
+        limit = ti.static(float_bits(self.position_limit, real))
         worst_x, worst_v = ti.cast(0, itype), ti.cast(0, itype)
         for c in ti.static(range(3)):
             worst_x = ti.max(worst_x, ti.bit_cast(x[c], itype) & itype(abs_mask))
@@ -295,11 +303,16 @@ class ParticleSystem:
                 ti.atomic_min(self.bound_key[None], key)
 
     # -- one step -----------------------------------------------------------------
+    @property
+    def frozen(self) -> bool:
+        """Whether the integrator step is compiled in (a run nothing tunes)."""
+        return self.frozen_h is not None
+
     @ti.func
     def step_length(self, h):
         """The integrator step: compiled in when the run is frozen, else the kernel argument."""
-        if ti.static(self.model.frozen):
-            return self.model.frozen_h[None]
+        if ti.static(self.frozen):
+            return self.frozen_h[None]
         else:
             return ti.cast(h, self.state.real)
 
@@ -308,13 +321,13 @@ class ParticleSystem:
         """The clock (if any) and the pre-step passes, before a substep of length h64 [s] (f64)."""
         if ti.static(self.timed):
             self.clock.begin(h64)
-        for part in ti.static(self.model.pre_step):
+        for part in ti.static(self.parts.pre_step):
             part.pre_step(self, step, self.step_length(h64))
 
     @ti.func
     def end_step(self, step, h64):
         """The post-step passes and the clock's tick, after a substep."""
-        for part in ti.static(self.model.post_step):
+        for part in ti.static(self.parts.post_step):
             part.post_step(self, step, self.step_length(h64))
         if ti.static(self.timed):
             self.clock.end()
@@ -366,7 +379,7 @@ class ParticleSystem:
             for k in range(count):
                 self.substeps_of(first + k, h, substeps)
                 if every > 0 and (first + k + 1) % every == 0:
-                    for part in ti.static(self.model.looks):
+                    for part in ti.static(self.parts.looks):
                         part.looks(self.state)
                     slot = self.history_count[None]
                     self.copy_to_history(slot, 0, self.state.n)
@@ -421,7 +434,7 @@ class ParticleSystem:
 
     def launch_step(self, step: int, h: float, check: bool) -> None:
         """One step of length h in the parallel path (fused kernel, or the integrator's own kernels)."""
-        launch = getattr(self.integrator, "launch", None)  # its own passes, launched from Python
+        launch = self.integrator.launch  # its own passes, launched from Python
         if self.integrator.fused and launch is None:
             self.step_kernels[check](step, h)
         else:
@@ -432,12 +445,12 @@ class ParticleSystem:
     # -- copies off the device, only when a frame is asked for -----------------
     def snapshot(self) -> dict:
         """The recorded frame now (record.py names its keys), looks computed first."""
-        self.state.stale = bool(self.model.looks)
+        self.state.stale = bool(self.parts.looks)
         return self.state.snapshot()
 
     @ti.kernel
     def looks_kernel(self):
-        for part in ti.static(self.model.looks):
+        for part in ti.static(self.parts.looks):
             part.looks(self.state)
 
     def read_history(self, recorded: int) -> list[dict]:
@@ -459,15 +472,14 @@ class ParticleSystem:
         step count that is a multiple of `every` (none when every = 0)."""
         if count <= 0:
             return []
-        substeps = self.model.substeps
-        h = self.model.dt / substeps
-        if hasattr(self.integrator, "before_advance"):
-            self.integrator.before_advance(self, h)  # implicit Euler's multigrid: built once
+        substeps = self.substeps
+        h = self.dt / substeps
+        self.integrator.before_advance(self, h)  # implicit Euler's multigrid: built once
         if self.serial:
             frames = self._advance_serial(first_step, count, every, h, substeps)
         else:
             frames = self._advance_parallel(first_step, count, every, h, substeps)
-        self.state.stale = bool(self.model.looks)  # Python reads of the state compute them first
+        self.state.stale = bool(self.parts.looks)  # Python reads of the state compute them first
         return frames
 
     def _advance_serial(self, first_step, count, every, h, substeps):
@@ -511,25 +523,25 @@ class ParticleSystem:
         return key // n, key % n, kind
 
 
-def serial_is_cheaper(model, state, integrator, launch_ns: float) -> bool:
+def serial_is_cheaper(parts, state, integrator, launch_ns: float) -> bool:
     """Whether a substep is estimated to cost less on the serial path than on the parallel
     one, whose launch costs launch_ns (see STEP_COSTS_NS): the serial path forgoes the second
     core's share of the work and runs the watchdog; the parallel one pays its launch and passes."""
     c, n = STEP_COSTS_NS, state.n
     real = 8 if state.real == ti.f64 else 4  # bytes
-    springs = sum(f.spring_count for f in model.nary if hasattr(f, "spring_count"))
-    others = sum(1 for f in model.nary if not hasattr(f, "spring_count"))
-    independent = n * (c["particle"] + c["collider"] * len(model.colliders))
+    springs = sum(f.spring_count for f in parts.nary if f.spring_count is not None)
+    others = sum(1 for f in parts.nary if f.spring_count is None)
+    independent = n * (c["particle"] + c["collider"] * len(parts.colliders))
     coupled = c["spring"] * springs + c["nary"] * n * others
     coupled_bytes = n * 9 * real + springs * (4 * real + 8)  # x, v, sums; a spring's slot and share
     gain = integrator.stages * (independent + coupled) * (1 - 1 / PARALLEL_SPEEDUP) + c["check"] * n
     if springs and coupled_bytes < COUPLED_SERIAL_BYTES:
         gain = 0.0  # measured: the passes' hand-offs cost what the second core would give
-    passes = integrator.stages * (1 + len(model.nary)) + len(model.pre_step) + len(model.post_step)
+    passes = integrator.stages * (1 + len(parts.nary)) + len(parts.pre_step) + len(parts.post_step)
     return gain < launch_ns + c["pass"] * passes
 
 
-def runs_by_world(model, integrator, layout, clock) -> bool:
+def runs_by_world(parts, integrator, layout, clock) -> bool:
     """Whether batched worlds (layout.worlds > 1) can be stepped one world at a time: the
     staged explicit step (integrators/base.py), n-ary forces that walk one world (springs,
     `by_world`), and no pass that spans the system (pre- and post-step passes, emitters'
@@ -537,12 +549,12 @@ def runs_by_world(model, integrator, layout, clock) -> bool:
     from .integrators.base import StagedIntegrator
 
     return (layout.worlds > 1 and isinstance(integrator, StagedIntegrator) and integrator.fused
-            and type(integrator).step is StagedIntegrator.step and getattr(integrator, "launch", None) is None
-            and all(getattr(force, "by_world", False) for force in model.nary) and clock is None
-            and not (model.pre_step or model.post_step or model.looks or model.hit_listeners))
+            and type(integrator).step is StagedIntegrator.step and integrator.launch is None
+            and all(force.by_world for force in parts.nary) and clock is None
+            and not (parts.pre_step or parts.post_step or parts.looks or parts.hit_listeners))
 
 
-def sweeps(model, integrator, force) -> bool:
+def sweeps(parts, integrator, force) -> bool:
     """Whether the serial path computes `force` in its particle loop (`force.sweep(state, i, x, v)`,
     springs), which needs that loop to visit the slots in order with each particle's stage
     touching only that particle: the staged explicit step of a one-stage method without scratch
@@ -551,14 +563,14 @@ def sweeps(model, integrator, force) -> bool:
     pre-step pass they are only the ages (aging.py), which read no position."""
     from .integrators.base import StagedIntegrator
 
-    return (getattr(force, "sweep", None) is not None and isinstance(integrator, StagedIntegrator)
+    return (force.sweeps and isinstance(integrator, StagedIntegrator)
             and type(integrator).step is StagedIntegrator.step and integrator.stages == 1
-            and not integrator.scratch and not (model.pre_step or model.post_step))
+            and not integrator.scratch and not (parts.pre_step or parts.post_step))
 
 
 def gathered(force) -> bool:
     """Whether an n-ary force is split into `precompute` and a per-particle `gather` (forces/base.py)."""
-    return getattr(force, "gather", None) is not None
+    return force.gathers
 
 
 def float_bits(value: float, real) -> int:

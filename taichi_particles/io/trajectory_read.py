@@ -15,6 +15,7 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import TrajectoryError
+from .header import Header
 from .layout import FRAME_REQUIRED, META, layout_problem
 from .paths import os_reason
 
@@ -69,6 +70,12 @@ class TrajectoryData:
         if key not in self.frame_keys:
             raise KeyError(f"{key!r} is not a per-frame array (per-frame: {', '.join(self.frame_keys)})")
         return self._read(key, ())
+
+    def header(self, where: str | None = None) -> Header:
+        """The stored-once data (io/header.py), checked: a bad entry is a TrajectoryError naming
+        it and the file (`where`, default the path)."""
+        first = self.frame(0) if len(self) else {}
+        return Header.from_static(self.static, first, self.n, str(self.path) if where is None else where)
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Everything loaded, in the dict trajectory.load_trajectory returns: t, the per-frame

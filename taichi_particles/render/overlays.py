@@ -92,26 +92,6 @@ def font(size: int):
         return ImageFont.load_default(size=size)
 
 
-def masses_of(static: dict, n: int) -> np.ndarray | None:
-    """Masses [kg] (N,) of a trajectory's particles, rebuilt from its stored scene (record.initial_values);
-    None without a scene, or with emitters (masses drawn at birth are not recorded)."""
-    import json
-
-    from ..engine.record import initial_values
-    from ..scene.schema import Scene, validated
-
-    if "scene" not in static:
-        return None
-    try:
-        scene = validated(Scene, json.loads(str(static["scene"])))
-    except (SceneError, ValueError):
-        return None
-    if scene.emitters:
-        return None
-    mass = initial_values(scene)["mass"]
-    return mass if len(mass) == n else None
-
-
 class Overlays:
     """The [render] overlays of one video, for `n` particle slots; `mass` (N,) [kg] is
     needed for force arrows only. Call `colors`, `draw_scene` (before end_frame),

@@ -3,8 +3,9 @@
 Each model validates its keys and knows its particle count without building
 anything (`particle_count`; a mesh file is tetrahedralised once and cached);
 `build()` returns its particles, springs and triangles as numpy arrays from the
-builders in `meshes/`, which the record (initial values), the springs, the
-trajectory and strain limiting all read through `mesh_parts`.
+builders in `builders/`; the build stage (engine/build.py) expands every entry once
+(`mesh_parts`) and hands the arrays to the initial values, the springs, strain
+limiting and the recording header.
 
 Global particle indices: the `[[particles]]` groups first (file order), then
 every `[[cloth]]`, every `[[rope]]`, every `[[soft_body]]`, each in file order.
@@ -12,7 +13,6 @@ every `[[cloth]]`, every `[[rope]]`, every `[[soft_body]]`, each in file order.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Annotated, ClassVar, Literal, Union
 
@@ -77,10 +77,6 @@ class MeshSpec(Strict):
     def corners(self) -> np.ndarray:
         """(k, 3) points [m] whose bounding box holds every particle."""
         raise NotImplementedError
-
-    def file_stamp(self) -> str:
-        """What identifies the version of the files the entry reads ("" when none)."""
-        return ""
 
 
 class ClothSpec(MeshSpec):
@@ -238,9 +234,6 @@ class SoftBodySpec(MeshSpec):
     def size_key(self) -> str:
         return "spacing" if self.shape is not None else "max_volume"
 
-    def file_stamp(self) -> str:
-        return "" if self.mesh is None else str(os.stat(obj.resolve_mesh_path(self.mesh)).st_mtime_ns)
-
     def _tets(self):
         return obj.mesh_tets(self.mesh, self.center, self.scale, self.max_volume)
 
@@ -318,52 +311,39 @@ def mesh_specs(scene):
 
 
 def mesh_parts(scene) -> list[MeshPart]:
-    """Every mesh entry of the scene built, with its global offset (after the particle groups).
-    The record, the springs, strain limiting and the trajectory each ask while a Simulation is
-    built, so the last few results are kept (keyed by the entries and the first offset); their
-    arrays are read-only."""
-    first = sum(g.size for g in scene.particles)
-    key = (first, *(spec.model_dump_json() + spec.file_stamp() for _, _, spec in mesh_specs(scene)))
-    if key not in _BUILT:
-        offset, parts = first, []
-        for name, k, spec in mesh_specs(scene):
-            arrays = spec.build()
-            for a in arrays.values():
-                a.setflags(write=False)
-            part = MeshPart(name, k, offset, spec, arrays)
-            parts.append(part)
-            offset += part.particle_count
-        if len(_BUILT) >= 4:
-            _BUILT.pop(next(iter(_BUILT)))
-        _BUILT[key] = parts
-    return _BUILT[key]
+    """Every mesh entry of the scene built, with its global offset (after the particle groups);
+    their arrays are read-only. The build stage (engine/build.py) calls this once per scene."""
+    offset, parts = sum(g.size for g in scene.particles), []
+    for name, k, spec in mesh_specs(scene):
+        arrays = spec.build()
+        for a in arrays.values():
+            a.setflags(write=False)
+        part = MeshPart(name, k, offset, spec, arrays)
+        parts.append(part)
+        offset += part.particle_count
+    return parts
 
 
-_BUILT: dict = {}
-
-
-
-
-def mesh_members(scene) -> np.ndarray | None:
-    """(N,) bool: the particles of the scene's cloths and soft bodies (what renders as a
-    surface, interior particles included), or None when it has neither."""
-    if not scene.cloth and not scene.soft_body:
+def mesh_members(parts: list[MeshPart], n: int) -> np.ndarray | None:
+    """(n,) bool: the particles of the cloths and soft bodies among `parts` (what renders as a
+    surface, interior particles included), or None when there are none."""
+    surfaced = [part for part in parts if part.key in ("cloth", "soft_body")]
+    if not surfaced:
         return None
-    members = np.zeros(scene.particle_count, bool)
-    for part in mesh_parts(scene):
-        if part.key in ("cloth", "soft_body"):
-            members[part.offset:part.offset + part.particle_count] = True
+    members = np.zeros(n, bool)
+    for part in surfaced:
+        members[part.offset:part.offset + part.particle_count] = True
     return members
 
 
-def mesh_surfaces(scene) -> tuple[np.ndarray, np.ndarray] | None:
+def mesh_surfaces(parts: list[MeshPart]) -> tuple[np.ndarray, np.ndarray] | None:
     """(triangles (T, 3) int64 global particle indices, counter-clockwise about the front /
     outward normal; back_color (T, 3) float32, the back side's colour of each triangle) of
-    the scene's cloths and soft bodies, or None when it has neither (ropes have no surface)."""
-    if not scene.cloth and not scene.soft_body:
+    the cloths and soft bodies among `parts`, or None when there are none (ropes have no surface)."""
+    if not any(part.key in ("cloth", "soft_body") for part in parts):
         return None
     triangles, back = [np.zeros((0, 3), np.int64)], [np.zeros((0, 3), np.float32)]
-    for part in mesh_parts(scene):
+    for part in parts:
         local = part.arrays["triangles"]
         triangles.append(local + part.offset)
         back.append(np.tile(np.asarray(part.back_color, dtype=np.float32), (len(local), 1)))

@@ -9,6 +9,7 @@ parameter model that the registered type declares.
 from __future__ import annotations
 
 import warnings
+import weakref
 from typing import Literal
 
 import numpy as np
@@ -346,13 +347,17 @@ class Scene(Strict):
                 + sum(e.capacity for e in self.emitters))
 
     def typed_params(self, key: str):
-        """(class, validated Params) for each force or collider entry."""
-        registry = _registry(key)
-        rows = []
-        for k, entry in enumerate(getattr(self, key)):
-            params = entry_params(registry, entry, (key, k))
-            rows.append((registry[entry.type], params))
-        return rows
+        """(class, validated Params) for each force ("forces") or collider ("colliders") entry,
+        validated once for the entries as they are now (kept until an entry changes)."""
+        entries = getattr(self, key)
+        stamp = tuple(entry.model_dump_json() for entry in entries)
+        kept = _typed_cache(self).get(key)
+        if kept is None or kept[0] != stamp:
+            registry = _registry(key)
+            params = [entry_params(registry, entry, (key, k)) for k, entry in enumerate(entries)]  # SceneError if bad
+            rows = [(registry[entry.type], p) for entry, p in zip(entries, params)]
+            kept = _typed_cache(self)[key] = (stamp, rows)
+        return kept[1]
 
     @model_validator(mode="after")
     def _cross_checks(self):
@@ -443,6 +448,19 @@ class Scene(Strict):
                 where = {"cloth": "origin", "rope": "start", "soft_body": "center"}[key]
                 raise SceneError((key, k, where), f"the {key.replace('_', ' ')} reaches {'xyz'[outside[0][1]]} = "
                                                   f"{value:g} m, {why}")
+
+
+_TYPED: dict[int, dict] = {}
+"""Scene.typed_params' results per live scene (by id; dropped with the scene), kept apart from
+the model so that two scenes that compare equal stay equal"""
+
+
+def _typed_cache(scene) -> dict:
+    key = id(scene)
+    if key not in _TYPED:
+        _TYPED[key] = {}
+        weakref.finalize(scene, _TYPED.pop, key, None)
+    return _TYPED[key]
 
 
 def _registry(key: str) -> dict:

@@ -30,12 +30,17 @@ import numpy as np
 import taichi as ti
 from pydantic import Field
 
-from ...registry import COLLIDERS, register_collider
+from ...registry import COLLIDERS, register_collider  # noqa: F401  (the package hands them on)
 from ...types import Real
 from ..params import Parametric, ParamsModel
 
 
 class Collider(Parametric):
+    """A collider: the point-plane rules' two @ti.funcs (contact_force, respond; hit for
+    emitters' collision rules) and, for drawing and framing, three class methods."""
+
+    kind = "collider"
+
     @classmethod
     def floor_height(cls, params) -> float | None:
         """Height [m] to draw a floor at, if this collider is a horizontal floor; else None."""

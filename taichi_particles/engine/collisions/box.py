@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 import taichi as ti
-from pydantic import Field, field_validator
+from pydantic import field_validator
 
 from ...types import Real, Vec3
 from .base import ContactParams, SurfaceCollider, register_collider

@@ -52,6 +52,8 @@ import numpy as np
 import taichi as ti
 
 from ...errors import ParameterError, SimulationBlowUp
+from ...registry import register_scene_part
+from ..parts import Part, PartSpec
 from ...scene.emitters import EmitterSpec, as_range
 from ..passes.aging import age_now
 from ..record import declare
@@ -126,14 +128,36 @@ def structure(spec: EmitterSpec) -> tuple:
             tuple(r.collider for r in spec.on_collision))
 
 
+@register_scene_part(40)
 @ti.data_oriented
-class Emitter:
+class Emitter(Part):
     """The pool and passes of `scene.emitters[index]`, whose first slot is global slot `offset`;
     `collides`: the scene has colliders (then a size over life is physics, kept every step);
     `frozen`: a run nothing tunes (Simulation(tunable=False): set_param refuses)."""
 
     uses_clock = True
+    is_pool = True
     type_name = "emitter"
+
+    @classmethod
+    def from_scene(cls, model) -> list[PartSpec]:
+        """One part per [[emitters]] entry."""
+        scene = model.scene
+        return [PartSpec(cls, spec, {"index": k, "offset": offset, "seed": scene.simulation.seed,
+                                     "collides": bool(scene.colliders)}, ("emitters", k))
+                for k, (spec, offset) in enumerate(zip(scene.emitters, model.emitter_offsets))]
+
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "Emitter":
+        d = spec.data
+        return cls(d["index"], spec.params, d["offset"], d["seed"], making.arena, collides=d["collides"],
+                   frozen=not making.tunable)
+
+    def offers(self, hook: str) -> bool:
+        """The per-particle pass only for temperatures or a physical size, looks only when
+        something changes over life, hits only with collision rules."""
+        return {"after_step": self.over_life, "looks": self.has_looks,
+                "on_hit": bool(self.rules)}.get(hook, super().offers(hook))
 
     def __init__(self, index: int, spec: EmitterSpec, offset: int, scene_seed: int, arena, collides: bool = False,
                  frozen: bool = False):
@@ -178,7 +202,7 @@ class Emitter:
         """colours, opacity (or sizes) over life are computed when a frame is taken"""
         lo, hi = as_range(spec.mass)
         self.fixed_mass = frozen and lo == hi
-        """every particle has the one mass the pool's slots start with (initial_values) and nothing can
+        """every particle has the one mass the pool's slots start with (build.initial_values) and nothing can
         change it: births leave mass and inv_mass alone, which are then the scene's constants when every
         other slot has that mass too (the step loads neither, as in a core scene)"""
         self.writes = ("x", "v", "alive", "death", "lifespan", "color", "radius") + \
@@ -510,11 +534,3 @@ class Emitter:
                 if kill_after > 0 and hits >= kill_after:
                     state.alive[i] = ti.cast(0, ti.i8)
                     self.release(i)
-
-
-def emitters_json(sim) -> str:
-    """The emitters' drawing table for trajectories: offset, capacity, blend, streak per emitter."""
-    import json
-
-    return json.dumps([{"offset": e.offset, "capacity": e.capacity, "blend": e.params.blend, "streak": e.params.streak}
-                       for e in sim.emitters])

@@ -7,10 +7,6 @@ from . import flows  # noqa: F401  (registers turbulence, vortex)
 from . import thermal  # noqa: F401  (registers buoyancy)
 from . import unary  # noqa: F401  (registers gravity, drag, wind)
 from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
-from .springs import Springs, spring_arrays
+from .springs import Springs
 
-SCENE_FORCES = [Springs]
-"""n-ary forces built from the scene's topology rather than a [[forces]] entry (see NaryForce.from_scene)"""
-
-__all__ = ["FORCES", "SCENE_FORCES", "NaryForce", "ParamsModel", "UnaryForce", "register_force", "Springs",
-           "spring_arrays"]
+__all__ = ["FORCES", "NaryForce", "ParamsModel", "UnaryForce", "register_force", "Springs"]

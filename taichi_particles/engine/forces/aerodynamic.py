@@ -17,6 +17,7 @@ from pydantic import Field
 
 from ...errors import SceneError
 from ...types import Real, Vec3
+from ..parts import PartSpec
 from .base import NaryForce, ParamsModel, grouped, register_force
 
 
@@ -31,18 +32,26 @@ class Aerodynamic(NaryForce):
         drag: Real = Field(default=1.0, ge=0)
         """C_d: pressure drag coefficient of a flat plate (about 1 to 2)"""
 
-    def attach(self, scene, initial: dict, arena, where: tuple) -> None:
-        """Take the scene's mesh triangles (before the arena is finalised)."""
-        from ...scene.meshes import mesh_surfaces
-
-        surfaces = mesh_surfaces(scene)
+    @classmethod
+    def spec_for(cls, params, model, where: tuple) -> PartSpec:
+        """The entry's spec with the scene's mesh triangles (a SceneError if it has none)."""
+        surfaces = model.surfaces
         if surfaces is None or not len(surfaces[0]):
             raise SceneError(where, "aerodynamic acts on the triangles of a [[cloth]] or [[soft_body]]; "
                                     "the scene has none (for particles use drag and wind)")
-        self.triangles, self.n = surfaces[0], len(initial["x"])
-        self.corners = arena.vector(3, ti.i32, len(self.triangles))
-        self.offsets = arena.scalar(ti.i32, self.n + 1)
-        self.incident = arena.scalar(ti.i32, 3 * len(self.triangles))
+        return PartSpec(cls, params, {"triangles": surfaces[0], "n": model.n}, where)
+
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "Aerodynamic":
+        return cls(spec.params, making.real, making.arena, spec.data["triangles"], spec.data["n"])
+
+    def __init__(self, params, real, arena, triangles: np.ndarray, n: int):
+        """triangles (T, 3) global slots, counter-clockwise about the front; n particle slots."""
+        super().__init__(params, real, arena)
+        self.triangles, self.n = triangles, n
+        self.corners = arena.vector(3, ti.i32, len(triangles))
+        self.offsets = arena.scalar(ti.i32, n + 1)
+        self.incident = arena.scalar(ti.i32, 3 * len(triangles))
 
     def upload(self) -> None:
         super().upload()

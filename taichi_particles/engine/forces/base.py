@@ -11,8 +11,8 @@ Kinds, which decide where the system evaluates them:
 
 Both kinds are registered the same way, `@register_force("name")`, and are
 then usable as `[[forces]] type = "name"`. N-ary forces whose data is the
-scene's topology rather than a `[[forces]]` entry (the `[[springs]]` sets)
-build themselves in `from_scene`, listed in `forces.SCENE_FORCES`.
+scene's topology rather than a `[[forces]]` entry (the `[[springs]]` sets and the
+meshes' springs) are scene parts (registry.SCENE_PARTS): `from_scene(model)`.
 """
 
 import numpy as np
@@ -53,45 +53,118 @@ class UnaryForce(Parametric):
 
 
 class NaryForce(Parametric):
-    """A force that couples particles. Subclasses define `accumulate(self, state)`:
-    a @ti.func with its own loop(s) over `range(state.n)` that adds each particle's
-    force [N] into `state.f[i]`, skipping slots where `state.is_alive(i)` is false.
-
-    Optionally `apply_jacobian(self, state, u, out, a, b)`: out[i] += a·(∂f/∂x u)[i]
-    + b·(∂f/∂v u)[i] for a field u of 3-vectors (what implicit Euler's linear solve needs),
-    and `jacobian_diagonal(self, state, out, a, b)`: out[i] += the diagonal of
-    a·∂f_i/∂x_i + b·∂f_i/∂v_i (its preconditioner).
-
-    Optionally split in two (springs do): `precompute(self, state)`, a @ti.func with its own
-    loops that leaves per-particle results in the force's own fields, and `gather(self,
-    state, i)` returning particle i's force [N] from them. The system then calls `precompute`
-    where it would call `accumulate`, and adds `gather(i)` inside its per-particle loop,
-    so the force never goes through `state.f`.
-
-    A conservative one sets `conservative = True` and gives `potential(self, state, total, k)`:
-    a @ti.func with its own loop that adds its potential energy U [J] into `total[k]`
-    (a reduction; springs: U = ½ k_s (|x_a − x_b| − L)², see energy.py)."""
+    """A force that couples particles. Subclasses define `accumulate(self, state)`: a @ti.func
+    with its own loop(s) over `range(state.n)` that adds each particle's force [N] into
+    `state.f[i]`, skipping slots where `state.is_alive(i)` is false. Every other member below
+    is optional, declared here with its default; the system and the implicit solver use only
+    what a force overrides (`offers`)."""
 
     kind = "nary"
     conservative = False
+    """whether `potential` is defined (f = −∇U)"""
     writes = ("f",)
     Params = ParamsModel
-    apply_jacobian = None
-    jacobian_diagonal = None
-    gather = None
-
-    @classmethod
-    def from_scene(cls, scene, initial: dict, real, arena) -> "NaryForce | None":
-        """An instance built from the scene's topology (e.g. its [[springs]]), or None."""
-        return None
-
-    def topology(self) -> dict:
-        """Index arrays the trajectory records and the renderer draws, e.g. {"springs": (S, 2)}."""
-        return {}
+    by_world = False
+    """whether its passes can run one batched world at a time (batch.py: they never cross worlds)"""
+    spring_count: int | None = None
+    """pairs it walks each pass, for the step's cost estimate (system.py); None: a per-particle force"""
 
     @ti.func
     def accumulate(self, state):
+        """Add every living particle's force [N] into state.f."""
         raise NotImplementedError
+
+    # -- split in two: the force never goes through state.f (springs) ---------------------------
+    @ti.func
+    def precompute(self, state):
+        """A @ti.func with its own loops that leaves per-particle results in the force's own fields;
+        the system calls it where it would call `accumulate`."""
+
+    @ti.func
+    def gather(self, state, i):
+        """Particle i's force [N] from what `precompute` left, summed inside the system's
+        per-particle loop; offered together with `precompute`."""
+        return ti.Vector.zero(state.real, 3)
+
+    # -- the serial path's sweep: computed inside the particle loop, slot by slot ---------------
+    def prepare_sweep(self, arena) -> None:
+        """Make the fields a sweep needs (before the arena is finalised), when the system sweeps."""
+
+    @ti.func
+    def sweep(self, state, i, x, v, x4: ti.template(), v4: ti.template()):
+        """Particle i's force [N] as (x, y, z, 0) at its turn in a loop over the slots in order
+        (x, v: its 4-lane state; x4, v4: every particle's), for one-stage methods on the serial path."""
+        return ti.Vector.zero(state.real, 4)
+
+    @ti.func
+    def clear_pending(self, i):
+        """Before a serial launch's sweeps: forget what earlier sweeps left for particle i."""
+
+    # -- implicit solvers ----------------------------------------------------------------------
+    @ti.func
+    def apply_jacobian(self, state, u: ti.template(), out: ti.template(), a, b):
+        """out[i] += a·(∂f/∂x u)[i] + b·(∂f/∂v u)[i] for a field u of 3-vectors (the products an
+        implicit linear solve needs). Without it, implicit Euler treats the force explicitly."""
+
+    @ti.func
+    def jacobian_diagonal(self, state, out: ti.template(), a, b):
+        """out[i] += the diagonal of a·∂f_i/∂x_i + b·∂f_i/∂v_i (a Jacobi preconditioner's share)."""
+
+    # precomputed 3×3 blocks of the Newton step's matrix, once per step (springs.py describes
+    # them): implicit Euler's fast "blocks" formulation and its Gauss–Seidel and multigrid
+    # preconditioners need a force to offer all of these; one that gives only `apply_jacobian`
+    # makes the solve use the "walk" products (integrators/implicit_euler.py says which in the run summary)
+    def make_blocks(self, arena) -> None:
+        """Make the per-pair block fields (before the arena is finalised)."""
+
+    @ti.func
+    def prepare_blocks(self, state, h, u: ti.template()):
+        """At x now: every pair's block of A = M − h ∂f/∂v − h² ∂f/∂x, and ∂f/∂x u (read by `gather`)."""
+
+    @ti.func
+    def block_walk(self, state, u: ti.template()):
+        """The parallel path's product with the blocks (read by `block_gather`)."""
+
+    @ti.func
+    def block_gather(self, i):
+        """Particle i's share of the last `block_walk`."""
+        return ti.Vector.zero(self.real, 3)
+
+    @ti.func
+    def block_sweep(self, j, pj, p: ti.template(), q: ti.template()):
+        """The serial path's product at particle j's turn: (j's share, the pairs' part of p·Ap)."""
+        return ti.Vector.zero(self.real, 4), ti.cast(0, self.real)
+
+    @ti.func
+    def lower_sum(self, i, u: ti.template()):
+        """Σ K u_j over particle i's pairs to lower slots (a forward Gauss–Seidel sweep)."""
+        return ti.Vector.zero(self.real, 4)
+
+    @ti.func
+    def upper_sum(self, i, u: ti.template()):
+        """Σ K u_j over particle i's pairs to higher slots (a backward Gauss–Seidel sweep)."""
+        return ti.Vector.zero(self.real, 4)
+
+    @ti.func
+    def block_diagonal(self, i):
+        """Σ of particle i's blocks, a 3×3 matrix (its share of A's diagonal block)."""
+        return ti.Matrix.zero(self.real, 3, 3)
+
+    # -- energy --------------------------------------------------------------------------------
+    @ti.func
+    def potential(self, state, total: ti.template(), k):
+        """Add its potential energy U [J] into total[k] (a reduction with its own loop); only when
+        `conservative` (springs: U = ½ k_s (|x_a − x_b| − L)², see energy.py)."""
+
+    @property
+    def gathers(self) -> bool:
+        """Whether it is split into `precompute` and a per-particle `gather`."""
+        return self.offers("gather")
+
+    @property
+    def sweeps(self) -> bool:
+        """Whether it can be computed in a serial sweep."""
+        return self.offers("sweep")
 
 
 def grouped(keys, n: int):

@@ -57,33 +57,9 @@ from ..frozen import Frozen
 from ..lanes import narrow
 from ..params import ParamsModel
 from ..record import numpy_dtype
+from ...registry import register_scene_part
+from ..parts import PartSpec
 from .base import NaryForce, grouped
-
-
-def spring_arrays(scene, x: np.ndarray) -> dict[str, np.ndarray]:
-    """The scene's [[springs]] sets concatenated, then the springs of its cloths, ropes and
-    soft bodies (global indices, scene.meshes.mesh_parts order): pairs (S, 2) int64,
-    ks [N/m], kd [N·s/m], rest [m] (S,) float64; a [[springs]] rest length defaults to the
-    distance at the initial positions x (n, 3), a mesh's is its builder's."""
-    from ...scene.meshes import mesh_parts
-
-    pairs, ks, kd, rest = [np.zeros((0, 2), np.int64)], [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
-    for spec in scene.springs:
-        p = np.asarray(spec.pairs, dtype=np.int64).reshape(-1, 2)
-        per = lambda value: np.broadcast_to(np.asarray(value, dtype=np.float64), (len(p),))  # noqa: E731
-        pairs.append(p)
-        ks.append(per(spec.ks))
-        kd.append(per(spec.kd))
-        initial = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1)
-        rest.append(initial if spec.rest_length is None else per(spec.rest_length))
-    for mesh in mesh_parts(scene):
-        a = mesh.arrays
-        pairs.append(a["pairs"] + mesh.offset)
-        ks.append(a["ks"])
-        kd.append(a["kd"])
-        rest.append(a["rest"])
-    return {"pairs": np.concatenate(pairs), "ks": np.concatenate(ks), "kd": np.concatenate(kd),
-            "rest": np.concatenate(rest)}
 
 
 class SpringValues:
@@ -106,6 +82,7 @@ class SpringValues:
         self.springs.set_springs(**{self.name: value})
 
 
+@register_scene_part(10)
 @ti.data_oriented
 class Springs(NaryForce):
     """All of a scene's springs, stored by first end: slot k (out_offsets[i] ≤ k <
@@ -125,6 +102,7 @@ class Springs(NaryForce):
         """pairs (S, 2) int; ks [N/m], kd [N·s/m], rest [m] each (S,); n particle slots."""
         super().__init__(ParamsModel(), real, arena)
         self.count, self.n, self.real = len(pairs), n, real
+        self.spring_count = self.count
         self.pairs = pairs
         self.initial = {"ks": ks, "kd": kd, "rest": rest}
         first, second = pairs.min(axis=1), pairs.max(axis=1)  # the lower slot first (see the module docstring)
@@ -176,23 +154,20 @@ class Springs(NaryForce):
         """parameters compiled in by `freeze` (the same for every spring), by name"""
 
     @classmethod
-    def from_scene(cls, scene, initial: dict, real, arena) -> "Springs | None":
-        a = spring_arrays(scene, initial["x"])  # [[springs]] and the meshes' springs
-        if not scene.springs and not len(a["pairs"]):
-            return None
-        return cls(a["pairs"], a["ks"], a["kd"], a["rest"], len(initial["x"]), real, arena)
+    def from_scene(cls, model) -> list[PartSpec]:
+        """One part for all the scene's springs ([[springs]] sets and the meshes'), if it has any."""
+        if not model.scene.springs and not len(model.springs["pairs"]):
+            return []
+        return [PartSpec(cls, data={**model.springs, "n": model.n}, where=("springs",))]
 
-    @property
-    def spring_count(self) -> int:
-        """S, for the system's cost estimate"""
-        return self.count
-
-    def topology(self) -> dict:
-        return {"springs": self.pairs}
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "Springs":
+        d = spec.data
+        return cls(d["pairs"], d["ks"], d["kd"], d["rest"], d["n"], making.real, making.arena)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The live parameters as float64 numpy in the original spring order: pairs, ks, kd,
-        rest (as `spring_arrays`)."""
+        rest (as the Model's springs, build.py)."""
         out = {name: getattr(self, f"slot_{name}").to_numpy()[self.spring_slot].astype(np.float64)
                for name in ("ks", "kd", "rest")}
         out["pairs"] = self.pairs

@@ -23,7 +23,7 @@ float64 scenes stay exact whatever Taichi's default float is.
 
 import taichi as ti
 
-from ...registry import INTEGRATORS, register_integrator
+from ...registry import INTEGRATORS, register_integrator  # noqa: F401  (the package hands them on)
 from ..lanes import narrow, widen
 
 
@@ -43,11 +43,40 @@ class Integrator:
     A fused method may also give a Python `launch(system, step, h, check)`: the parallel
     path then uses it (global passes, one launch each) and the serial path the @ti.func."""
 
+    symplectic: bool = False
+    """whether the method is symplectic (the classroom checker then holds it to a bounded energy)"""
+    one_step = None
+    """the method on the linear test system ẏ = A y, y = (x, v), as numpy: a staticmethod
+    `one_step(A (2, 2), y (N, 2), h (N,)) -> y' (N, 2)`, vectorised over h, transcribing `stage`
+    (including how it evaluates velocity-dependent forces). stability.py derives the method's
+    stable steps from it (`check`); the classroom checker holds the engine's step to it. None:
+    no linear model (`check` says so)."""
+    iterative: bool = False
+    """whether each step solves a linear system iteratively (CG: `tolerance`, `max_iterations`)"""
+    launch = None
+    """a fused method's optional Python `launch(system, step, h, check)`: the parallel path then
+    runs it (global passes, one launch each) instead of `step` inside the system's kernel"""
+
     def __init__(self, state, arena):
         self.layout = arena.layout
-        """the arena's worlds (fields.WorldLayout; one in a plain Simulation)"""
+        """the arena's worlds (arena.WorldLayout; one in a plain Simulation)"""
         for name in self.scratch:
             setattr(self, name, arena.vector(3, state.real, state.n))
+
+    def configure(self, settings) -> None:
+        """Take what the method reads from the scene's [simulation] table (`settings`, a
+        SimulationSpec), before compiling: implicit Euler's CG settings."""
+
+    def bind(self, parts, serial: bool) -> None:
+        """Before compiling, once the system knows its parts (parts.Parts) and its path (`serial`):
+        choose what depends on them (implicit Euler: which forces are implicit, the preconditioner)."""
+
+    def before_advance(self, system, h: float) -> None:
+        """Before each call's steps of length h [s] (implicit Euler: a multigrid hierarchy, built once)."""
+
+    def summary(self) -> str:
+        """What the run summary says of the method (implicit Euler: its formulation and CG counts); "" for nothing."""
+        return ""
 
     @ti.func
     def step(self, system, step, h, check: ti.template()):

@@ -12,3 +12,8 @@ class ExplicitEuler(StagedIntegrator):
     @ti.func
     def stage(self, k: ti.template(), i, x, v, dx, dv, dt):
         return x + dt * dx, v + dt * dv
+
+    @staticmethod
+    def one_step(A, y, h):
+        """y' = y + h A y on the linear test system (stability.py)."""
+        return y + h[:, None] * (y @ A.T)

@@ -59,7 +59,7 @@ a walk by higher end and a gather, three particle loops, two reductions), and
 Python reads the residual between launches.
 Either way CG stops at `[simulation] cg_tolerance` (relative to the first residual, in the
 preconditioned norm above) or `cg_max_iterations`. For linear springs (zero rest length) one Newton step is
-exact, so the step equals the one-step map in stability.ONE_STEP.
+exact, so the step equals `one_step`, the method's linear model (stability.py).
 """
 import time
 
@@ -74,6 +74,14 @@ from .multigrid import Multigrid, fine_matrix, symbolic
 @register_integrator("implicit_euler")
 class ImplicitEuler(Integrator):
     order, stages = 1, 1
+    iterative = True
+
+    @staticmethod
+    def one_step(A, y, h):
+        """y' = y + h A y'  ⇒  y' = (I − h A)⁻¹ y on the linear test system (stability.py): backward
+        Euler of springs, their damping and drag; one Newton step is exact on a linear system."""
+        lhs = np.eye(2)[None] - h[:, None, None] * A[None]
+        return np.linalg.solve(lhs, y[:, :, None])[:, :, 0]
     scratch = ("f0", "dv", "r", "z", "p", "q", "diag")
 
     def __init__(self, state, arena):
@@ -158,7 +166,7 @@ class ImplicitEuler(Integrator):
     def damping(self, system, i):
         """Σ c [N·s/m] of the unary forces' ∂f/∂v = −c I at particle i (drag): M + h c in the matrix."""
         c = ti.cast(0, system.state.real)
-        for force in ti.static(system.model.unary):
+        for force in ti.static(system.parts.unary):
             c += force.damping(i, system.state.get("mass", i))
         return c
 
@@ -523,12 +531,21 @@ class ImplicitEuler(Integrator):
                 self.recover(system)
         self.finish(system, step, system.step_length(h), check)
 
-    def bind(self, model, serial: bool = True) -> None:
-        """Note the n-ary forces that give a Jacobian (the others stay explicit) and choose the
-        preconditioner ("auto": Gauss–Seidel where the step runs serially); before compiling."""
-        self.linear = [f for f in model.nary if f.apply_jacobian is not None]
-        self.diagonal = [f for f in model.nary if f.jacobian_diagonal is not None]
-        if not all(hasattr(f, "prepare_blocks") for f in self.linear):
+    def configure(self, settings) -> None:
+        """CG's stopping rule and preconditioner from [simulation] (compiled in)."""
+        self.tolerance, self.max_iterations = settings.cg_tolerance, settings.cg_max_iterations
+        self.preconditioner = settings.cg_preconditioner  # "auto" resolved by `bind`
+
+    def bind(self, parts, serial: bool = True) -> None:
+        """Ask each n-ary force what it offers: those with a Jacobian are implicit, the others
+        explicit; the "blocks" formulation when every implicit one offers 3×3 blocks, else the
+        "walk" products. Then the preconditioner ("auto": Gauss–Seidel where the step runs
+        serially). `choice` says which and why (the run summary prints it); before compiling."""
+        self.linear = [f for f in parts.nary if f.offers("apply_jacobian")]
+        self.diagonal = [f for f in parts.nary if f.offers("jacobian_diagonal")]
+        asked = self.preconditioner
+        without_blocks = sorted({f.type_name for f in self.linear if not f.offers("prepare_blocks")})
+        if without_blocks:
             self.formulation = "walk"  # a force without precomputed blocks: the generic products
         if self.preconditioner == "auto":
             self.preconditioner = "gauss_seidel" if serial else "jacobi"
@@ -536,6 +553,9 @@ class ImplicitEuler(Integrator):
             self.preconditioner = "gauss_seidel"  # one hierarchy per world is not built; no springs: no levels
         if self.formulation == "walk":
             self.preconditioner = "jacobi"  # the walks have no blocks to sweep with
+        self.choice = self.explain(asked, serial, without_blocks,
+                                   sorted({f.type_name for f in parts.nary if f not in self.linear}))
+        """one line: the formulation and preconditioner chosen, and why"""
         if self.formulation == "blocks":
             for force in self.linear:
                 force.make_blocks(self.arena)
@@ -549,6 +569,36 @@ class ImplicitEuler(Integrator):
             rest = np.concatenate([force.initial["rest"] for force in self.linear])
             self.mg = Multigrid(symbolic(self.n, pairs, np.asarray(rest, np.float64), free), self.n, self.real, self.arena)
         self.arena = None  # fields are made before the arena is finalised, and only here
+
+    def explain(self, asked: str, serial: bool, without_blocks: list, explicit: list) -> str:
+        """The `choice` line: formulation, preconditioner and the forces left explicit, each with its reason."""
+        if not self.linear:
+            how = "no n-ary force gives a Jacobian: only drag is implicit"
+        elif self.formulation == "blocks":
+            how = "3×3 blocks of the springs precomputed once per step (formulation \"blocks\")"
+        elif without_blocks:
+            how = (f"Jacobian products recomputed every CG iteration (formulation \"walk\"), because "
+                   f"{', '.join(without_blocks)} gives a Jacobian but no 3×3 blocks (NaryForce.prepare_blocks)")
+        else:
+            how = "Jacobian products recomputed every CG iteration (formulation \"walk\", set by hand)"
+        if asked == "auto" and self.formulation == "blocks":
+            why = f"auto: the step runs {'serially' if serial else 'in parallel'}"
+        elif asked != self.preconditioner:
+            why = f"{asked} asked; " + ("the walk has no blocks to sweep with" if self.formulation == "walk"
+                                        else "multigrid needs springs in a single world")
+        else:
+            why = "as asked"
+        line = f"{how}; CG preconditioner {self.preconditioner.replace('_', '-')} ({why})"
+        if explicit:
+            line += f"; explicit (no Jacobian): {', '.join(explicit)}"
+        return line
+
+    def summary(self) -> str:
+        """CG iterations per step so far, and the formulation chosen (`choice`)."""
+        if not self.solves:
+            return f"implicit Euler: {self.choice}"
+        return (f"CG {self.iterations / self.solves:.1f} iterations per step (at most {self.most_iterations}); "
+                f"implicit Euler: {self.choice}")
 
     @property
     def multigrid(self) -> bool:

@@ -18,3 +18,9 @@ class Midpoint(StagedIntegrator):
         else:
             x, v = self.x0[i] + dt * dx, self.v0[i] + dt * dv
         return x, v
+
+    @staticmethod
+    def one_step(A, y, h):
+        """y_mid = y + h/2 A y, y' = y + h A y_mid on the linear test system (stability.py)."""
+        mid = y + 0.5 * h[:, None] * (y @ A.T)
+        return y + h[:, None] * (mid @ A.T)

@@ -26,3 +26,13 @@ class RK4(StagedIntegrator):
         else:
             x, v = self.x0[i] + dt / 6 * (self.kx[i] + dx), self.v0[i] + dt / 6 * (self.kv[i] + dv)
         return x, v
+
+    @staticmethod
+    def one_step(A, y, h):
+        """The four stages above on the linear test system (stability.py)."""
+        hh = h[:, None]
+        k1 = y @ A.T
+        k2 = (y + 0.5 * hh * k1) @ A.T
+        k3 = (y + 0.5 * hh * k2) @ A.T
+        k4 = (y + hh * k3) @ A.T
+        return y + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)

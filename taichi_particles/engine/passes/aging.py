@@ -10,7 +10,11 @@ computed for every slot when a frame is taken (`looks`, as the emitters' over-li
 are); a particle that never dies (lifespan inf) was born at t = 0, so its age is t.
 The time left is subtracted from the lifespan, so a living particle's age stays below its
 lifespan whatever the rounding (the time left, death − t > 0, rounds to a positive number)."""
+import numpy as np
 import taichi as ti
+
+from ...registry import register_scene_part
+from ..parts import Part, PartSpec
 
 NEVER = 1e300
 """[s] a death time at or above this is never (lifespan inf): a finite bound, not an isinf
@@ -27,17 +31,30 @@ def age_now(state, clock, i):
     return age
 
 
+@register_scene_part(30)
 @ti.data_oriented
-class Aging:
+class Aging(Part):
+    """Deaths at the lifespan (after each step) and the ages (when a frame is taken): a part
+    of every scene with a finite lifespan or an emitter."""
+
     writes = ("age", "alive")
     uses_clock = True
 
-    def __init__(self, pools=()):
-        self.pools = list(pools)
-        """the emitters, whose slots are freed when their particles die"""
+    def __init__(self):
+        self.pools = []
+        """the parts that own pools of slots (emitters), whose slots are freed when their particles die"""
 
-    def upload(self) -> None:
-        pass
+    @classmethod
+    def from_scene(cls, model) -> list[PartSpec]:
+        mortal = np.isfinite(model.initial["lifespan"]).any() or model.scene.emitters
+        return [PartSpec(cls, where=("particles",))] if mortal else []
+
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "Aging":
+        return cls()
+
+    def link(self, parts: list) -> None:
+        self.pools = [part for part in parts if part.is_pool]
 
     @ti.func
     def after_step(self, state, i, x, v, h):

@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
+from ...registry import register_scene_part
+from ..parts import Part, PartSpec
 from ..record import numpy_dtype
 
 ITERATIONS = 8
@@ -31,8 +33,9 @@ strain is 1.1020 / 1.1106 after 4 iterations per step, 1.1010 / 1.1050 after 8 a
 but leaves the cloth jittering, so the plain mean is used."""
 
 
+@register_scene_part(20)
 @ti.data_oriented
-class StrainLimit:
+class StrainLimit(Part):
     """All limited edges of a scene's cloths; max lengths τ·r and shares in fields."""
 
     writes = ("x", "v")
@@ -58,20 +61,22 @@ class StrainLimit:
         """this iteration's correction [m] per member, (M, 3)"""
 
     @classmethod
-    def from_scene(cls, scene, initial: dict, real, arena) -> "StrainLimit | None":
-        """The pass for the scene's cloths with max_stretch, or None when none has one."""
-        from ...scene.meshes import mesh_parts
-
-        if all(cloth.max_stretch is None for cloth in scene.cloth):
-            return None
+    def from_scene(cls, model) -> list[PartSpec]:
+        """The pass for the scene's cloths with max_stretch, if any has one."""
         pairs, limits = [], []
-        for part in mesh_parts(scene):
+        for part in model.meshes:
             if part.key == "cloth" and part.spec.max_stretch is not None:
                 pairs.append(part.arrays["limit_pairs"] + part.offset)
                 limits.append(part.spec.max_stretch * part.arrays["limit_rest"])
         if not pairs:
-            return None
-        return cls(np.concatenate(pairs), np.concatenate(limits), initial["pinned"], real, arena)
+            return []
+        return [PartSpec(cls, data={"pairs": np.concatenate(pairs), "max_length": np.concatenate(limits),
+                                    "pinned": model.initial["pinned"]}, where=("cloth",))]
+
+    @classmethod
+    def make(cls, spec: PartSpec, making) -> "StrainLimit":
+        d = spec.data
+        return cls(d["pairs"], d["max_length"], d["pinned"], making.real, making.arena)
 
     def upload(self) -> None:
         """Members, the adjacency list sorted by member, and each entry's max length and share."""

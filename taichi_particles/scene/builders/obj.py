@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 """the repository root (its `assets/` folder holds the project's meshes)"""
 
 

@@ -87,14 +87,14 @@ class Method:
 
         self.label, self.steps, self.tolerance = label, steps, tolerance
         self.sim = Simulation(scene, tunable=False)
-        self.substeps, self.h = self.sim.model.substeps, scene.simulation.dt
-        self.preconditioner = getattr(self.sim.integrator, "preconditioner", None)
+        self.substeps, self.h = self.sim.system.substeps, scene.simulation.dt
+        self.preconditioner = self.sim.integrator.preconditioner if self.sim.integrator.iterative else None
         self.sim.step(1)  # JIT (and multigrid's hierarchy, with its own JIT)
         self.setup_s = None
         """[s] multigrid's one-time hierarchy build, warm (its first includes JIT), not in the times"""
         if self.preconditioner == "multigrid" and self.sim.integrator.multigrid:
             self.sim.reset()  # built again from the initial state, as the first time: the same hierarchy
-            self.setup_s = self.sim.integrator.build_multigrid(self.sim.system, self.sim.model.dt / self.substeps)
+            self.setup_s = self.sim.integrator.build_multigrid(self.sim.system, self.sim.system.dt / self.substeps)
         self.times: list[float] = []
 
     def run(self) -> None:
@@ -102,7 +102,7 @@ class Method:
 
         sim = self.sim
         sim.reset()
-        if hasattr(sim.integrator, "reset_counts"):
+        if sim.integrator.iterative:
             sim.integrator.reset_counts()
         t0 = time.perf_counter()
         self.blew_up_at = None
@@ -115,7 +115,7 @@ class Method:
 
     def cg(self) -> tuple[float, int] | None:
         solver = self.sim.integrator
-        if not hasattr(solver, "reset_counts"):
+        if not solver.iterative:
             return None
         return solver.iterations / max(solver.solves, 1), solver.most_iterations
 

@@ -134,10 +134,10 @@ def cloth_run(sim, dt: float, steps: int) -> dict:
     """failed_at (cloth_fails) and, for an iterative solver, cg_mean / cg_max: its CG
     iterations per step over the run."""
     solver = sim.integrator
-    if hasattr(solver, "reset_counts"):
+    if solver.iterative:
         solver.reset_counts()
     out = dict(dt=dt, failed_at=cloth_fails(sim, dt, steps))
-    if hasattr(solver, "reset_counts") and solver.solves:
+    if solver.iterative and solver.solves:
         out.update(cg_mean=solver.iterations / solver.solves, cg_max=solver.most_iterations)
     return out
 

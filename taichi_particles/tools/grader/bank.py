@@ -39,6 +39,7 @@ import numpy as np
 import taichi as ti
 
 from ...engine.arena import FieldArena, adopt
+from ...engine.parts import Part
 from ...engine.integrators import INTEGRATORS, StagedIntegrator
 from ...scene import Scene
 from . import trap  # noqa: F401  (registers checker_trap)
@@ -58,7 +59,7 @@ def oscillator_force(cls) -> str:
 
 
 @ti.data_oriented
-class RunMonitor:
+class RunMonitor(Part):
     writes = ()
 
     def __init__(self, n: int, first: int, anchor):

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from ...engine.passes.strain_limit import StrainLimit
 from ...errors import SimulationBlowUp
 from .report import Report
 
@@ -28,14 +29,14 @@ FPS = 30
 def cloth_cost(sim, steps: int) -> float:
     """Spring-term evaluations per frame of 1/FPS s over a run of `steps` steps (see the module)."""
     springs = sim.springs.count if sim.springs is not None else 0
-    substeps = sim.model.substeps
+    substeps = sim.system.substeps
     per_frame = 1.0 / (FPS * sim.dt)  # steps per frame
-    if hasattr(sim.integrator, "iterations"):  # implicit Euler: counted CG iterations
+    if sim.integrator.iterative:  # implicit Euler: counted CG iterations
         per_step = (3 * sim.integrator.solves + sim.integrator.iterations) * springs / max(steps, 1)
     else:
         per_step = substeps * sim.integrator.stages * springs
-    for part in sim.model.post_step:
-        if hasattr(part, "iterations") and hasattr(part, "pairs"):
+    for part in sim.parts.post_step:
+        if isinstance(part, StrainLimit):  # its Jacobi iterations over the limited edges
             per_step += substeps * part.iterations * len(part.pairs)
     return per_frame * per_step
 
@@ -49,7 +50,7 @@ def check_cloth(path, line: float = LINE, budget: float = BUDGET) -> Report:
     sim = Simulation(scene)
     report = Report("cloth scene", str(path))
     steps = scene.simulation.step_count()
-    if hasattr(sim.integrator, "reset_counts"):
+    if sim.integrator.iterative:
         sim.integrator.reset_counts()
     lowest, blew = math.inf, False
     try:
@@ -63,6 +64,6 @@ def check_cloth(path, line: float = LINE, budget: float = BUDGET) -> Report:
                f"the run [m]")
     cost = cloth_cost(sim, steps)
     report.add("cost", cost <= budget, cost, f"≤ {budget:,.0f}", "spring-term evaluations per frame of "
-               f"1/{FPS} s", note=f"{sim.scene.simulation.integrator}, substeps = {sim.model.substeps}, "
+               f"1/{FPS} s", note=f"{sim.scene.simulation.integrator}, substeps = {sim.system.substeps}, "
                                  f"{sim.springs.count if sim.springs is not None else 0} springs")
     return report

@@ -5,7 +5,7 @@ every run (`reset()`, `set_dt`, `set_param` and new spring stiffnesses do not re
     order        global error at t = 0.7 T, e = ‖(x − x_exact, (v − v_exact)/ω)‖, for h, h/2, h/4,
                  h/8; the least-squares slope of log e against log h ≈ the declared `order` ± 0.3
     one-step map M(h), (2, 2), measured by one engine step on ẍ = −ω²x (bank.py: 100 values of
-                 ωh at once); where stability.ONE_STEP knows the method, max|M − M_theory| ≤ 1e-9
+                 ωh at once); where the method gives its linear model (`one_step`), max|M − M_theory| ≤ 1e-9
     stability    the largest stable ωh three ways: from the map (spectral radius ρ(M) ≤ 1 + 1e-9;
                  against stability.theory_limit where known), and by running the oscillator
                  RUN_STEPS steps (bounded: the largest |y| of the last quarter ≤ 1.01 × that of
@@ -38,7 +38,6 @@ RUN_STEPS = 2000
 GROWTH = 1.01
 BANK = 100  # values of ωh per pass
 ENERGY_STEPS, PERIODS = 126, 100
-KNOWN_SYMPLECTIC = {"symplectic_euler", "verlet"}
 
 
 def resolve(integrator) -> type:
@@ -93,10 +92,10 @@ def stability_checks(report, bank, name: str) -> None:
         theory = np.stack([amplification(name, [1.0], omega=s)[0] for s in probe[:3]])
         diff = float(np.abs(maps - theory).max())
         report.add("one-step map", diff <= 1e-9, diff, "≤ 1e-9", f"max|M − M_theory| at ωh = 0.1, 0.7, 1.9 "
-                   f"(stability.ONE_STEP['{name}'])")
+                   f"({name}'s one_step)")
     else:
-        report.notes.append(f"one-step map at ωh = 0.1: {np.round(maps[0], 8).tolist()} (no linear model in "
-                            f"stability.ONE_STEP to compare with; add one beside the integrator)")
+        report.notes.append(f"one-step map at ωh = 0.1: {np.round(maps[0], 8).tolist()} (no linear model to "
+                            f"compare with: give the integrator a one_step, see integrators/base.py)")
     map_limit = largest(bank, lambda b, s: radius(b.maps(s)) <= 1 + RHO_TOL)
     if name in ONE_STEP:
         theory = theory_limit(name)
@@ -136,7 +135,7 @@ def energy_check(report, bank, cls) -> None:
                f"relative energy change E_last/E_first − 1 over {PERIODS} periods at ωh = 2π/{ENERGY_STEPS}",
                note="bounded (a symplectic map: det M = 1)" if abs(det - 1) < 1e-12 else
                ("drifts: gains energy" if det > 1 else "drifts: loses energy"))
-    if getattr(cls, "symplectic", cls.name in KNOWN_SYMPLECTIC):
+    if cls.symplectic:
         change = math.expm1(drift) if math.isfinite(drift) else math.inf
         report.add("symplectic", abs(change) <= 1e-3, change, "|change| ≤ 0.001 (declared symplectic)",
                    f"relative energy change over {PERIODS} periods")

@@ -43,7 +43,7 @@ class ForceProbe:
         s = system.state
         for i in range(s.n):
             x, v = s.x[i], s.v[i]
-            for force in ti.static(system.model.unary):
+            for force in ti.static(system.parts.unary):
                 _note_shape(self.shapes, force.force(i, x, v, s.get("mass", i)))
             self.out[i] = ti.cast(system.total_force(i, x, v), ti.f64)
             system.clear_force(i)

@@ -133,7 +133,7 @@ def group_simulation(task: Task, sim=None):
         w, h = task.tile
         look.spec = look.spec.model_copy(update={"width": w, "height": h})
         # one fixed camera for every combination of the group: tiles compare like for like
-        look.camera = camera_for(look.spec, sim.arrays["x"], look.ground, sim.scene.typed_params("colliders"))
+        look.camera = camera_for(look.spec, sim.arrays["x"], look.ground, look.framing)
     return sim, [None], look
 
 

@@ -1,0 +1,188 @@
+"""The build stage: `build(scene) -> Model`, once per scene (as Newton's ModelBuilder.finalize()
+or Genesis's scene.build()).
+
+A scene is validated when it is made (scene/schema.py: loaded or built in code); building
+expands its meshes once and derives everything a run needs as plain data:
+
+    initial values   every record attribute per slot (initial_values)
+    topology         the springs (spring_arrays), mesh triangles, strain-limited edges
+    emitter offsets  the first slot of each pool
+    parts            a PartSpec per part (parts.py): each [[forces]] and [[colliders]] entry by
+                     its type's registry (registry.py), then the parts the scene implies, each
+                     class in SCENE_PARTS asked `from_scene(model)` (springs, strain limits,
+                     aging, emitters)
+    header           what a recording stores once (io/header.py): colours, radii, masses,
+                     springs, mesh surfaces, the colliders' shapes, the emitters' looks
+
+Global slots: the `[[particles]]` groups in file order, then every cloth, rope and soft
+body, then each emitter's pool.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..io.header import ColliderShape, EmitterLook, Header
+from . import emitters, forces, passes  # noqa: F401  (their modules register the scene's parts)
+from ..registry import SCENE_PARTS
+from ..scene.emitters import as_range, emitter_offsets
+from ..scene.meshes import mesh_members, mesh_parts, mesh_surfaces
+from .model import Model
+from .record import RECORD
+
+
+def build(scene) -> Model:
+    """The Model of a validated Scene (scene/schema.py); the scene is copied, so changing it
+    afterwards changes neither the Model nor a Simulation made from it."""
+    scene = scene.model_copy(deep=True)
+    meshes = mesh_parts(scene)
+    initial = initial_values(scene, meshes)
+    for values in initial.values():
+        values.setflags(write=False)
+    model = Model(scene=scene, initial=initial, meshes=meshes, surfaces=mesh_surfaces(meshes),
+                  springs=spring_arrays(scene, meshes, initial["x"]), emitter_offsets=emitter_offsets(scene))
+    parts = entry_specs(model)
+    for cls in sorted(SCENE_PARTS, key=lambda c: SCENE_PARTS[c]):
+        parts += cls.from_scene(model)
+    model = dataclasses.replace(model, parts=parts)
+    return dataclasses.replace(model, header=header_of(model))
+
+
+def entry_specs(model: Model) -> list:
+    """A PartSpec per [[forces]] entry, then per [[colliders]] entry, in file order: the type's
+    class builds it from its validated parameters (`spec_for`, forces/base.py)."""
+    specs = []
+    for key in ("forces", "colliders"):
+        for k, (cls, params) in enumerate(model.scene.typed_params(key)):
+            specs.append(cls.spec_for(params, model, (key, k)))
+    return specs
+
+
+def header_of(model: Model) -> "Header":
+    """What a recording of the model stores once besides its frames (io/header.py)."""
+    scene, initial = model.scene, model.initial
+    colliders = scene.typed_params("colliders")
+    shapes = [collider_shape(cls, params) for cls, params in colliders]
+    surfaces, springs = model.surfaces, model.springs
+    return Header(
+        n=model.n, color=initial["color"].astype(np.float32), radius=initial["radius"].astype(np.float32),
+        render=scene.render.model_dump(mode="json"), springs=springs["pairs"], spring_ks=springs["ks"],
+        spring_kd=springs["kd"], spring_rest=springs["rest"],
+        triangles=None if surfaces is None else surfaces[0], back_color=None if surfaces is None else surfaces[1],
+        mesh_members=mesh_members(model.meshes, model.n),
+        ground=[s.floor for s in shapes if s.floor is not None],
+        colliders=[entry_table(cls, params) for cls, params in colliders], collider_shapes=shapes,
+        forces=[entry_table(cls, params) for cls, params in scene.typed_params("forces")],
+        mass=None if scene.emitters else initial["mass"],  # masses drawn at birth are not recorded
+        emitters=[EmitterLook(offset=offset, capacity=spec.capacity, blend=spec.blend, streak=spec.streak)
+                  for spec, offset in zip(scene.emitters, model.emitter_offsets)],
+        scene=scene.model_dump_json())
+
+
+def entry_table(cls, params) -> dict:
+    """A [[forces]] or [[colliders]] entry as a table: its type and its parameters."""
+    return {"type": cls.type_name, **params.model_dump(mode="json")}
+
+
+def collider_shape(cls, params) -> ColliderShape:
+    """What a collider looks like: its floor height, its extent and its surface. A surface is
+    affine in the size `reach` of the region the particles occupy (a tilted plane is drawn at
+    4 · reach; closed shapes do not grow), so it is stored at reach 0 with its growth per metre."""
+    extent = cls.extent(params)
+    surface = cls.surface(params, 0.0)
+    shape = {"floor": cls.floor_height(params),
+             "extent": None if extent is None else tuple(tuple(float(c) for c in corner) for corner in extent)}
+    if surface is not None:
+        vertices, triangles = surface
+        grow = cls.surface(params, 1.0)[0] - vertices
+        shape.update(vertices=vertices.tolist(), triangles=np.asarray(triangles).tolist(),
+                     grow=grow.tolist() if np.any(grow) else [])
+    return ColliderShape(**shape)
+
+
+def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
+    """Each record attribute's initial value per slot, float64 (alive as bool), from the
+    scene's particle groups concatenated in file order, then its cloths, ropes and soft
+    bodies (`meshes`, built), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
+    death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
+    rng = np.random.default_rng(scene.simulation.seed)
+    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius")}
+    for g in scene.particles:
+        n = g.size
+        if g.position is not None:
+            x = np.asarray(g.position, dtype=np.float64).reshape(n, 3)
+        else:
+            lo, hi = np.asarray(g.box, dtype=np.float64)
+            x = lo + (hi - lo) * rng.random((n, 3))
+        pinned = np.zeros(n, dtype=bool)
+        pinned[list(g.pinned)] = True
+        v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
+        v[pinned] = 0.0
+        parts["x"].append(x)
+        parts["v"].append(v)
+        parts["mass"].append(np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)))
+        parts["pinned"].append(pinned)
+        parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
+        parts["alive"].append(np.full(n, g.alive, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, g.radius))
+    for mesh in meshes:
+        a, n = mesh.arrays, mesh.particle_count
+        v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()
+        v[a["pinned"]] = 0.0
+        parts["x"].append(a["positions"])
+        parts["v"].append(v)
+        parts["mass"].append(a["mass"])
+        parts["pinned"].append(a["pinned"])
+        parts["lifespan"].append(np.full(n, math.inf))
+        parts["alive"].append(np.ones(n, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, mesh.radius))
+    for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass
+        n = spec.capacity
+        lo = lambda value: as_range(value)[0]  # noqa: E731
+        parts["x"].append(np.broadcast_to(np.asarray(spec.position, dtype=np.float64), (n, 3)))
+        parts["v"].append(np.zeros((n, 3)))
+        parts["mass"].append(np.full(n, lo(spec.mass)))
+        parts["pinned"].append(np.zeros(n, dtype=bool))
+        parts["lifespan"].append(np.full(n, math.inf))
+        parts["alive"].append(np.zeros(n, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(lo(spec.color), dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, lo(spec.size)))
+    out = {}
+    for key, chunks in parts.items():
+        width = RECORD[key].width if key in RECORD else 1
+        empty = np.zeros((0, 3) if width == 3 else (0,), dtype=bool if key in ("pinned", "alive") else np.float64)
+        out[key] = np.concatenate(chunks) if chunks else empty
+    mass = out["mass"]
+    out["inv_mass"] = np.where(out["pinned"], 0.0, 1.0 / np.where(mass > 0, mass, 1.0))
+    out["age"] = np.zeros(len(mass))
+    out["death"] = out["lifespan"].copy()  # born at t = 0: each dies at its lifespan (inf: never)
+    out["f"] = np.zeros((len(mass), 3))
+    return out
+
+
+def spring_arrays(scene, meshes: list, x: np.ndarray) -> dict[str, np.ndarray]:
+    """The scene's [[springs]] sets concatenated, then the springs of its cloths, ropes and
+    soft bodies (`meshes`, in slot order; global indices): pairs (S, 2) int64,
+    ks [N/m], kd [N·s/m], rest [m] (S,) float64; a [[springs]] rest length defaults to the
+    distance at the initial positions x (n, 3), a mesh's is its builder's."""
+    pairs, ks, kd, rest = [np.zeros((0, 2), np.int64)], [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
+    for spec in scene.springs:
+        p = np.asarray(spec.pairs, dtype=np.int64).reshape(-1, 2)
+        per = lambda value: np.broadcast_to(np.asarray(value, dtype=np.float64), (len(p),))  # noqa: E731
+        pairs.append(p)
+        ks.append(per(spec.ks))
+        kd.append(per(spec.kd))
+        initial = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1)
+        rest.append(initial if spec.rest_length is None else per(spec.rest_length))
+    for mesh in meshes:
+        a = mesh.arrays
+        pairs.append(a["pairs"] + mesh.offset)
+        ks.append(a["ks"])
+        kd.append(a["kd"])
+        rest.append(a["rest"])
+    return {"pairs": np.concatenate(pairs), "ks": np.concatenate(ks), "kd": np.concatenate(kd),
+            "rest": np.concatenate(rest)}
