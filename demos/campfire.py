@@ -10,9 +10,8 @@ tests/test_demos.py checks both.
 import math
 import sys
 
-from taichi_particles import demo_main
+from taichi_particles import Scene, demo_main, load_scene
 from taichi_particles.app.demos import bundled_scene
-from taichi_particles.scene import Scene, load_scene
 
 FIRE, SMOKE, EMBERS = 0, 1, 2  # emitter indices in the file
 FIRE_RATE = 1800.0  # [particles/s], the file's

@@ -50,9 +50,9 @@ def film_orbits(out, small: bool = False, renderer: str = "auto", frames=None, q
     """Run the four integrators, write the tiled video `out` (and PNG `frames`); returns, per
     integrator, {"drift": (E − E0)/|E0| after each orbit (list), "worst": max |drift| over the
     run, "return": |x(T) − x(0)| after the first orbit [m]}."""
+    from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
     from taichi_particles.app.run import check_outputs
-    from taichi_particles.engine.simulation import Simulation
     from taichi_particles.render import FrameWriter, make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
@@ -107,7 +107,7 @@ def film_orbits(out, small: bool = False, renderer: str = "auto", frames=None, q
 
 def main(argv=None) -> int:
     """Write the video (python demos/kepler_integrators.py --help for the options); returns the exit status."""
-    from taichi_particles.errors import SceneError
+    from taichi_particles import SceneError
 
     parser = argparse.ArgumentParser(prog="kepler_integrators.py", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="out/kepler_integrators.mp4", help="video (.mp4 or .gif)")

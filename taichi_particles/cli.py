@@ -1,4 +1,4 @@
-"""Command line: taichi-particles run | render | demo | sweep | bench.
+"""Command line: taichi-particles run | render | demo | check | export | plot | grade | sweep | bench.
 
 Exit status: 0 success, 2 bad input (one line naming file, key and problem),
 3 the numerical watchdog stopped the run (the good frames are still written),
@@ -62,6 +62,12 @@ def cmd_plot(args) -> int:
     from .app.plot import plot_trajectory
 
     return plot_trajectory(args.trajectory, args.what, args.out, args.particles, args.quiet)
+
+
+def cmd_grade(args) -> int:
+    from .tools.grader.__main__ import main as grade
+
+    return grade(args.files)
 
 
 def cmd_bench(args) -> int:
@@ -182,6 +188,11 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("scene")
     check.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     check.set_defaults(func=cmd_check)
+
+    grade = sub.add_parser("grade", help="the classroom checker: your own force, integrator (a .py file) or cloth "
+                                         "scene (.toml); exit 0 when every check passes, 1 when one fails")
+    grade.add_argument("files", nargs="+", metavar="FILE")
+    grade.set_defaults(func=cmd_grade)
 
     from .tools.sweep.command import add_parser as add_sweep
 

@@ -1,8 +1,7 @@
 """Small scene builders shared by the tests."""
 import numpy as np
 
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
+from taichi_particles import Scene, Simulation
 
 INTEGRATORS = ["explicit_euler", "symplectic_euler", "midpoint", "rk4", "verlet"]
 PARALLEL_COUNT = 50_000

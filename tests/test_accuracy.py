@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from taichi_particles import Simulation
 from taichi_particles.engine.integrators import INTEGRATORS
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.tools.bench.accuracy import bench_accuracy, integrator_names
 from taichi_particles.tools.bench.problems import (
     PROBLEMS,

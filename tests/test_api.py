@@ -4,10 +4,8 @@ import pytest
 import taichi as ti
 from helpers import PARALLEL_COUNT, run
 
-from taichi_particles.engine.forces import ParamsModel, UnaryForce, register_force
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene, load_scene
-from taichi_particles.scene.schema import Vec3
+from taichi_particles import ParamsModel, Scene, Simulation, UnaryForce, load_scene, register_force
+from taichi_particles.types import Vec3
 
 
 @register_force("spring_to_origin")

@@ -111,8 +111,7 @@ def test_bad_override(override, fragments, tmp_path, capsys):
 
 
 def test_api_validates_like_files():
-    from taichi_particles.errors import SceneError
-    from taichi_particles.scene import Scene
+    from taichi_particles import Scene, SceneError
 
     scene = Scene.create(dt=1e-3, steps=1)
     with pytest.raises(SceneError, match=r"particles\.0\.mass: particle 0 has mass 0"):

@@ -3,10 +3,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_particles.engine.batch import BatchedSimulation
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import ParameterError, SceneError, SimulationBlowUp
-from taichi_particles.scene import Scene
+from taichi_particles import BatchedSimulation, ParameterError, Scene, SceneError, Simulation, SimulationBlowUp
 from taichi_particles.tools.bench import sweep
 
 STEPS = 60

@@ -5,7 +5,7 @@ import statistics
 
 import pytest
 
-from taichi_particles.scene import load_scene
+from taichi_particles import load_scene
 from taichi_particles.tools.bench import emitters
 
 CAPACITY = 2_000

@@ -2,9 +2,8 @@
 import numpy as np
 import pytest
 
-from taichi_particles.engine.simulation import Simulation
+from taichi_particles import Scene, Simulation
 from taichi_particles.engine.stability import omega_max
-from taichi_particles.scene import Scene
 from taichi_particles.scene.builders import add_cloth, cloth_grid
 
 
@@ -29,7 +28,7 @@ def test_rest_lengths_and_layout():
     np.testing.assert_allclose(c["positions"][0], [1.0, 2.0, 3.0])
     np.testing.assert_allclose(c["positions"][4 * 3 - 1], [1.0 + 3 * s, 2.0 - 2 * s, 3.0])  # bottom right
     assert c["pinned"] == [0, 3]
-    assert cloth_grid(4, 3, s, 1.0, pinned="top_row")["pinned"] == [0, 1, 2, 3]
+    assert cloth_grid(4, 3, s, 1.0, pinned="top_edge")["pinned"] == [0, 1, 2, 3]
     assert cloth_grid(4, 3, s, 1.0, pinned="none")["pinned"] == []
     assert cloth_grid(4, 3, s, 1.0, pinned=[5, 5, 7])["pinned"] == [5, 7]
 
@@ -37,7 +36,7 @@ def test_rest_lengths_and_layout():
 def test_add_cloth_offsets_indices_and_hangs_at_rest():
     scene = Scene.create(dt=1e-3, steps=200, precision="f64")
     scene.add_particles(position=[[5.0, 5.0, 5.0]])
-    cloth = add_cloth(scene, nx=5, ny=4, spacing=0.1, ks=200.0, kd=0.1, mass=0.02, pinned="top_row")
+    cloth = add_cloth(scene, nx=5, ny=4, spacing=0.1, ks=200.0, kd=0.1, mass=0.02, pinned="top_edge")
     assert cloth["offset"] == 1 and scene.particle_count == 21
     assert scene.springs[0].pairs[0] == tuple(int(k) + 1 for k in cloth["pairs"][0])
     sim = Simulation(scene)

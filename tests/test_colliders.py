@@ -9,14 +9,12 @@ import numpy as np
 import pytest
 from helpers import run
 
+from taichi_particles import Scene, SceneError, Simulation, load_scene, read_trajectory
 from taichi_particles.cli import main
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import SceneError, TrajectoryError
+from taichi_particles.errors import TrajectoryError
 from taichi_particles.registry import COLLIDERS
-from taichi_particles.io import read_trajectory
 from taichi_particles.render.draw import COLLIDER_COLOR
 from taichi_particles.render.look import camera_for, look_for_simulation, look_for_trajectory
-from taichi_particles.scene import Scene, load_scene
 from taichi_particles.scene.schema import RenderSpec
 
 G = 9.81

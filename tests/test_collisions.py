@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from helpers import INTEGRATORS, run
 
-from taichi_particles.scene import Scene
+from taichi_particles import Scene
 
 G = 9.81
 R = 2.0**-5  # particle radius [m], exact in float32 (the record stores radii as f32)

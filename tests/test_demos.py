@@ -9,7 +9,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from taichi_particles.io.trajectory import load_trajectory
+from taichi_particles import load_trajectory
 
 DEMOS = Path(__file__).resolve().parent.parent / "demos"
 
@@ -151,7 +151,7 @@ def test_grinder_sparks_bounce_with_restitution_and_die_on_the_third_hit(tmp_pat
 
 
 def test_smoke_drifts_downwind_and_turns_with_the_vortex(tmp_path):
-    from taichi_particles.engine.simulation import Simulation
+    from taichi_particles import Simulation
 
     module, traj = run_small("smoke_crosswind", tmp_path)
     smoke = emitter_slots(traj, 0)
@@ -230,8 +230,8 @@ def test_bounce_heights_shrink_by_e_squared_per_bounce(tmp_path):
 
 
 def test_spring_chain_runs_as_a_demo_and_hangs_at_its_static_stretch(tmp_path):
+    from taichi_particles import Simulation
     from taichi_particles.cli import main
-    from taichi_particles.engine.simulation import Simulation
 
     out, dump = tmp_path / "chain.mp4", tmp_path / "chain.npz"
     assert main(["demo", "spring_chain", "--small", "--quiet", "--out", str(out), "--dump", str(dump)]) == 0
@@ -260,8 +260,8 @@ def test_double_pendulums_1e9_apart_diverge_exponentially(tmp_path):
 
 
 def test_kepler_integrators_rank_by_energy_drift_as_theory_says(tmp_path):
+    from taichi_particles import Simulation
     from taichi_particles.engine.energy import EnergyMeter
-    from taichi_particles.engine.simulation import Simulation
 
     module = load("kepler_integrators")
     out = tmp_path / "kepler.mp4"

@@ -12,11 +12,11 @@ import json
 import numpy as np
 import pytest
 
+from taichi_particles import Trajectory
 from taichi_particles.errors import TrajectoryError
-from taichi_particles.io.trajectory import Trajectory
+from taichi_particles.io.header import EmitterLook
 from taichi_particles.render import Camera, SoftwareRenderer, make_renderer, probe_info, vulkan_available
 from taichi_particles.render.draw import draw_frame
-from taichi_particles.io.header import EmitterLook
 from taichi_particles.render.look import Look, look_for_trajectory
 from taichi_particles.scene.schema import RenderSpec, validated
 
@@ -176,7 +176,7 @@ def write(tmp_path, table, name="t.npz"):
 
 
 def test_an_emitter_table_in_a_file_is_read_and_drawn(tmp_path, software):
-    from taichi_particles.io import read_trajectory
+    from taichi_particles import read_trajectory
 
     path = write(tmp_path, [{"offset": 0, "capacity": 2, "blend": "additive", "streak": 0.0}])
     with read_trajectory(path) as data:
@@ -205,7 +205,7 @@ GOOD = {"offset": 0, "capacity": 2, "blend": "alpha", "streak": 0.0}
     ([{**GOOD, "capacity": 1}, {**GOOD, "capacity": 1}], "emitters.1.offset"),
 ])
 def test_a_malformed_emitter_table_in_a_file_is_a_scene_error(tmp_path, table, where):
-    from taichi_particles.io import read_trajectory
+    from taichi_particles import read_trajectory
 
     path = write(tmp_path, table)
     with read_trajectory(path) as data, pytest.raises(TrajectoryError) as err:

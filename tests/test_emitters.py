@@ -9,12 +9,9 @@ import numpy as np
 import pytest
 
 import taichi_particles.engine.system as system
+from taichi_particles import ParameterError, Scene, SceneError, SceneWarning, Simulation, load_scene
 from taichi_particles.engine.emitters.curves import curve_numpy
 from taichi_particles.engine.emitters.emitter import PoolOverflow
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import ParameterError, SceneError, SceneWarning
-from taichi_particles.scene import load_scene
-from taichi_particles.scene.schema import Scene
 
 DT = 0.01
 

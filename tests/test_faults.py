@@ -16,11 +16,9 @@ from helpers import PARALLEL_COUNT
 from test_watchdog import UNSTABLE  # explicit Euler on a stiff spring: blows up
 
 import taichi_particles
+from taichi_particles import ParameterError, Scene, Simulation, load_scene, read_trajectory
 from taichi_particles.cli import main
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import ParameterError
-from taichi_particles.io import OutputError, read_trajectory
-from taichi_particles.scene import Scene, load_scene
+from taichi_particles.io import OutputError
 
 ROOT = Path(taichi_particles.__file__).resolve().parent.parent
 

@@ -6,11 +6,8 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_particles import Part
+from taichi_particles import ParameterError, Part, Scene, SceneError, Simulation
 from taichi_particles.engine.forces.flows import turbulence_velocity, vortex_velocity
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import ParameterError, SceneError
-from taichi_particles.scene import Scene
 
 TURBULENCE = dict(amplitude=0.8, scale=0.5, speed=2.0, k=0.3, seed=5)
 VORTEX = dict(center=[0.3, -0.2, 0.1], axis=[1.0, 2.0, 2.0], strength=1.7, falloff=0.4, k=0.6)
@@ -259,7 +256,7 @@ def test_set_param_refuses_a_bad_falloff():
 def test_readme_example_is_a_valid_scene(tmp_path):
     from pathlib import Path
 
-    from taichi_particles.scene import load_scene
+    from taichi_particles import load_scene
 
     readme = (Path(__file__).parent.parent / "README.md").read_text()
     section = readme.split("**Wind fields and thermal forces**", 1)[1]

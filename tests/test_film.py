@@ -2,8 +2,7 @@
 import imageio.v3 as iio
 import numpy as np
 
-from taichi_particles import Scene, film
-from taichi_particles.io.trajectory import load_trajectory
+from taichi_particles import Scene, film, load_trajectory
 
 
 def falling_ball(fps=10.0, duration=0.5):

@@ -10,12 +10,8 @@ import pytest
 from test_bad_input import BASE, edit, run_cli
 
 import taichi_particles
-from taichi_particles import types
+from taichi_particles import ParamsModel, Scene, SceneError, SceneWarning, Simulation, load_scene, types
 from taichi_particles.cli import main
-from taichi_particles.engine.forces import ParamsModel
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import SceneError, SceneWarning
-from taichi_particles.scene import Scene, load_scene
 
 BOX = "count = 4\nbox = [[0, 0, 0], [1, 1, 1]]"
 POSITIONS = "position = [[0, 1, 0], [1, 1, 0]]"

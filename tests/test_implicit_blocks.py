@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 from test_implicit_cloth import dense_jacobians, spring_force
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.engine import system
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
 
 H, DRAG, G = 1 / 60, 0.3, np.array([0.0, -9.81, 0.0])
 

@@ -4,10 +4,9 @@ import math
 import numpy as np
 import pytest
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.cli import main
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.engine.stability import check, stable_dt_for
-from taichi_particles.scene import Scene
 
 STIFF_SPRING = """
 [simulation]

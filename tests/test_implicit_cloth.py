@@ -14,10 +14,9 @@ import json
 import numpy as np
 import pytest
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.cli import main
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.engine.stability import check, stable_dt_for
-from taichi_particles.scene import Scene
 from taichi_particles.scene.builders import add_cloth, cloth_grid
 from taichi_particles.tools.bench.equilibrium import static_equilibrium
 

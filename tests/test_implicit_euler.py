@@ -4,10 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from taichi_particles.engine.simulation import Simulation
+from taichi_particles import Scene, Simulation, SimulationBlowUp
 from taichi_particles.engine.stability import amplification, check, stable_dt_for
-from taichi_particles.errors import SimulationBlowUp
-from taichi_particles.scene import Scene
 from taichi_particles.scene.builders import add_cloth
 
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 from helpers import INTEGRATORS, PARALLEL_COUNT, convergence_order, oscillator, oscillator_error, run
 
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
+from taichi_particles import Scene, Simulation
 
 G = np.array([0.0, -9.81, 0.0])
 

@@ -9,6 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
+from taichi_particles import read_trajectory
 from taichi_particles.errors import OutputPathError, TrajectoryError
 from taichi_particles.io import (
     H5Writer,
@@ -18,7 +19,6 @@ from taichi_particles.io import (
     check_output,
     interruptible,
     open_writer,
-    read_trajectory,
     shielded,
 )
 from taichi_particles.render import FrameWriter

@@ -10,11 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from taichi_particles.engine.build import build
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import SceneError
-from taichi_particles.io.trajectory import load_trajectory
-from taichi_particles.scene import Scene, load_scene
+from taichi_particles import Scene, SceneError, Simulation, build, load_scene, load_trajectory
 from taichi_particles.scene.builders.cloth import grid_pairs
 from taichi_particles.scene.builders.soft_body import lattice_body
 from taichi_particles.scene.builders.topology import enclosed_volume, signed_volumes

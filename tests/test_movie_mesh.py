@@ -4,8 +4,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from taichi_particles import Trajectory
 from taichi_particles.cli import main
-from taichi_particles.io.trajectory import Trajectory
 from taichi_particles.render import Camera, SoftwareRenderer
 from taichi_particles.render.base import Renderer
 from taichi_particles.render.draw import draw_frame
@@ -181,8 +181,7 @@ def test_render_refuses_a_bad_back_colour_in_one_line(tmp_path, capsys, bad):
 
 
 def test_a_soft_bodys_interior_particles_and_springs_are_not_drawn_but_a_rope_tied_to_it_is(tmp_path):
-    from taichi_particles import Scene, Simulation
-    from taichi_particles.io import read_trajectory
+    from taichi_particles import Scene, Simulation, read_trajectory
     from taichi_particles.render.look import look_for_simulation, look_for_trajectory
 
     scene = Scene.create(dt=1e-3, steps=2)

@@ -6,9 +6,8 @@ import pytest
 import scipy.sparse as sp
 from test_implicit_cloth import dense_cloth_step
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.engine.integrators.multigrid import COARSEST, aggregate, block_matrix, symbolic
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
 from taichi_particles.scene.builders import cloth_grid
 
 G = np.array([0.0, -9.81, 0.0])

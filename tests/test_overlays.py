@@ -5,8 +5,8 @@ import matplotlib
 import numpy as np
 import pytest
 
+from taichi_particles import Trajectory
 from taichi_particles.cli import main
-from taichi_particles.io.trajectory import Trajectory
 from taichi_particles.render import Camera, SoftwareRenderer
 from taichi_particles.render.draw import draw_frame
 from taichi_particles.render.look import Look

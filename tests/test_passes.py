@@ -5,13 +5,19 @@ import pytest
 import taichi as ti
 from helpers import PARALLEL_COUNT
 
-from taichi_particles import Part
-from taichi_particles.engine.forces import NaryForce, ParamsModel, UnaryForce, register_force
-from taichi_particles.engine.integrators import Integrator, register_integrator
+from taichi_particles import (
+    Integrator,
+    NaryForce,
+    ParamsModel,
+    Part,
+    Scene,
+    Simulation,
+    UnaryForce,
+    register_force,
+    register_integrator,
+)
 from taichi_particles.engine.plan import RunPlan, execute
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.engine.system import ParticleSystem
-from taichi_particles.scene import Scene
 
 
 @register_force("test_pull_to_centre")

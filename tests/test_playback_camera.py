@@ -9,11 +9,11 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from taichi_particles import read_trajectory
 from taichi_particles.app import replay
 from taichi_particles.app import run as jobs
 from taichi_particles.cli import main
 from taichi_particles.engine.plan import RunPlan
-from taichi_particles.io import read_trajectory
 
 SMALL = ["--set", "render.width=64", "--set", "render.height=36"]
 

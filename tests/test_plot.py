@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 from helpers import oscillator
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.cli import main
 from taichi_particles.engine.energy import NO_FORCES
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
 
 K, M = 4.0, 1.0  # the oscillator's spring [N/m] and mass [kg]: ω = 2 rad/s
 H = 0.05  # [s]: ωh = 0.1
@@ -92,7 +91,7 @@ def test_projectile_energy_verlet_exact_symplectic_euler_drifts_as_theory(runs, 
 
 
 def test_speed_and_position_are_the_trajectorys(runs, tmp_path):
-    from taichi_particles.io import read_trajectory
+    from taichi_particles import read_trajectory
 
     assert plot(runs["symplectic_euler"], "speed", tmp_path / "s.png", "--particles", "1") == 0
     s = read_csv(tmp_path / "s.csv")

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_particles.scene import load_scene
+from taichi_particles import load_scene
 
 README = (Path(__file__).parent.parent / "README.md").read_text()
 
@@ -33,7 +33,7 @@ def test_scene_format_example_is_a_valid_scene(tmp_path):
 
 
 def test_emitter_example_is_a_valid_scene_that_emits_what_it_says(tmp_path):
-    from taichi_particles.engine.simulation import Simulation
+    from taichi_particles import Simulation
 
     path = tmp_path / "fountain.toml"
     path.write_text("[simulation]\ndt = 0.01\nprecision = \"f64\"\n\n"

@@ -154,7 +154,7 @@ def test_motion_blur_spreads_a_moving_ball_behind_it_along_its_velocity():
 
 
 def test_render_keys_are_validated_and_reach_the_renderer():
-    from taichi_particles.errors import SceneError
+    from taichi_particles import SceneError
     from taichi_particles.render.base import shading_options
     from taichi_particles.scene.schema import RenderSpec, validated
 

@@ -6,9 +6,8 @@ import pytest
 import taichi as ti
 from helpers import PARALLEL_COUNT
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.engine import system
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.scene import Scene
 from taichi_particles.scene.builders import add_cloth
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from helpers import INTEGRATORS, run
 
-from taichi_particles.scene import Scene
+from taichi_particles import Scene
 
 
 def spring_force_numpy(xa, xb, va, vb, ks, kd, rest):

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.engine import stability
 from taichi_particles.engine.integrators import INTEGRATORS
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.engine.stability import (
     ONE_STEP,
     amplification,
@@ -16,7 +16,6 @@ from taichi_particles.engine.stability import (
     stable_step,
     theory_limit,
 )
-from taichi_particles.scene import Scene
 from taichi_particles.tools.bench.stability import bisect, cloth_fails, cloth_scene, spring_limits
 
 # Reference limits (h·ω). Verlet at ζ = 0.1: the engine evaluates a(t+h) with the predicted

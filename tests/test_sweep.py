@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 
 import taichi_particles
+from taichi_particles import Simulation, load_scene
 from taichi_particles.cli import main
 from taichi_particles.engine.energy import EnergyMeter
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.io import Interrupted
-from taichi_particles.scene import load_scene
 from taichi_particles.tools.sweep import manifest, metrics, run_sweep
 
 DT, STEPS, EVERY, G = 2e-3, 60, 10, 9.81

@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 import taichi as ti
 
-from taichi_particles.engine.forces import FORCES, NaryForce, ParamsModel, UnaryForce, register_force
-from taichi_particles.engine.integrators import INTEGRATORS, register_integrator
+from taichi_particles import NaryForce, ParamsModel, UnaryForce, register_force, register_integrator
+from taichi_particles.engine.forces import FORCES
+from taichi_particles.engine.integrators import INTEGRATORS
 from taichi_particles.engine.integrators.explicit_euler import ExplicitEuler
 from taichi_particles.tools.grader import check_force, check_integrator
 from taichi_particles.tools.grader.__main__ import main
@@ -153,6 +154,16 @@ def test_the_command_line_exits_0_1_and_2(tmp_path, capsys):
     assert main([str(wrong)], reports) == 1
     assert "FAIL  gradient" in capsys.readouterr().out
     assert reports[-1].reports[0].numbers["gradient"] == pytest.approx(2.0, rel=1e-6)  # f of the wrong sign: |f + ∇U| = 2|f|
+
+
+def test_taichi_particles_grade_is_the_same_checker(tmp_path, capsys):
+    from taichi_particles.cli import main as cli
+
+    bad = tmp_path / "broken.py"
+    bad.write_text("def force(:\n")
+    assert cli(["grade", str(bad)]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {bad}: syntax error at line 1: invalid syntax"
+    assert cli(["grade", str(SOLUTIONS / "planet_gravity.py")]) == 0 and "PASS  gradient" in capsys.readouterr().out
 
 
 def test_a_package_name_cannot_be_taken_over(tmp_path):

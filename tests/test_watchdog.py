@@ -4,11 +4,8 @@ import pytest
 import taichi as ti
 from helpers import PARALLEL_COUNT
 
+from taichi_particles import ParamsModel, Scene, Simulation, SimulationBlowUp, UnaryForce, register_force
 from taichi_particles.cli import main
-from taichi_particles.engine.forces import ParamsModel, UnaryForce, register_force
-from taichi_particles.engine.simulation import Simulation
-from taichi_particles.errors import SimulationBlowUp
-from taichi_particles.scene import Scene
 
 UNSTABLE = """
 [simulation]

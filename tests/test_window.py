@@ -6,11 +6,10 @@ import sys
 import numpy as np
 import pytest
 
+from taichi_particles import Scene, Simulation
 from taichi_particles.app.window import Orbit, slider_label, slider_range
 from taichi_particles.cli import main
-from taichi_particles.engine.simulation import Simulation
 from taichi_particles.render import Camera, vulkan_available
-from taichi_particles.scene import Scene
 
 SCENE = """
 [simulation]

@@ -13,7 +13,8 @@ import time
 import warnings
 
 from ..engine.plan import RunPlan, execute
-from ..errors import BAD_INPUT, BLOW_UP, OUTPUT_FAULT, InputError, OptionError, SceneError, SimulationBlowUp, one_line_warnings
+from ..errors import (BAD_INPUT, BLOW_UP, OUTPUT_FAULT, InputError, OptionError, SceneError, SimulationBlowUp,
+                      one_line_warnings)
 
 
 def say(quiet: bool, message: str) -> None:

@@ -67,7 +67,7 @@ def header_of(model: Model) -> "Header":
     shapes = [collider_shape(cls, params) for cls, params in colliders]
     surfaces, springs = model.surfaces, model.springs
     return Header(
-        n=model.n, color=initial["color"].astype(np.float32), radius=initial["radius"].astype(np.float32),
+        n=model.n, color=initial["color"], radius=initial["radius"],
         render=scene.render.model_dump(mode="json"), springs=springs["pairs"], spring_ks=springs["ks"],
         spring_kd=springs["kd"], spring_rest=springs["rest"],
         triangles=None if surfaces is None else surfaces[0], back_color=None if surfaces is None else surfaces[1],

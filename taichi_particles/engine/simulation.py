@@ -14,7 +14,7 @@ from .. import runtime
 from ..errors import ParameterError, SceneError, SceneWarning, SimulationBlowUp, from_validation_error
 from ..io.trajectory import Trajectory
 from ..registry import INTEGRATORS
-from ..scene.schema import validated
+from ..scene.schema import Scene, validated
 from .arena import FieldArena, adopt, reap
 from .build import build
 from .clock import Clock
@@ -79,16 +79,15 @@ class Simulation:
     worlds = 1
     """copies of the scene simulated side by side (BatchedSimulation, batch.py: more than 1)"""
 
-    def __init__(self, model: Model, tunable: bool = True, passes=()):
+    def __init__(self, model: Model | Scene, tunable: bool = True, passes=()):
         scene = model.scene if isinstance(model, Model) else model
         real = runtime.real_type(scene.simulation.precision)
         check_fits(scene, real)  # before expanding meshes or allocating anything
-        self.model = model if isinstance(model, Model) else build(scene)
+        self.model = model = model if isinstance(model, Model) else build(scene)
         """what the simulation was made from (build.py), shared with every other made from it"""
-        model = self.model
-        self.scene = scene = model.scene.model_copy(update={"simulation": model.scene.simulation.model_copy()})
+        self.scene = model.scene.model_copy(update={"simulation": model.scene.simulation.model_copy()})
         """the model's scene, with a [simulation] table of its own (set_dt changes its dt)"""
-        sim = scene.simulation
+        sim = self.scene.simulation
         arch = runtime.init(sim.arch)
         self.arrays = dict(model.initial)
         """this simulation's initial values (the Model's arrays; replace one to change what `reset` loads)"""

@@ -35,40 +35,25 @@ from .lanes import narrow, widen
 from .record import RECORD
 
 NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
-# Serial or parallel, by the estimated cost of a substep on each path (not a particle
-# count). The serial path runs whole steps (every substep, many steps) inside one launch on
-# one thread and runs the watchdog once per step; the parallel path launches every substep
-# over both cores, pays a launch and a fork and join per pass, and checks every
-# WATCH_EVERY-th step. Costs [ns], float32, measured on this project's 2-core CPU machines by
-# forcing each path (bench core's scenes at 1k-100k particles, bench cloth's cloth at dim 48-256):
+# Serial or parallel, by the estimated cost of a substep on each path (not a particle count):
+# the serial path runs whole steps inside one launch on one thread, the parallel path launches
+# every substep over both cores. The costs and how they were measured: docs/bench/notes.md.
 STEP_COSTS_NS = {"particle": 1.2, "collider": 2.5, "spring": 5.5, "nary": 2.0, "check": 1.2, "pass": 10_000.0}
-"""per particle and stage (unary forces included); per collider and particle; per spring and
-stage (its walk and gather); per other n-ary force and particle (a guess); the watchdog per
-particle; a parallel pass's fork and join"""
+"""[ns] per particle and stage (unary forces included); per collider and particle; per spring and
+stage (its walk and gather); per other n-ary force and particle; the watchdog per particle; a
+parallel pass's fork and join"""
 PARALLEL_SPEEDUP = 1.6
-"""the second core's speed-up on the work, measured with the machine otherwise idle (1.0
-while another process holds a core, as happens on these shared machines)"""
+"""the second core's speed-up on the work"""
 COUPLED_SERIAL_BYTES = 2**25
-"""Springs gain nothing from the second core while their data (and the particles') take
-less than this: each pass hands its results to the next through the other core's cache.
-Measured with `bench cloth` on the idle machine, ms per substep serial / parallel: dim 128
-(~3 MB) no gain; dim 256 (~12 MB) 2.30, 2.31 / 2.74, 3.22, in alternating runs"""
+"""springs gain nothing from the second core while their data (and the particles') take less than this"""
 SERIAL_BELOW = {"cpu": 25_000.0}
-"""[ns] a parallel substep's launch (22-25 µs measured): a scene whose substep the parallel
-path would shorten by less than this and its passes' fork and join runs serially (a
-gravity-only scene below ~21,000 particles; the benchmark cloth up to dim ~135, where its
-data outgrow COUPLED_SERIAL_BYTES). ±inf forces a path."""
-# A checked step costs about twice a gravity-only step (the check's bit
-# tests stop the loop from vectorising), so parallel runs check every
-# WATCH_EVERY-th step, every step before a recorded frame, and the last step
-# of each advance() call: about 1% on top of unchecked steps.
+"""[ns] a parallel substep's launch: a scene whose substep the parallel path would shorten by
+less than this and its passes' fork and join runs serially. ±inf forces a path."""
 WATCH_EVERY = 100
+"""the parallel path runs the watchdog every this many steps (and before every recorded frame
+and at the end of each call): a checked step costs about twice an unchecked one"""
 MAX_LAUNCH_STEPS = 2**30  # steps per serial launch (an i32 kernel argument)
 HISTORY_VALUES = 2**18  # history buffer size (frames × particles) for serial runs
-# The batched worlds' kernel compiles under runtime.TASK_LOOP_CONFIG, so that the thread
-# pool hands out a world per task. (Spreading the worlds over a longer loop, w = t // s, ran in
-# parallel too, but fast math then grouped a spring's damping term differently: the worlds no
-# longer equalled separate runs bit for bit.)
 
 
 @ti.data_oriented

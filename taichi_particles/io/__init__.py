@@ -1,9 +1,13 @@
-"""Outputs that survive failure: checked paths, atomic writes, streamed trajectories, signals.
+"""Recordings and outputs that survive failure: the recording header, trajectories in memory and
+on disk, exports, checked paths, atomic writes, signals.
 
+- header.py: ``Header``, what a run stores once besides its frames, as plain data (every reader
+  of a run needs only it and the frames); trajectory.py: ``Trajectory``, frames kept in memory;
+- export.py, export_usd.py: ply, vtu, csv and usd exports (frames.py: the living particles);
 - paths.py: ``check_output`` (before simulating), ``atomic_output``, ``OutputError``;
 - trajectory_file.py: ``open_writer`` (.npz in memory, .h5 streamed: hdf5.py), ``read_trajectory``
   (trajectory_read.py); writer.py: what both writers share;
-- layout.py: the trajectory's arrays and the check writers and reader share;
+- layout.py: the trajectory file's arrays and the check writers and reader share;
 - interrupt.py: ``interruptible`` turns SIGINT / SIGTERM into ``Interrupted``; ``shielded``.
 
 Nothing here imports h5py until an HDF5 file is opened.

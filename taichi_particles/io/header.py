@@ -78,9 +78,9 @@ class Header:
     n: int
     """particle slots N"""
     color: np.ndarray
-    """RGB at the start, (N, 3) float32 (a frame holds its own when a pass changes colours)"""
+    """RGB at the start, (N, 3), stored as float32 (a frame holds its own when a pass changes colours)"""
     radius: np.ndarray
-    """radius [m] at the start, (N,) float32 (likewise)"""
+    """radius [m] at the start, (N,), stored as float32 (likewise)"""
     render: dict = field(default_factory=dict)
     """the scene's [render] table"""
     springs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
@@ -115,8 +115,8 @@ class Header:
     def to_static(self, frame_keys=()) -> dict:
         """The header as a trajectory file stores it: arrays and JSON strings (layout.py);
         colour and radius are left out when every frame holds them (`frame_keys`)."""
-        static = {name: value for name, value in (("color", self.color), ("radius", self.radius))
-                  if name not in frame_keys}
+        static = {name: np.asarray(value, np.float32)
+                  for name, value in (("color", self.color), ("radius", self.radius)) if name not in frame_keys}
         static["springs"] = self.springs
         for name in ("spring_ks", "spring_kd", "spring_rest", "triangles", "back_color", "mesh_members", "mass"):
             if getattr(self, name) is not None:

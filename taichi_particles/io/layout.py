@@ -4,15 +4,18 @@ F frames of N particles.  Per frame (leading axis F in the file):
   t (F,) [s]; x (F, N, 3) [m]; v (F, N, 3) [m/s]; alive (F, N) bool; and any
   extra per-frame array with leading axes (F, N), e.g. color (F, N, 3),
   radius (F, N) [m], age (F, N) [s].
-Stored once ("static"):
+Stored once ("static"; the recording header, header.py):
   color (N, 3) float32 in [0, 1] and radius (N,) [m] (unless per-frame),
-  springs (S, 2) particle indices, triangles (T, 3) indices (optional, counter-
+  springs (S, 2) particle indices with spring_ks [N/m], spring_kd [N·s/m] and
+  spring_rest [m] (S,) (optional), triangles (T, 3) indices (optional, counter-
   clockwise about the front normal) with back_color (T, 3) in [0, 1], the back side's
   colour of each triangle (or (3,) for all; only with triangles), mesh_members (N,)
-  bool: the particles of cloths and soft bodies (optional),
-  ground (K,) heights [m] of horizontal floors, render (the scene's [render]
-  table as a JSON string), colliders (the scene's [[colliders]] as a JSON list
-  of tables, each with its type; optional: older files have none).
+  bool: the particles of cloths and soft bodies (optional), mass (N,) [kg] (optional),
+  ground (K,) heights [m] of horizontal floors, and JSON strings: render (the scene's
+  [render] table), colliders and forces (the scene's [[colliders]] and [[forces]] as lists
+  of tables, each with its type), collider_shapes (what each collider looks like),
+  emitters (how each pool is drawn), scene (the whole validated scene); a file without
+  one of the optional entries reads as having none.
 """
 from __future__ import annotations
 

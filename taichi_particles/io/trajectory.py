@@ -1,13 +1,8 @@
 """Recorded frames of a run, kept in memory (`Simulation.run`).
 
-A frame is {name: array} for the record's frame keys (record.py: x, v, alive,
-and colour, radius or age when a pass changes them). `static` holds what is
-stored once: colour (N, 3) and radius (N,) when no pass changes them, topology index
-arrays from the n-ary forces (springs (S, 2)), ground (K,) heights [m] of the
-floors, render (the scene's [render] table as JSON), colliders (the scene's
-[[colliders]] as a JSON list, see scenery.py), scene (the validated scene as JSON) and, for scenes with cloths or
-soft bodies, triangles (T, 3) global particle indices (counter-clockwise about the
-front / outward normal) with back_color (T, 3), each triangle's back-side colour.
+A frame is {name: array} for the record's frame keys (engine/record.py: x, v, alive,
+and colour, radius or age when a pass changes them). `static` is the run's header as a
+file stores it (io/header.py `Header.to_static`; layout.py lists its arrays and tables).
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Read a trajectory file: .npz (this package's, or the older trajectory.Trajectory.save
-layout without `frame_keys`) or HDF5 (.h5 / .hdf5), checked against layout.py.
+"""Read a trajectory file: .npz (this package's, or a plain one without `frame_keys` holding t and
+x, v, alive per frame, as numpy's savez writes it) or HDF5 (.h5 / .hdf5), checked against layout.py.
 
 The format is told by the file's first bytes, not its name. HDF5 frames are read
 one at a time on demand, so iterating over a long .h5 keeps memory flat; an .npz

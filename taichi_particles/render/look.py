@@ -9,7 +9,7 @@ from ..errors import SceneError, TrajectoryError
 from ..io.header import Header
 from ..scene.schema import CameraSpec, RenderSpec, validated
 from .camera import Camera, auto_frame
-from .scenery import framed, surfaces
+from .colliders import framed, surfaces
 
 
 @dataclass
@@ -23,7 +23,7 @@ class Look:
     springs: np.ndarray
     ground: list = field(default_factory=list)
     colliders: list = field(default_factory=list)
-    """collider surfaces to draw (scenery.surfaces): (vertices (V, 3) [m], triangles (T, 3)) each"""
+    """collider surfaces to draw (colliders.surfaces): (vertices (V, 3) [m], triangles (T, 3)) each"""
     triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
     """mesh surfaces (cloth, soft bodies), (T, 3) particle indices, front counter-clockwise"""
     back_color: np.ndarray | None = None
@@ -33,7 +33,7 @@ class Look:
     camera_mode: str = "fixed"
     """"fixed": `camera` throughout; "follow" / "orbit": Movie moves it every frame (FollowCamera)"""
     framing: list = field(default_factory=list)
-    """the colliders' shapes (io/header.py) a following camera frames with the particles (scenery.framed)"""
+    """the colliders' shapes (io/header.py) a following camera frames with the particles (colliders.framed)"""
     orbit_points: np.ndarray | None = None
     """points [m] (P, 3) a moving camera frames in every frame (render TRAJ: every frame's bounds); None: the frame's"""
     emitters: list = field(default_factory=list)
@@ -65,7 +65,7 @@ class Look:
 
 def framing_points(positions: np.ndarray, ground: list, colliders: list = ()) -> np.ndarray:
     """What an automatic camera frames, (P, 3) [m]: the finite positions, the colliders near
-    them (scenery.framed) and the floor under them."""
+    them (colliders.framed) and the floor under them."""
     points = framed(positions[np.isfinite(positions).all(axis=1)], colliders)
     if len(points) and ground:
         floor = points.copy()
@@ -105,7 +105,8 @@ def look_from_header(header: Header, spec: RenderSpec, points: np.ndarray, defau
     shapes = header.collider_shapes
     triangles = np.zeros((0, 3), np.int64) if header.triangles is None else header.triangles
     back = None if header.back_color is None else np.asarray(header.back_color, np.float32)
-    return Look(spec, camera_for(spec, points, header.ground, shapes), header.color, header.radius, header.springs,
+    color, radius = np.asarray(header.color, np.float32), np.asarray(header.radius, np.float32)
+    return Look(spec, camera_for(spec, points, header.ground, shapes), color, radius, header.springs,
                 list(header.ground), colliders=surfaces(shapes, points), triangles=triangles, back_color=back,
                 members=header.mesh_members, camera_mode=camera_mode(spec, default_camera), framing=list(shapes),
                 emitters=list(header.emitters), mass=header.mass)

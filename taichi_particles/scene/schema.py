@@ -34,7 +34,7 @@ from .emitters import EmitterSpec
 from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
 from .strict import Strict
 
-__all__ = ["Scene", "Vec3", "validated"]  # Vec3 lives in ..types; re-exported for old imports
+__all__ = ["Scene", "validated"]
 
 MAX_SUBSTEPS = 1_000_000
 """substeps per step; more is a typo (and 2**31 overflows the kernels' 32-bit counter)"""

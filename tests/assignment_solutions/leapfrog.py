@@ -1,8 +1,7 @@
 """Reference solution of docs/assignments/integrator (kept out of the starter file)."""
 import taichi as ti
 
-from taichi_particles import register_integrator
-from taichi_particles.engine.integrators import StagedIntegrator
+from taichi_particles import StagedIntegrator, register_integrator
 
 
 @register_integrator("leapfrog")

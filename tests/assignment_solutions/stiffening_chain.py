@@ -1,8 +1,7 @@
 """Reference solution of docs/assignments/force (kept out of the starter file)."""
 import taichi as ti
 
-from taichi_particles import ParamsModel, register_force
-from taichi_particles.engine.forces import NaryForce
+from taichi_particles import NaryForce, ParamsModel, register_force
 
 
 @register_force("stiffening_chain")

@@ -5,7 +5,7 @@ l = x_a − x_b, L = |l|, d = l/L and stretch s = L − r:
 
     f_a = −k (s + α s³) d,    f_b = −f_a,    U = k (½ s² + ¼ α s⁴).
 
-Check it: python -m taichi_particles.tools.grader docs/assignments/force/my_force.py
+Check it: taichi-particles grade docs/assignments/force/my_force.py
 """
 import taichi as ti
 

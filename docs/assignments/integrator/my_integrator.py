@@ -5,7 +5,7 @@
 The engine calls `stage` twice per step for every particle: stage 0 with dv = a(x) at the start
 of the step, stage 1 with dv = a at the (x, v) stage 0 returned. Each returns the new (x, v).
 
-Check it: python -m taichi_particles.tools.grader docs/assignments/integrator/my_integrator.py
+Check it: taichi-particles grade docs/assignments/integrator/my_integrator.py
 """
 import taichi as ti
 

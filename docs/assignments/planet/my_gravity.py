@@ -4,7 +4,7 @@ A planet of mass M at c pulls each particle of mass m: with r = x − c,
 
     f = −G M m r / |r|³,    U = −G M m / |r|.
 
-Check it: python -m taichi_particles.tools.grader docs/assignments/planet/my_gravity.py
+Check it: taichi-particles grade docs/assignments/planet/my_gravity.py
 """
 import taichi as ti
 

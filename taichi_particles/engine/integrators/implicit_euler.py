@@ -22,14 +22,12 @@ once), preconditioned by `[simulation] cg_preconditioner`:
   float64). The sweeps run in slot order, so on the serial path;
 - "multigrid": one V-cycle of smoothed-aggregation multigrid (multigrid.py) per iteration,
   its sweeps block Gauss–Seidel on the current blocks, its coarse levels built once from the
-  first step's matrix: 2–3 iterations a step at cg_tolerance 1e-2 on `bench implicit`'s
-  cloths, where Gauss–Seidel takes 6–31, each about four Gauss–Seidel iterations' work; so it
-  is faster from ~4,000 particles at every step, from ~1,000 at long ones. Serial (on the
-  parallel path, each launch's work runs in one loop); without springs, Gauss–Seidel;
-- "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one. (Measured on
-  `bench implicit`'s cloths, all serial: 2–2.5× fewer iterations, each ~1.45 Jacobi ones; 1.1–1.65×
-  less time than Jacobi at dim 32 and 64, 0.93–1.5× at 16 × 16.) "gauss_seidel" on the parallel
-  path runs each launch's work in one serial loop (one thread).
+  first step's matrix. Serial (on the parallel path, each launch's work runs in one loop);
+  without springs, Gauss–Seidel;
+- "auto" (the default): Gauss–Seidel on the serial path, Jacobi on the parallel one.
+  "gauss_seidel" on the parallel path runs each launch's work in one serial loop (one thread).
+
+What each costs and saves, measured: docs/bench/notes.md and `bench implicit`.
 
 Either way the stopping norm is r·P⁻¹r for the true residual r = b − A Δv (with Gauss–Seidel
 r̂·D r̂, the same number). Pinned particles (inverse mass 0) and dead
@@ -48,9 +46,10 @@ and p·q, each spring taken at its higher end (the lower end already has its new
 p; its share is subtracted from its q, no per-spring store or gather); (2) Δv += α p,
 r −= α q, z = P⁻¹ r and r·z. With Gauss–Seidel: three passes, the backward sweep (with
 p = z + β p), the forward one (with p·q), then the same update. The vectors are (x, y, z, 0)
-4-vectors (lanes.py). Formulation "walk" (set `formulation` before the first step) is the one before:
-every iteration recomputes the springs' Jacobian products from x in a walk and a
-gather, then four particle loops (Jacobi only); kept for comparison and tests.
+4-vectors (lanes.py). Formulation "walk" recomputes the Jacobian products from x in every
+iteration, in a walk and a gather, then four particle loops (Jacobi only): the solve uses it
+when a force gives `apply_jacobian` but no 3×3 blocks (`bind` asks each force and says which
+in the run summary), and it can be set by hand before the first step, for comparison.
 
 Small scenes (the serial path) run the whole step, CG loop included, inside
 the system's serial kernel, many steps per launch. Large ones (`launch`, the
@@ -581,11 +580,12 @@ class ImplicitEuler(Integrator):
                    f"{', '.join(without_blocks)} gives a Jacobian but no 3×3 blocks (NaryForce.prepare_blocks)")
         else:
             how = "Jacobian products recomputed every CG iteration (formulation \"walk\", set by hand)"
-        if asked == "auto" and self.formulation == "blocks":
+        if self.formulation == "walk" and asked != "jacobi":
+            why = "the walk has no blocks to sweep with" + (f"; {asked} was asked" if asked != "auto" else "")
+        elif asked == "auto":
             why = f"auto: the step runs {'serially' if serial else 'in parallel'}"
         elif asked != self.preconditioner:
-            why = f"{asked} asked; " + ("the walk has no blocks to sweep with" if self.formulation == "walk"
-                                        else "multigrid needs springs in a single world")
+            why = f"{asked} was asked; multigrid needs springs in a single world"
         else:
             why = "as asked"
         line = f"{how}; CG preconditioner {self.preconditioner.replace('_', '-')} ({why})"

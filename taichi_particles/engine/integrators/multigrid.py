@@ -1,11 +1,9 @@
 """Smoothed-aggregation multigrid: the preconditioner `cg_preconditioner = "multigrid"` of
 implicit Euler (implicit_euler.py), one V-cycle per CG iteration.
 
-Why: with Gauss–Seidel, CG's iterations grow with the grid and with h·ω_max (the README's
-`bench implicit`); a multigrid cycle removes the smooth error that Gauss–Seidel leaves, on
-coarser and coarser copies of the cloth, so the count stays at 2.5–3 a step on the 32 × 32 and
-64 × 64 benchmark cloths at h = 1/15 s, where Gauss–Seidel takes 16 and 31
-(docs/experiments/multigrid_model.py modelled it first).
+Why: with Gauss–Seidel, CG's iterations grow with the grid and with h·ω_max; a multigrid
+cycle removes the smooth error that Gauss–Seidel leaves, on coarser and coarser copies of the
+cloth, so the count stays nearly flat (docs/experiments/multigrid_model.py modelled it first).
 
 The hierarchy (after Vaněk, Mandel & Brezina, 1996):
 
@@ -21,7 +19,8 @@ The hierarchy (after Vaněk, Mandel & Brezina, 1996):
 
 A V-cycle z = B r on level l: a forward block Gauss–Seidel sweep from 0 (y = (D + L)⁻¹ r),
 its residual r − A y restricted by Pᵀ, the cycle on level l + 1, its result prolonged by P and
-added, a backward sweep. B is symmetric positive definite, so CG can use it.
+added, a backward sweep. B is symmetric positive definite, so CG can use it. What it buys
+(iterations a step against Gauss–Seidel's): docs/bench/notes.md and `bench implicit`.
 
 What is built when: the patterns (aggregates, which blocks of P and A_l exist) come from the
 springs alone, when the solver binds (numpy), and size the fields; the numbers come from the
@@ -43,9 +42,8 @@ from ..lanes import narrow, widen
 COARSEST = 48
 """the coarsest level has at most this many nodes (a dense inverse of 3 × COARSEST rows)"""
 OMEGA = 0.8
-"""the prolongation smoother's damping, 4/3 over ρ(D⁻¹A) (≤ 2 for springs): measured on
-`bench implicit`'s 64 × 64 cloth at h = 1/15 s, CG took 3.1 iterations a step at 2/3 (the
-bound), 2.8 at 0.8 and 0.9, 3.1 at 1.0"""
+"""the prolongation smoother's damping (4/3 over ρ(D⁻¹A), ρ ≤ 2 for springs, would be 2/3;
+the measured best: docs/bench/notes.md)"""
 NEAR = 1.05
 """level 0's aggregates follow the springs within this factor of a particle's shortest one"""
 

@@ -26,11 +26,8 @@ from ..parts import Part, PartSpec
 from ..record import numpy_dtype
 
 ITERATIONS = 8
-"""Jacobi iterations per step (compiled in, unrolled). Measured at rest on a 10 × 10 cloth whose
-edges stretch by up to 29 % (top edge pinned) or 100 % (top corners) without the limit, τ = 1.1: the largest
-strain is 1.1020 / 1.1106 after 4 iterations per step, 1.1010 / 1.1050 after 8 and
-1.1004 / 1.1023 after 16. Over-relaxing the mean (×1.5, ×1.8) removes a little more excess
-but leaves the cloth jittering, so the plain mean is used."""
+"""Jacobi iterations per step (compiled in, unrolled; what 4, 8 and 16 leave of the excess:
+docs/bench/notes.md)"""
 
 
 @register_scene_part(20)

@@ -27,7 +27,7 @@ def _pin_indices(pinned, nx: int, ny: int) -> list[int]:
         return []
     corners = {"top_corners": [0, nx - 1], "corners": [0, nx - 1, (ny - 1) * nx, ny * nx - 1]}
     if isinstance(pinned, str):
-        if pinned in ("top_edge", "top_row"):  # top_row: the older name
+        if pinned == "top_edge":
             return list(range(nx))
         if pinned not in corners:
             raise ValueError(f"pinned: unknown preset {pinned!r} (top_corners, top_edge, corners, none, or indices)")
@@ -115,7 +115,7 @@ def cloth_grid(nx: int, ny: int, spacing: float, ks: float, kd: float = 0.0, mas
 
     nx, ny ≥ 2 particles per row / column; spacing [m]; ks [N/m] and kd [N·s/m] per spring
     (ks_shear, ks_bend override ks for those families); mass [kg] per particle, scalar or (n,);
-    pinned: "top_corners" (default), "top_edge" (or "top_row"), "corners", "none" or a list of indices.
+    pinned: "top_corners" (default), "top_edge", "corners", "none" or a list of indices.
 
     Returns positions (n, 3) [m], mass (n,) [kg], pinned (list of indices), pairs (S, 2) int,
     ks (S,) [N/m], kd (S,) [N·s/m], rest (S,) [m], kind (S,) int index into KINDS,

@@ -113,7 +113,7 @@ def cloth_scene(integrator: str, n: int, ks: float = CLOTH["ks"], ratio: float =
         velocity[:, 2] = 0.0
     spacing = 1.0 / (n - 1)
     add_cloth(scene, velocity=velocity, nx=n, ny=n, spacing=spacing, ks=ks, kd=kd, mass=mass,
-              pinned="top_row" if hanging else "top_corners", origin=(-0.5, 0.5, 0.0))
+              pinned="top_edge" if hanging else "top_corners", origin=(-0.5, 0.5, 0.0))
     if hanging:
         scene.add_force("gravity", g=[0.0, -9.81, 0.0])
     return scene

@@ -1,6 +1,7 @@
-"""python -m taichi_particles.tools.grader FILE [FILE ...]: check the forces and integrators each file
-registers. Exit status 0 when every check passes, 1 when one fails, 2 for a file that cannot be
-loaded (one line naming the file; no traceback)."""
+"""taichi-particles grade FILE [FILE ...] (or python -m taichi_particles.tools.grader): check the
+forces and integrators each file registers, or grade a cloth scene file. Exit status 0 when every
+check passes, 1 when one fails, 2 for a file that cannot be loaded (one line naming the file; no
+traceback)."""
 import argparse
 import os
 import sys
