@@ -36,7 +36,7 @@ from .record import RECORD
 def build(scene) -> Model:
     """The Model of a validated Scene (scene/schema.py); the scene is copied, so changing it
     afterwards changes neither the Model nor a Simulation made from it."""
-    scene = scene.model_copy(deep=True)
+    scene = scene.copied(deep=True)
     meshes = mesh_parts(scene)
     initial = initial_values(scene, meshes)
     for values in initial.values():

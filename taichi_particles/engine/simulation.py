@@ -85,7 +85,7 @@ class Simulation:
         check_fits(scene, real)  # before expanding meshes or allocating anything
         self.model = model = model if isinstance(model, Model) else build(scene)
         """what the simulation was made from (build.py), shared with every other made from it"""
-        self.scene = model.scene.model_copy(update={"simulation": model.scene.simulation.model_copy()})
+        self.scene = model.scene.copied(update={"simulation": model.scene.simulation.model_copy()})
         """the model's scene, with a [simulation] table of its own (set_dt changes its dt)"""
         sim = self.scene.simulation
         arch = runtime.init(sim.arch)

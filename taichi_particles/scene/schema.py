@@ -337,7 +337,15 @@ class Scene(Strict):
         new = validated(type(self), data)
         for name in type(self).model_fields:
             object.__setattr__(self, name, getattr(new, name))
+        _typed_cache(self).update(_typed_cache(new))  # validated just now: not again
         return self
+
+    def copied(self, update: dict | None = None, deep: bool = False) -> "Scene":
+        """model_copy (of `update`d fields; `deep`: of everything) that keeps the entries'
+        validated parameters (typed_params) with the copy instead of validating them again."""
+        new = self.model_copy(update=update, deep=deep)
+        _typed_cache(new).update(_typed_cache(self))
+        return new
 
     # -- derived facts --------------------------------------------------------
     @property
