@@ -20,11 +20,12 @@ from .errors import InputError, ParameterError, SceneError, SceneWarning, Simula
 from .io import Trajectory, load_trajectory, read_trajectory
 from .runtime import init
 from .scene import Scene, load_scene
+from .types import Real, Vec3
 
 __all__ = ["init", "Scene", "load_scene", "Simulation", "BatchedSimulation", "Trajectory", "read_trajectory",
            "load_trajectory", "InputError", "SceneError", "ParameterError", "SceneWarning", "SimulationBlowUp",
            "register_force", "register_collider", "register_integrator", "UnaryForce", "NaryForce", "Collider",
-           "Integrator", "StagedIntegrator", "ParamsModel", "Part", "build", "Model", "film", "demo_main", "check_file"]
+           "Integrator", "StagedIntegrator", "ParamsModel", "Real", "Vec3", "Part", "build", "Model", "film", "demo_main", "check_file"]
 __version__ = "0.1.0"
 
 _APP = {"film": ".app.run", "demo_main": ".app.demos", "check_file": ".tools.grader"}

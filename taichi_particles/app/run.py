@@ -222,7 +222,7 @@ def close_outputs(writer, movie, dump, outs: list) -> tuple[list[str], list[str]
             if count:
                 close()
                 length = f": {video_words(count, movie.look.spec.fps, movie.speed)}" if what == "movie" else ""
-                wrote.append(f"wrote {count} frames to {path}{length}")
+                wrote.append(f"wrote {count} frame{'s' if count != 1 else ''} to {path}{length}")
             else:
                 discard()
                 wrote.append(f"no frames were recorded: {path} was not written")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from . import emitters, forces, passes  # noqa: F401  (their modules register th
 from ..registry import SCENE_PARTS
 from ..scene.emitters import as_range, emitter_offsets
 from ..scene.meshes import mesh_members, mesh_parts, mesh_surfaces
+from ..scene.schema import Scene
 from .model import Model
 from .record import RECORD
 
@@ -36,6 +38,8 @@ from .record import RECORD
 def build(scene) -> Model:
     """The Model of a validated Scene (scene/schema.py); the scene is copied, so changing it
     afterwards changes neither the Model nor a Simulation made from it."""
+    if not isinstance(scene, Scene):
+        raise not_a_scene("build", scene, "a Scene")
     scene = scene.copied(deep=True)
     meshes = mesh_parts(scene)
     initial = initial_values(scene, meshes)
@@ -48,6 +52,17 @@ def build(scene) -> Model:
         parts += cls.from_scene(model)
     model = dataclasses.replace(model, parts=parts)
     return dataclasses.replace(model, header=header_of(model))
+
+
+def not_a_scene(who: str, got, wanted: str) -> TypeError:
+    """The TypeError for an API call given something other than a scene (a path: load it first)."""
+    if isinstance(got, Model):
+        hint = ": it is a Model already (Simulation(model) runs it)"
+    elif isinstance(got, (str, os.PathLike)):
+        hint = f": load the file first, {who}(load_scene({str(got)!r}))"
+    else:
+        hint = " (Scene.create(dt=...) makes one in code, load_scene(path) from a file)"
+    return TypeError(f"{who}() takes {wanted}, got {type(got).__name__}{hint}")
 
 
 def entry_specs(model: Model) -> list:

@@ -24,6 +24,7 @@ import numpy as np
 import taichi as ti
 from pydantic import ValidationError
 
+from .. import runtime
 from ..errors import TrajectoryError, from_validation_error
 from ..registry import FORCES
 from .arena import FieldArena, adopt
@@ -112,7 +113,7 @@ def notes_for(header) -> list[str]:
     potential, spring damping, collisions, emitters."""
     notes = []
     without = sorted({entry["type"] for entry in header.forces
-                      if entry["type"] in FORCES and not FORCES[entry["type"]].conservative})
+                      if FORCES.get(entry["type"]) is not None and not FORCES[entry["type"]].conservative})
     if without:
         notes.append(f"no potential for {', '.join(without)}: energy is not conserved with them")
     if header.spring_kd is not None and np.any(header.spring_kd > 0):
@@ -129,18 +130,18 @@ def recorded_forces(header, making: Making, where: str) -> list:
     (each through its type's parameter model) and its springs."""
     forces = []
     for k, entry in enumerate(header.forces):
-        cls = FORCES.get(entry.get("type"))
+        kind = entry.get("type")
+        cls = FORCES.get(kind) if isinstance(kind, str) else None
         if cls is None:
-            raise TrajectoryError(("forces", k, "type"), f"unknown force type {entry.get('type')!r} (this process "
+            raise TrajectoryError(("forces", k, "type"), f"unknown force type {kind!r} (this process "
                                                          f"knows: {', '.join(sorted(FORCES))})", file=where)
-        if not cls.conservative:
-            continue
         try:
             params = cls.Params.model_validate({key: value for key, value in entry.items() if key != "type"})
         except ValidationError as err:
             bad = from_validation_error(err, cls.Params, ("forces", k))
             raise TrajectoryError(bad.path, bad.message, file=where) from None
-        forces.append(cls.make(cls.spec_for(params, None, ("forces", k)), making))
+        if cls.conservative:
+            forces.append(cls.make(cls.spec_for(params, None, ("forces", k)), making))
     if len(header.springs):
         forces.append(Springs(header.springs, header.spring_ks, header.spring_kd, header.spring_rest, header.n,
                               making.real, making.arena))
@@ -150,15 +151,17 @@ def recorded_forces(header, making: Making, where: str) -> list:
 def trajectory_energies(data, where: str) -> Energies:
     """Energies of every frame of a trajectory (TrajectoryData), from its header and frames."""
     header = data.header(where)
+    runtime.init("cpu")  # (a command-line plot starts no Simulation that would)
     if "forces" not in data.static or header.mass is None or (len(header.springs) and header.spring_ks is None):
         raise TrajectoryError((), NO_FORCES, file=where)
     real = ti.f64 if data.frame(0)["x"].dtype == np.float64 else ti.f32
     arena = FieldArena()
     mass = np.asarray(header.mass, np.float64)
     initial = {"mass": mass, "inv_mass": np.where(mass > 0, 1.0 / np.where(mass > 0, mass, 1.0), 0.0)}
-    state = State(header.n, real, arena, initial, {"x", "v", "alive"})
-    forces = recorded_forces(header, Making(real, arena, header.n, tunable=False), where)
-    arena.finalize()
+    with arena.building():  # a bad table leaves no half-built field tree behind
+        state = State(header.n, real, arena, initial, {"x", "v", "alive"})
+        forces = recorded_forces(header, Making(real, arena, header.n, tunable=False), where)
+        arena.finalize()
     adopt(state, arena)
     state.load()  # the masses (a field when they differ)
     for force in forces:

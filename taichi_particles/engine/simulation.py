@@ -16,7 +16,7 @@ from ..io.trajectory import Trajectory
 from ..registry import INTEGRATORS
 from ..scene.schema import Scene, validated
 from .arena import FieldArena, adopt, reap
-from .build import build
+from .build import build, not_a_scene
 from .clock import Clock
 from .emitters.emitter import PoolOverflow
 from .frozen import Frozen
@@ -80,6 +80,8 @@ class Simulation:
     """copies of the scene simulated side by side (BatchedSimulation, batch.py: more than 1)"""
 
     def __init__(self, model: Model | Scene, tunable: bool = True, passes=()):
+        if not isinstance(model, (Model, Scene)):
+            raise not_a_scene("Simulation", model, "a Scene or a Model")
         scene = model.scene if isinstance(model, Model) else model
         real = runtime.real_type(scene.simulation.precision)
         check_fits(scene, real)  # before expanding meshes or allocating anything

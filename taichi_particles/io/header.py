@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import TrajectoryError, from_validation_error
-from ..types import NonNegative, check_number
+from ..types import F32_MAX, NonNegative, check_number
 
 Count = Annotated[int, BeforeValidator(check_number), Field(ge=0)]
 
@@ -41,21 +41,39 @@ class EmitterLook(Stored):
     """[s]: > 0 draws each particle as a streak from x − v·streak to x (sparks), else a disc / ball"""
 
 
+Coordinate = Annotated[float, BeforeValidator(check_number), Field(ge=-F32_MAX, le=F32_MAX)]
+"""a drawable coordinate [m]: a number the renderers' float32 holds"""
+Point = tuple[Coordinate, Coordinate, Coordinate]
+
+
 class ColliderShape(Stored):
     """What a collider looks like: an entry of a header's ``collider_shapes`` (a JSON list,
     one per collider in file order)."""
 
-    floor: float | None = None
+    floor: Coordinate | None = None
     """height [m] of a horizontal floor (drawn as the checkered ground), else None"""
-    extent: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    extent: tuple[Point, Point] | None = None
     """bounding box (lo, hi) [m] an automatic camera frames; None: unbounded"""
-    vertices: list[tuple[float, float, float]] = Field(default_factory=list)
+    vertices: list[Point] = Field(default_factory=list)
     """the surface drawn [m], (V, 3); empty: nothing to draw (a floor)"""
-    grow: list[tuple[float, float, float]] = Field(default_factory=list)
+    grow: list[Point] = Field(default_factory=list)
     """(V, 3) or empty: an unbounded surface (a tilted plane) drawn at the size `reach` [m] of the
     region the particles occupy has the vertices `vertices + reach · grow`"""
-    triangles: list[tuple[int, int, int]] = Field(default_factory=list)
+    triangles: list[tuple[Count, Count, Count]] = Field(default_factory=list)
     """(T, 3) indices into vertices, counter-clockwise seen from the free side (the side drawn)"""
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.extent is not None and any(lo > hi for lo, hi in zip(*self.extent)):
+            raise ValueError(f"extent: lo must not exceed hi, got {[list(c) for c in self.extent]}")
+        if self.grow and len(self.grow) != len(self.vertices):
+            raise ValueError(f"grow: {len(self.grow)} rows for {len(self.vertices)} vertices (give one per vertex, "
+                             "or none)")
+        bad = next((t for t in self.triangles if max(t) >= len(self.vertices)), None)
+        if bad is not None:
+            raise ValueError(f"triangles: {list(bad)} refers to vertex {max(bad)}, but there are "
+                             f"{len(self.vertices)} vertices")
+        return self
 
     def surface(self, reach: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(vertices (V, 3) [m], triangles (T, 3)) drawn when the particles span `reach` [m], or None."""
@@ -168,7 +186,9 @@ class Header:
         try:
             render = json.loads(str(static["render"])) if "render" in static else {}
         except ValueError:
-            raise TrajectoryError(("render",), "is not a JSON table", file=where) from None
+            render = None
+        if not isinstance(render, dict):
+            raise TrajectoryError(("render",), "is not a JSON table", file=where)
         color = first_frame["color"] if "color" in first_frame else static.get("color", np.zeros((n, 3), np.float32))
         radius = first_frame["radius"] if "radius" in first_frame else static.get("radius", np.zeros(n, np.float32))
         triangles = stored("triangles")
@@ -199,9 +219,17 @@ class Header:
             if end > self.n:
                 raise TrajectoryError(("emitters", k, "capacity"), f"slots {e.offset}..{end - 1} lie beyond the "
                                                                    f"{self.n} particles recorded", file=where)
-        for name in ("spring_ks", "spring_kd", "spring_rest"):
+        for name, count in (("spring_ks", len(self.springs)), ("spring_kd", len(self.springs)),
+                            ("spring_rest", len(self.springs)), ("mass", self.n)):
             values = getattr(self, name)
-            if values is not None and values.shape != (len(self.springs),):
-                raise TrajectoryError((name,), f"has shape {values.shape} for {len(self.springs)} springs", file=where)
-        if self.mass is not None and self.mass.shape != (self.n,):
-            raise TrajectoryError(("mass",), f"has shape {self.mass.shape} for {self.n} particles", file=where)
+            if values is None:
+                continue
+            what = "springs" if name != "mass" else "particles"
+            if values.shape != (count,) or values.dtype.kind not in "fiu":
+                raise TrajectoryError((name,), f"has shape {values.shape} ({values.dtype}) for {count} {what}, "
+                                               f"expected ({count},) numbers", file=where)
+            if not (np.isfinite(values).all() and (values >= 0).all()):
+                raise TrajectoryError((name,), "must hold finite numbers ≥ 0", file=where)
+        if self.colliders and len(self.collider_shapes) not in (0, len(self.colliders)):
+            raise TrajectoryError(("collider_shapes",), f"{len(self.collider_shapes)} shapes for "
+                                                       f"{len(self.colliders)} colliders", file=where)

@@ -57,6 +57,8 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
     f, n = _shape(x)[:2]
     if _shape(t) != (f,):
         return f"t has shape {_shape(t)} for {f} frames, expected ({f},)"
+    if t.dtype.kind not in "fiu":
+        return f"t has dtype {t.dtype}, expected times in seconds (numbers)"
     if _shape(frames["v"]) != (f, n, 3):
         return f"v has shape {_shape(frames['v'])}, expected x's {(f, n, 3)}"
     alive = frames["alive"]
@@ -92,10 +94,15 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
             return f"mesh_members has shape {_shape(members)} ({members.dtype}), expected ({n},) bool"
     if "ground" in static and static["ground"].ndim != 1:
         return f"ground has shape {_shape(static['ground'])}, expected (count,) heights"
+    for k in ("ground", "mass", "spring_ks", "spring_kd", "spring_rest"):
+        if k in static and static[k].size and static[k].dtype.kind not in "fiu":
+            return f"{k} has dtype {static[k].dtype}, expected numbers"
     if "render" in static:
         try:
-            json.loads(str(static["render"]))
+            render = json.loads(str(static["render"]))
         except ValueError:
+            render = None
+        if not isinstance(render, dict):
             return "render is not a JSON table"
     if "colliders" in static:
         try:

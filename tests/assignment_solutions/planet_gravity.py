@@ -1,8 +1,7 @@
 """Reference solution of docs/assignments/planet (kept out of the starter file)."""
 import taichi as ti
 
-from taichi_particles import ParamsModel, UnaryForce, register_force
-from taichi_particles.scene.schema import Vec3
+from taichi_particles import ParamsModel, UnaryForce, Vec3, register_force
 
 
 @register_force("planet_gravity")

@@ -9,8 +9,7 @@ Check it: taichi-particles grade docs/assignments/force/my_force.py
 """
 import taichi as ti
 
-from taichi_particles import ParamsModel, register_force
-from taichi_particles.engine.forces import NaryForce
+from taichi_particles import NaryForce, ParamsModel, register_force
 
 
 @register_force("stiffening_chain")

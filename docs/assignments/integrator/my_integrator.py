@@ -9,8 +9,7 @@ Check it: taichi-particles grade docs/assignments/integrator/my_integrator.py
 """
 import taichi as ti
 
-from taichi_particles import register_integrator
-from taichi_particles.engine.integrators import StagedIntegrator
+from taichi_particles import StagedIntegrator, register_integrator
 
 
 @register_integrator("leapfrog")

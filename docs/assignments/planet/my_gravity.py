@@ -8,8 +8,7 @@ Check it: taichi-particles grade docs/assignments/planet/my_gravity.py
 """
 import taichi as ti
 
-from taichi_particles import ParamsModel, UnaryForce, register_force
-from taichi_particles.scene.schema import Vec3
+from taichi_particles import ParamsModel, UnaryForce, Vec3, register_force
 
 
 @register_force("planet_gravity")

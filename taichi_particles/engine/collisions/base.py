@@ -30,7 +30,8 @@ import numpy as np
 import taichi as ti
 from pydantic import Field
 
-from ...registry import COLLIDERS, register_collider  # noqa: F401  (the package hands them on)
+from ... import registry
+from ...registry import COLLIDERS  # noqa: F401  (the package hands it on)
 from ...types import Real
 from ..params import Parametric, ParamsModel
 
@@ -124,3 +125,17 @@ class SurfaceCollider(Collider):
         if snap:
             x -= d * n
         return x, v
+
+
+def register_collider(name: str):
+    """Class decorator: make `cls`, a Collider subclass, usable as `[[colliders]] type = name`
+    (registry.py keeps the table)."""
+    add = registry.register_collider(name)
+
+    def checked(cls):
+        if not (isinstance(cls, type) and issubclass(cls, Collider)):
+            raise TypeError(f'@register_collider("{name}"): {getattr(cls, "__name__", cls)!r} is not a collider: '
+                            f"derive it from Collider or SurfaceCollider")
+        return add(cls)
+
+    return checked

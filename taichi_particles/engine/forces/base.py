@@ -18,7 +18,8 @@ meshes' springs) are scene parts (registry.SCENE_PARTS): `from_scene(model)`.
 import numpy as np
 import taichi as ti
 
-from ...registry import FORCES, register_force
+from ... import registry
+from ...registry import FORCES
 from ..params import Parametric, ParamsModel
 
 
@@ -165,6 +166,20 @@ class NaryForce(Parametric):
     def sweeps(self) -> bool:
         """Whether it can be computed in a serial sweep."""
         return self.offers("sweep")
+
+
+def register_force(name: str):
+    """Class decorator: make `cls`, a UnaryForce or NaryForce subclass, usable as
+    `[[forces]] type = name` (registry.py keeps the table)."""
+    add = registry.register_force(name)
+
+    def checked(cls):
+        if not (isinstance(cls, type) and issubclass(cls, (UnaryForce, NaryForce))):
+            raise TypeError(f'@register_force("{name}"): {getattr(cls, "__name__", cls)!r} is not a force: derive it '
+                            f"from UnaryForce or NaryForce")
+        return add(cls)
+
+    return checked
 
 
 def grouped(keys, n: int):

@@ -23,7 +23,8 @@ float64 scenes stay exact whatever Taichi's default float is.
 
 import taichi as ti
 
-from ...registry import INTEGRATORS, register_integrator  # noqa: F401  (the package hands them on)
+from ... import registry
+from ...registry import INTEGRATORS  # noqa: F401  (the package hands it on)
 from ..lanes import narrow, widen
 
 
@@ -140,3 +141,17 @@ class StagedIntegrator(Integrator):
     def stage(self, k: ti.template(), i, x, v, dx, dv, h):
         """Stage k for particle i at state (x, v) with derivative (dx, dv): returns the new (x, v)."""
         raise NotImplementedError
+
+
+def register_integrator(name: str):
+    """Class decorator: make `cls`, an Integrator subclass, usable as `integrator = name` (registry.py
+    keeps the table)."""
+    add = registry.register_integrator(name)
+
+    def checked(cls):
+        if not (isinstance(cls, type) and issubclass(cls, Integrator)):
+            raise TypeError(f'@register_integrator("{name}"): {getattr(cls, "__name__", cls)!r} is not an integrator: '
+                            f"derive it from StagedIntegrator or Integrator")
+        return add(cls)
+
+    return checked

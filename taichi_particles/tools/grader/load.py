@@ -32,8 +32,12 @@ def load_file(path) -> tuple[dict[str, type], dict[str, type]]:
     Raises LoadError with a one-line message naming the file."""
     path = Path(path)
     linecache.checkcache(str(path))  # Taichi reads @ti.func sources through linecache
+    if path.is_dir():
+        raise LoadError(f"{path}: is a folder, not a .py file")
     if not path.is_file():
         raise LoadError(f"{path}: no such file")
+    if path.suffix != ".py":
+        raise LoadError(f"{path}: not a .py file (a force or an integrator) nor a .toml scene (the cloth assignment)")
     module_name = f"taichi_particles_user_{path.stem.replace('-', '_')}_{next(_serial)}"
     before = {"force": dict(FORCES), "integrator": dict(INTEGRATORS)}
     module = types.ModuleType(module_name)
@@ -49,6 +53,9 @@ def load_file(path) -> tuple[dict[str, type], dict[str, type]]:
         raise LoadError(f"{path}: syntax error at line {err.lineno}: {err.msg}") from None
     except UnicodeDecodeError as err:
         raise LoadError(f"{path}: not a UTF-8 text file ({err.reason})") from None
+    except SystemExit as err:  # the file may define and register, not end the checker
+        raise LoadError(f"{path}: called sys.exit({err.code!r}) while loading; a checked file only defines and "
+                        "registers its classes") from None
     except Exception as err:  # an import error, a NameError at import time, a bad decorator...
         line = _user_line(err, path)
         raise LoadError(f"{path}{line}: {type(err).__name__}: {err}") from None
