@@ -248,7 +248,8 @@ def summary(sim, movie, wall: float, where: str) -> str:
                  f", encode {movie.write_s:.2f} s")
     method = sim.integrator.summary()  # implicit Euler: its CG iterations, formulation and preconditioner
     share += f", {method}" if method else ""
-    pools = "".join(f"\n{where}: {line}" for line in sim.emitter_report())  # born, dropped, alive per emitter
+    pools = "".join(f"\n{where}: {line}" for line in sim.emitter_report())
+    pools += "".join(f"\n{where}: {part.summary()}" for part in sim.parts.every if part.summary())  # born, dropped, alive per emitter
     return (f"{where}: {st.steps} steps of {sim.state.n} particles ({spec.integrator}, {spec.precision}): "
             f"compile {st.compile_s:.2f} s, steps {st.step_s:.2f} s{share}{pools}")
 

@@ -25,10 +25,11 @@ import os
 
 import numpy as np
 
-from ..io.header import ColliderShape, EmitterLook, Header
+from ..io.header import BoxShape, ColliderShape, EmitterLook, Header
 from . import emitters, forces, passes  # noqa: F401  (their modules register the scene's parts)
 from ..registry import SCENE_PARTS
 from ..scene.emitters import as_range, emitter_offsets
+from ..scene.lattice import lattice_positions, thermal_velocities
 from ..scene.meshes import mesh_members, mesh_parts, mesh_surfaces
 from ..scene.schema import Scene
 from .model import Model
@@ -93,6 +94,7 @@ def header_of(model: Model) -> "Header":
         mass=None if scene.emitters else initial["mass"],  # masses drawn at birth are not recorded
         emitters=[EmitterLook(offset=offset, capacity=spec.capacity, blend=spec.blend, streak=spec.streak)
                   for spec, offset in zip(scene.emitters, model.emitter_offsets)],
+        box=None if scene.simulation.box is None else BoxShape(**scene.simulation.box.model_dump()),
         scene=scene.model_dump_json())
 
 
@@ -119,7 +121,8 @@ def collider_shape(cls, params) -> ColliderShape:
 
 def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
-    scene's particle groups concatenated in file order, then its cloths, ropes and soft
+    scene's particle groups (listed positions, a box drawn from the seed, or a lattice;
+    velocities as given or thermal at a temperature, scene/lattice.py) concatenated in file order, then its cloths, ropes and soft
     bodies (`meshes`, built), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
     death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
     rng = np.random.default_rng(scene.simulation.seed)
@@ -128,16 +131,23 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         n = g.size
         if g.position is not None:
             x = np.asarray(g.position, dtype=np.float64).reshape(n, 3)
+        elif g.lattice is not None:
+            x = lattice_positions(g.lattice.type, g.lattice.edge, g.lattice.cells, scene.lattice_origin(g))
         else:
             lo, hi = np.asarray(g.box, dtype=np.float64)
             x = lo + (hi - lo) * rng.random((n, 3))
         pinned = np.zeros(n, dtype=bool)
         pinned[list(g.pinned)] = True
-        v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
+        mass = np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,))
+        if g.temperature is not None:  # the free particles' thermal motion (pinned ones stay still)
+            v = np.zeros((n, 3))
+            v[~pinned] = thermal_velocities(mass[~pinned], g.temperature, scene.simulation.boltzmann, rng)
+        else:
+            v = np.broadcast_to(np.asarray(g.velocity, dtype=np.float64), (n, 3)).copy()
         v[pinned] = 0.0
         parts["x"].append(x)
         parts["v"].append(v)
-        parts["mass"].append(np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)))
+        parts["mass"].append(mass)
         parts["pinned"].append(pinned)
         parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
         parts["alive"].append(np.full(n, g.alive, dtype=bool))

@@ -29,6 +29,7 @@ from ..errors import TrajectoryError, from_validation_error
 from ..registry import FORCES
 from .arena import FieldArena, adopt
 from .forces.springs import Springs
+from .neighbours import NeighbourGrid
 from .parts import Making
 from .record import RECORD, field_dtype
 from .state import State
@@ -142,6 +143,16 @@ def recorded_forces(header, making: Making, where: str) -> list:
             raise TrajectoryError(bad.path, bad.message, file=where) from None
         if cls.conservative:
             forces.append(cls.make(cls.spec_for(params, None, ("forces", k)), making))
+    cutoffs = [cls.cutoff(params) for cls, params in ((type(f), f.params) for f in forces) if cls.kind == "nary"]
+    cutoffs = [c for c in cutoffs if c is not None]
+    if cutoffs:  # spatial forces: every pair, in the recorded box (a few frames, not a run)
+        box = header.box
+        grid = NeighbourGrid(making.arena, making.real, header.n, max(cutoffs), 0.0, 1, all_pairs=True,
+                             box=None if box is None else (box.lo, box.hi, box.periodic))
+        forces.append(grid)
+        for force in forces:
+            force.link(forces)
+        forces.remove(grid)
     if len(header.springs):
         forces.append(Springs(header.springs, header.spring_ks, header.spring_kd, header.spring_rest, header.n,
                               making.real, making.arena))

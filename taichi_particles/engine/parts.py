@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import taichi as ti
 
-STEP_HOOKS = ("pre_step", "post_step", "after_step", "looks", "on_hit")
+STEP_HOOKS = ("pre_step", "before_forces", "post_step", "after_step", "looks", "on_hit")
 """the device hooks a part may offer to the step (see Part)"""
 
 
@@ -59,6 +59,8 @@ class Part:
     """record attributes (record.py) the part changes during a run: they become fields, and frames record them"""
     uses_clock = False
     """whether it reads the device clock (clock.py: `self.clock` is bound before compiling)"""
+    keeps_forces = False
+    """an after-step pass that changes no force (periodic wrapping: the nearest images stay the same)"""
     is_pool = False
     """whether it owns a pool of slots (emitters: `owns(i)`, `release(i)`; aging frees the slots of the dead)"""
 
@@ -92,6 +94,10 @@ class Part:
     def freeze(self) -> None:
         """For a run nothing tunes: compile parameters in as constants (Simulation(tunable=False))."""
 
+    def summary(self) -> str:
+        """A line for the run summary after a run (the neighbour search: its cells and builds); "" for none."""
+        return ""
+
     def offers(self, hook: str) -> bool:
         """Whether the part offers `hook`: a member declared with a default on one of its bases
         (Part's step hooks; forces' and colliders' own) that its class overrides."""
@@ -104,6 +110,11 @@ class Part:
     @ti.func
     def pre_step(self, system, step, h):
         """A global pass before each substep of length h [s] (emitters give birth here)."""
+
+    @ti.func
+    def before_forces(self, state):
+        """A global pass before each evaluation of the n-ary forces (the neighbour search: its lists
+        up to date at the positions the forces are about to read, neighbours.py)."""
 
     @ti.func
     def post_step(self, system, step, h):
@@ -152,6 +163,8 @@ class Parts:
     """colliders: contact force in the derivative, response after the step"""
     pre_step: list = field(default_factory=list)
     """parts with a global pass before each substep (emitters)"""
+    before_forces: list = field(default_factory=list)
+    """parts with a global pass before each evaluation of the n-ary forces (the neighbour search)"""
     post_step: list = field(default_factory=list)
     """parts with a global pass after each substep (strain limiting)"""
     after_step: list = field(default_factory=list)
@@ -169,6 +182,7 @@ class Parts:
         return cls(unary=[p for p in parts if p.kind == "unary"], nary=[p for p in parts if p.kind == "nary"],
                    colliders=[p for p in parts if p.kind == "collider"],
                    pre_step=[p for p in parts if p.offers("pre_step")],
+                   before_forces=[p for p in parts if p.offers("before_forces")],
                    post_step=[p for p in parts if p.offers("post_step")],
                    after_step=[p for p in parts if p.offers("after_step")],
                    looks=[p for p in parts if p.offers("looks")],

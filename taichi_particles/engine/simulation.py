@@ -181,6 +181,7 @@ class Simulation:
         for part in self.parts.every:
             part.reset()  # device state of passes (emitters' counters)
         self.system.reset_watchdog()
+        self.integrator.restart()
         self.step_count = 0
         self._pools_full = set()
 
@@ -226,6 +227,7 @@ class Simulation:
                     raise ParameterError(keys, f"{name} has no component {keys[3]!r}")
                 vector[int(keys[3])] = value
                 value = vector
+        self.integrator.restart()  # the forces change: nothing carried from the last step holds
         try:
             owner.set(name, value) if world is None else owner.set(name, value, world=world)
         except ValidationError as err:

@@ -38,9 +38,10 @@ NO_KEY = 2**62  # "no bad particle seen" for the watchdog's atomic_min keys
 # Serial or parallel, by the estimated cost of a substep on each path (not a particle count):
 # the serial path runs whole steps inside one launch on one thread, the parallel path launches
 # every substep over both cores. The costs and how they were measured: docs/bench/notes.md.
-STEP_COSTS_NS = {"particle": 1.2, "collider": 2.5, "spring": 5.5, "nary": 2.0, "check": 1.2, "pass": 10_000.0}
+STEP_COSTS_NS = {"particle": 1.2, "collider": 2.5, "spring": 5.5, "nary": 2.0, "pair": 2.0, "check": 1.2,
+                 "pass": 10_000.0}
 """[ns] per particle and stage (unary forces included); per collider and particle; per spring and
-stage (its walk and gather); per other n-ary force and particle; the watchdog per particle; a
+stage (its walk and gather); per other n-ary force and particle; per neighbour pair of a spatial force; the watchdog per particle; a
 parallel pass's fork and join"""
 PARALLEL_SPEEDUP = 1.6
 """the second core's speed-up on the work"""
@@ -119,7 +120,10 @@ class ParticleSystem:
     @ti.func
     def accumulate_forces(self):
         """Every n-ary force adds into state.f (each with its own loop), or precomputes what its
-        `gather` reads in the per-particle loop (springs)."""
+        `gather` reads in the per-particle loop (springs); the passes that prepare them first
+        (the neighbour search)."""
+        for part in ti.static(self.parts.before_forces):
+            part.before_forces(self.state)
         for force in ti.static(self.parts.nary):
             if ti.static(self.in_sweep(force)):
                 pass  # computed in the particle loop (swept_derivative)
@@ -515,14 +519,16 @@ def serial_is_cheaper(parts, state, integrator, launch_ns: float) -> bool:
     c, n = STEP_COSTS_NS, state.n
     real = 8 if state.real == ti.f64 else 4  # bytes
     springs = sum(f.spring_count for f in parts.nary if f.spring_count is not None)
-    others = sum(1 for f in parts.nary if f.spring_count is None)
-    independent = n * (c["particle"] + c["collider"] * len(parts.colliders))
+    pairs = sum(f.pair_count for f in parts.nary if f.pair_count is not None)
+    others = sum(1 for f in parts.nary if f.spring_count is None and f.pair_count is None)
+    independent = n * (c["particle"] + c["collider"] * len(parts.colliders)) + c["pair"] * pairs
     coupled = c["spring"] * springs + c["nary"] * n * others
     coupled_bytes = n * 9 * real + springs * (4 * real + 8)  # x, v, sums; a spring's slot and share
     gain = integrator.stages * (independent + coupled) * (1 - 1 / PARALLEL_SPEEDUP) + c["check"] * n
     if springs and coupled_bytes < COUPLED_SERIAL_BYTES:
         gain = 0.0  # measured: the passes' hand-offs cost what the second core would give
-    passes = integrator.stages * (1 + len(parts.nary)) + len(parts.pre_step) + len(parts.post_step)
+    passes = (integrator.stages * (1 + len(parts.nary) + 6 * len(parts.before_forces)) + len(parts.pre_step)
+              + len(parts.post_step))
     return gain < launch_ns + c["pass"] * passes
 
 

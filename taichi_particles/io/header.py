@@ -41,6 +41,23 @@ class EmitterLook(Stored):
     """[s]: > 0 draws each particle as a streak from x − v·streak to x (sparks), else a disc / ball"""
 
 
+class BoxShape(Stored):
+    """The simulation box: the header's ``box`` (a JSON list of one table, or empty)."""
+
+    lo: tuple[float, float, float]
+    """lower corner [m]"""
+    hi: tuple[float, float, float]
+    """upper corner [m]"""
+    periodic: tuple[bool, bool, bool]
+    """which axes wrap"""
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if any(not lo < hi for lo, hi in zip(self.lo, self.hi)):
+            raise ValueError("lo must be below hi on every axis")
+        return self
+
+
 Coordinate = Annotated[float, BeforeValidator(check_number), Field(ge=-F32_MAX, le=F32_MAX)]
 """a drawable coordinate [m]: a number the renderers' float32 holds"""
 Point = tuple[Coordinate, Coordinate, Coordinate]
@@ -127,6 +144,8 @@ class Header:
     """masses [kg] (N,) float64, or None when emitters draw masses at birth (not recorded)"""
     emitters: list[EmitterLook] = field(default_factory=list)
     """how each emitter's slots are drawn"""
+    box: BoxShape | None = None
+    """the simulation box (drawn as a wireframe; spatial forces' nearest images), or None"""
     scene: str = ""
     """the validated scene as JSON (what the run was made from)"""
 
@@ -146,6 +165,8 @@ class Header:
         static["forces"] = json.dumps(self.forces)
         if self.emitters:
             static["emitters"] = json.dumps([e.model_dump(mode="json") for e in self.emitters])
+        if self.box is not None:
+            static["box"] = json.dumps([self.box.model_dump(mode="json")])
         if self.scene:
             static["scene"] = self.scene
         return static
@@ -192,7 +213,8 @@ class Header:
         color = first_frame["color"] if "color" in first_frame else static.get("color", np.zeros((n, 3), np.float32))
         radius = first_frame["radius"] if "radius" in first_frame else static.get("radius", np.zeros(n, np.float32))
         triangles = stored("triangles")
-        header = cls(n=n, color=np.asarray(color), radius=np.asarray(radius), render=render,
+        boxes = checked(BoxShape, "box")
+        header = cls(box=boxes[0] if boxes else None, n=n, color=np.asarray(color), radius=np.asarray(radius), render=render,
                      springs=stored("springs", np.zeros((0, 2), np.int64)).astype(np.int64).reshape(-1, 2),
                      spring_ks=stored("spring_ks"), spring_kd=stored("spring_kd"), spring_rest=stored("spring_rest"),
                      triangles=None if triangles is None else triangles.astype(np.int64).reshape(-1, 3),

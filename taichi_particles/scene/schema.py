@@ -43,6 +43,37 @@ MAX_STEPS = 2**40
 MAX_SEED = 2**63 - 1
 
 
+class BoxSpec(Strict):
+    """A simulation box: periodic axes wrap positions and make spatial forces use minimum images."""
+
+    lo: Vec3 = Field(description="lower corner [m]")
+    hi: Vec3 = Field(description="upper corner [m]")
+    periodic: tuple[bool, bool, bool] = Field(default=(True, True, True),
+                                              description="per axis: wrap (true) or leave open (false: close it with colliders)")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if any(not lo < hi for lo, hi in zip(self.lo, self.hi)):
+            raise ValueError(f"lo must be below hi on every axis, got lo = {list(self.lo)}, hi = {list(self.hi)}")
+        return self
+
+    @property
+    def size(self) -> tuple[float, float, float]:
+        """edge lengths L [m] per axis"""
+        return tuple(hi - lo for lo, hi in zip(self.lo, self.hi))
+
+
+class NeighbourSpec(Strict):
+    """How spatial forces find their neighbours (engine/neighbours.py)."""
+
+    method: Literal["grid", "all_pairs"] = Field(
+        default="grid", description='"grid": a cell grid and Verlet lists; "all_pairs": every pair (small scenes, tests)')
+    skin: Real | None = Field(default=None, gt=0, description="[m] added to the largest cutoff; lists are rebuilt when "
+                                                              "a particle has moved half of it (default 0.12 × cutoff)")
+    max: Int | None = Field(default=None, ge=1, le=4096, description="neighbours stored per particle (default from the "
+                                                                      "density); particles with more walk the cells instead")
+
+
 class SimulationSpec(Strict):
     dt: Real = Field(gt=0, description="time step [s]")
     steps: Int | None = Field(default=None, ge=0, description="number of steps, at most 2**40")
@@ -55,6 +86,10 @@ class SimulationSpec(Strict):
     position_limit: Real = Field(default=1e5, gt=0, description="watchdog bound on each |x_c| [m]")
     cg_tolerance: Real = Field(default=1e-6, gt=0, lt=1, description="implicit_euler: CG stops at this relative residual")
     cg_max_iterations: Int = Field(default=200, ge=1, le=100_000, description="implicit_euler: CG iteration cap per step")
+    box: BoxSpec | None = Field(default=None, description="{ lo, hi, periodic }: a periodic (or partly open) box")
+    neighbours: NeighbourSpec = Field(default_factory=NeighbourSpec, description="neighbour search of spatial forces")
+    boltzmann: Real = Field(default=1.0, gt=0, description="k_B [J/K] for [[particles]] temperature (1: reduced units; "
+                                                            "1.380649e-23 in SI)")
     cg_preconditioner: Literal["auto", "jacobi", "gauss_seidel", "multigrid"] = Field(
         default="auto", description='implicit_euler: CG preconditioner; "auto": symmetric Gauss-Seidel where the step '
                                     'runs serially (small scenes), Jacobi where it runs in parallel; "multigrid": a '
@@ -120,7 +155,41 @@ def _float_name(precision: str) -> str:
     return {"f32": "float32", "f64": "float64"}[precision]
 
 
+class LatticeSpec(Strict):
+    """A crystal: `cells` unit cells of `type`, edge `spacing` or from `density` (scene/lattice.py)."""
+
+    type: Literal["sc", "bcc", "fcc"] = "fcc"
+    cells: tuple[Int, Int, Int] = Field(description="unit cells along x, y, z")
+    density: Real | None = Field(default=None, gt=0, description="atoms per unit volume [1/m³] (sets the spacing)")
+    spacing: Real | None = Field(default=None, gt=0, description="unit cell edge a [m]")
+    origin: Vec3 | None = Field(default=None, description="corner of the first cell [m]; default the box's lo, or 0")
+
+    @model_validator(mode="after")
+    def _one_size(self):
+        if (self.density is None) == (self.spacing is None):
+            raise ValueError("give either density or spacing")
+        if any(c < 1 for c in self.cells):
+            raise ValueError(f"cells: each count must be at least 1, got {list(self.cells)}")
+        return self
+
+    @property
+    def size(self) -> int:
+        from .lattice import BASES
+
+        nx, ny, nz = self.cells
+        return len(BASES[self.type]) * nx * ny * nz
+
+    @property
+    def edge(self) -> float:
+        from .lattice import lattice_spacing
+
+        return lattice_spacing(self.type, self.density, self.spacing)
+
+
 class ParticleGroup(Strict):
+    lattice: LatticeSpec | None = Field(default=None, description="{ type, cells, density | spacing }: a crystal")
+    temperature: Real | None = Field(default=None, ge=0, description="[K]: Maxwell-Boltzmann velocities at exactly this "
+                                                                      "temperature, zero total momentum (from the seed)")
     position: list[Vec3] | None = Field(default=None, description="positions [m], (n, 3)")
     count: Int | None = Field(default=None, ge=1, description="particles drawn in box, at most 2**31 - 1 in all")
     box: tuple[Vec3, Vec3] | None = Field(default=None, description="[[lo], [hi]] corners [m] for random positions")
@@ -134,8 +203,10 @@ class ParticleGroup(Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
-        if (self.position is None) == (self.count is None):
-            raise ValueError("give either position (a list of 3-vectors) or count with box")
+        if (self.position is not None) + (self.count is not None) + (self.lattice is not None) != 1:
+            raise ValueError("give one of position (a list of 3-vectors), count with box, or lattice")
+        if self.temperature is not None and self.velocity != (0.0, 0.0, 0.0):
+            raise ValueError("give either velocity or temperature (thermal velocities), not both")
         if self.position is not None and not self.position:
             raise ValueError("position: a group needs at least one particle (drop the group for none)")
         if self.count is not None and self.box is None:
@@ -162,6 +233,8 @@ class ParticleGroup(Strict):
 
     @property
     def size(self) -> int:
+        if self.lattice is not None:
+            return self.lattice.size
         return len(self.position) if self.position is not None else self.count
 
 
@@ -373,6 +446,7 @@ class Scene(Strict):
         self.typed_params("colliders")
         self._check_sizes()
         self._check_positions()
+        self._check_lattices()
         self._check_emitters()
         n = self.particle_count
         first_seen, repeats = {}, []
@@ -428,6 +502,36 @@ class Scene(Strict):
             if np.abs(np.asarray(points, dtype=np.float64)).max() > limit:
                 key = "keyframes" if spec.keyframes else "position"
                 raise SceneError(("emitters", k, key), f"beyond simulation.position_limit = {limit:g} m")
+
+    def lattice_origin(self, group) -> tuple:
+        """Where a group's lattice starts: its origin, else the box's lo corner, else 0."""
+        box = self.simulation.box
+        if group.lattice.origin is not None:
+            return group.lattice.origin
+        return box.lo if box is not None else (0.0, 0.0, 0.0)
+
+    def _check_lattices(self) -> None:
+        """A lattice lies inside the simulation box (its cells from the origin up to origin + a · cells)
+        and within position_limit."""
+        box, limit = self.simulation.box, self.simulation.position_limit
+        for g, group in enumerate(self.particles):
+            if group.lattice is None:
+                continue
+            lo = np.asarray(self.lattice_origin(group), dtype=np.float64)
+            hi = lo + group.lattice.edge * np.asarray(group.lattice.cells, dtype=np.float64)
+            if np.abs(np.concatenate([lo, hi])).max() > limit:
+                raise SceneError(("particles", g, "lattice"), f"reaches {np.abs(np.concatenate([lo, hi])).max():g} m, "
+                                                              f"beyond simulation.position_limit = {limit:g} m")
+            if box is None:
+                continue
+            size = np.subtract(box.hi, box.lo)
+            tol = 1e-9 * np.maximum(size, 1.0)
+            for c in range(3):
+                if lo[c] < box.lo[c] - tol[c] or hi[c] > box.hi[c] + tol[c]:
+                    raise SceneError(("particles", g, "lattice"),
+                                     f"does not fit the box: along {'xyz'[c]} it spans [{lo[c]:g}, {hi[c]:g}] m, the box "
+                                     f"[{box.lo[c]:g}, {box.hi[c]:g}] m (spacing {group.lattice.edge:.6g} m × "
+                                     f"{group.lattice.cells[c]} cells)")
 
     def _check_positions(self) -> None:
         """Initial positions and box corners must lie within position_limit (which fits the precision)."""

@@ -4,6 +4,7 @@ unary force, springs.py for an n-ary one), decorate it with
 from . import aerodynamic  # noqa: F401  (registers aerodynamic)
 from . import central  # noqa: F401  (registers central_gravity)
 from . import flows  # noqa: F401  (registers turbulence, vortex)
+from . import lennard_jones  # noqa: F401  (registers lennard_jones)
 from . import thermal  # noqa: F401  (registers buoyancy)
 from . import unary  # noqa: F401  (registers gravity, drag, wind)
 from .base import FORCES, NaryForce, ParamsModel, UnaryForce, register_force

@@ -32,6 +32,9 @@ class UnaryForce(Parametric):
     kind = "unary"
     conservative = False
     """whether `potential` is defined (f = −∇U); False: drag, wind, fields, buoyancy"""
+    position_only = False
+    """whether the force reads positions alone (gravity): velocity Verlet can then reuse the
+    end-of-step forces as the next step's (integrators/verlet.py)"""
 
     @classmethod
     def damping_rate(cls, params) -> float:
@@ -63,12 +66,22 @@ class NaryForce(Parametric):
     kind = "nary"
     conservative = False
     """whether `potential` is defined (f = −∇U)"""
+    position_only = False
+    """whether the force reads positions alone (spatial forces; not damped springs)"""
     writes = ("f",)
     Params = ParamsModel
     by_world = False
     """whether its passes can run one batched world at a time (batch.py: they never cross worlds)"""
     spring_count: int | None = None
     """pairs it walks each pass, for the step's cost estimate (system.py); None: a per-particle force"""
+    pair_count: int | None = None
+    """a spatial force's pairs per pass (neighbour lists, gathered without atomics), for the cost estimate"""
+
+    @classmethod
+    def cutoff(cls, params) -> float | None:
+        """A spatial force's cutoff rc [m] for these parameters (forces/spatial.py): the scene then
+        gets the shared neighbour search (neighbours.py); None: not a spatial force."""
+        return None
 
     @ti.func
     def accumulate(self, state):

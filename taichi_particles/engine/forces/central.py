@@ -22,6 +22,7 @@ class CentralGravity(UnaryForce):
     """Attraction to a fixed centre, f = −GM m r̂/r², potential U = −GM m/r."""
 
     conservative = True
+    position_only = True
 
     class Params(ParamsModel):
         gm: Real = Field(default=1.0, ge=0)

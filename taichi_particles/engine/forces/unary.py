@@ -12,6 +12,7 @@ class Gravity(UnaryForce):
     """Uniform gravity f = m g, potential U = −m g·x."""
 
     conservative = True
+    position_only = True
     per_world = True
 
     class Params(ParamsModel):

@@ -72,6 +72,10 @@ class Integrator:
         """Before compiling, once the system knows its parts (parts.Parts) and its path (`serial`):
         choose what depends on them (implicit Euler: which forces are implicit, the preconditioner)."""
 
+    def restart(self) -> None:
+        """The state or the forces changed outside a step (Simulation.reset, set_param): forget
+        what the method carries from one step to the next (velocity Verlet's last forces)."""
+
     def before_advance(self, system, h: float) -> None:
         """Before each call's steps of length h [s] (implicit Euler: a multigrid hierarchy, built once)."""
 
@@ -92,7 +96,8 @@ class StagedIntegrator(Integrator):
     def step(self, system, step, h, check: ti.template()):
         state = system.state
         for k in ti.static(range(self.stages)):
-            system.accumulate_forces()
+            if ti.static(not self.reuses_forces(k)):
+                system.accumulate_forces()
             if ti.static(self.layout.worlds == 1):
                 for i in range(system.live_end()):  # every slot above is dead
                     self.particle_stage(system, k, i, step, h, check)
@@ -116,8 +121,12 @@ class StagedIntegrator(Integrator):
             self.swept_stage(system, i, step, h, check)
         elif state.is_alive(i):
             x, v = state.x[i], state.v[i]
-            dx, dv = system.derivative(i, x, v)
-            system.clear_force(i)
+            dx, dv = v, v
+            if ti.static(self.reuses_forces(k)):
+                dv = self.carried(i)
+            else:
+                dx, dv = system.derivative(i, x, v)
+                system.clear_force(i)
             x, v = self.stage(k, i, x, v, dx, dv, h)
             if ti.static(k == self.stages - 1):
                 x, v = system.after_step(i, x, v, h, step, check)
@@ -140,6 +149,16 @@ class StagedIntegrator(Integrator):
     @ti.func
     def stage(self, k: ti.template(), i, x, v, dx, dv, h):
         """Stage k for particle i at state (x, v) with derivative (dx, dv): returns the new (x, v)."""
+        raise NotImplementedError
+
+    def reuses_forces(self, k: int) -> bool:
+        """Whether stage k takes its acceleration from `carried` instead of evaluating the forces
+        (velocity Verlet's first-same-as-last); compiled in."""
+        return False
+
+    @ti.func
+    def carried(self, i):
+        """Particle i's acceleration [m/s²] carried from the previous step (when `reuses_forces`)."""
         raise NotImplementedError
 
 

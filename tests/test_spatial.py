@@ -1,0 +1,274 @@
+"""Spatial forces on the neighbour search: Lennard-Jones in open space and periodic boxes.
+
+Checked against closed forms (the dimer's period, an fcc crystal's neighbour distance), an
+independent numpy implementation (forces by minimum image over every pair), and the
+engine's own all-pairs path (the grid must give the same forces)."""
+import math
+
+import numpy as np
+import pytest
+
+from taichi_particles import Scene, Simulation, build
+from taichi_particles.cli import main
+from taichi_particles.engine.energy import EnergyMeter
+from taichi_particles.errors import SceneError
+from taichi_particles.scene.lattice import kinetic_temperature
+from taichi_particles.engine.observables import radial_distribution
+
+DENSITY = 0.8442  # LAMMPS in.lj
+A = (4 / DENSITY) ** (1 / 3)  # fcc cell edge at that density [σ]
+
+
+def lj_forces(x, box, eps=1.0, sigma=1.0, rc=2.5, shift="none"):
+    """Every pair, by minimum image in a box of edges `box` (None: open space), in numpy."""
+    d = x[:, None, :] - x[None, :, :]
+    if box is not None:
+        wrap = np.isfinite(box)
+        d[..., wrap] -= box[wrap] * np.round(d[..., wrap] / box[wrap])
+    r2 = (d * d).sum(-1)
+    np.fill_diagonal(r2, np.inf)
+    s6 = (sigma * sigma / r2) ** 3
+    scale = 24 * eps * (2 * s6 * s6 - s6) / r2
+    if shift == "force":
+        c6 = (sigma / rc) ** 6
+        scale -= 24 * eps * (2 * c6 * c6 - c6) / rc / np.sqrt(r2)
+    scale[r2 >= rc * rc] = 0.0
+    return (scale[:, :, None] * d).sum(1)
+
+
+def crystal(cells=3, temperature=1.44, method="grid", precision="f64", integrator="verlet", shift="none",
+            dt=0.005, seed=0, periodic=(True, True, True)):
+    L = A * cells
+    scene = Scene.create(dt=dt, steps=10, integrator=integrator, precision=precision, seed=seed,
+                         box=dict(lo=[0, 0, 0], hi=[L, L, L], periodic=list(periodic)),
+                         neighbours=dict(method=method))
+    scene.add_particles(lattice=dict(type="fcc", cells=[cells] * 3, density=DENSITY), temperature=temperature)
+    scene.add_force("lennard_jones", shift=shift)
+    return scene
+
+
+def one_kick(scene, x):
+    """The forces at positions x, read from one symplectic-Euler step from rest: v = h f / m."""
+    scene = scene.copied(update={"simulation": scene.simulation.model_copy(update={"integrator": "symplectic_euler"})})
+    sim = Simulation(scene)
+    sim.state.x.from_numpy(x)
+    sim.state.v.from_numpy(np.zeros_like(x))
+    sim.step(1)
+    return sim.velocities() / scene.simulation.dt
+
+
+def test_a_lattice_at_a_temperature_is_exact():
+    model = build(crystal(cells=3, temperature=1.44))
+    x, v, m = model.initial["x"], model.initial["v"], model.initial["mass"]
+    assert x.shape == (108, 3)
+    assert kinetic_temperature(m, v) == pytest.approx(1.44, rel=1e-12)
+    assert np.abs((m[:, None] * v).sum(0)).max() < 1e-12
+    same = build(crystal(cells=3, temperature=1.44)).initial["v"]
+    assert np.array_equal(v, same)  # from the seed
+    assert not np.array_equal(v, build(crystal(cells=3, seed=1)).initial["v"])
+
+
+def test_the_first_rdf_peak_of_fcc_is_at_a_over_root_two():
+    scene = crystal(cells=4, temperature=0.0)
+    x = build(scene).initial["x"]
+    r, g = radial_distribution(x, np.full(3, 4 * A), bins=200, r_max=2.0)
+    assert r[np.argmax(g)] == pytest.approx(A / math.sqrt(2), abs=2.0 / 200)
+
+
+@pytest.mark.parametrize("periodic", [(True, True, True), (True, False, True)])
+def test_the_grid_gives_the_forces_of_every_pair(periodic):
+    scene = crystal(cells=4, periodic=periodic)
+    rng = np.random.default_rng(3)
+    x = build(scene).initial["x"] + rng.normal(0, 0.05, (256, 3))
+    box = np.full(3, 4 * A)
+    reference = lj_forces(x, np.where(periodic, box, np.inf))
+    grid = one_kick(scene, x)
+    pairs = one_kick(crystal(cells=4, periodic=periodic, method="all_pairs"), x)
+    scale = np.abs(reference).max()
+    assert np.abs(grid - reference).max() < 1e-12 * scale
+    assert np.abs(pairs - reference).max() < 1e-12 * scale
+
+
+def test_open_space_uses_hashed_cells_and_agrees_with_numpy():
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-4, 4, (300, 3))
+    scene = Scene.create(dt=1e-4, steps=1, integrator="symplectic_euler", precision="f64")
+    scene.add_particles(position=x.tolist())
+    scene.add_force("lennard_jones", sigma=0.9, epsilon=0.5, cutoff=2.0)
+    forces = one_kick(scene, x)
+    reference = lj_forces(x, None, eps=0.5, sigma=0.9, rc=2.0)
+    assert np.abs(forces - reference).max() < 1e-12 * np.abs(reference).max()
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_minimum_image_across_each_face(axis):
+    L = 6.0
+    x = np.full((2, 3), 3.0)
+    x[0, axis], x[1, axis] = 0.2, L - 0.9  # 1.1 apart through the face, 4.9 inside the box
+    scene = Scene.create(dt=1e-4, steps=1, precision="f64", box=dict(lo=[0, 0, 0], hi=[L, L, L]))
+    scene.add_particles(position=x.tolist())
+    scene.add_force("lennard_jones")
+    f = one_kick(scene, x)
+    r = 1.1
+    magnitude = 24 * (2 * r**-12 - r**-6) / r  # F(r) of LJ with ε = σ = 1, along the pair
+    expected = np.zeros(3)
+    expected[axis] = magnitude  # particle 0 is pushed away from 1's image below it: towards +axis
+    assert np.allclose(f[0], expected, rtol=1e-12, atol=0)
+    assert np.allclose(f[1], -expected, rtol=1e-12, atol=0)
+
+
+def test_a_dimer_oscillates_at_the_small_amplitude_period():
+    r0 = 2 ** (1 / 6)
+    scene = Scene.create(dt=1e-4, duration=3.0, integrator="verlet", precision="f64")
+    scene.add_particles(position=[[0, 0, 0], [r0 * 1.001, 0, 0]])
+    scene.add_force("lennard_jones")
+    sim = Simulation(scene)
+    frames = sim.step(30000, every=1)
+    separation = np.array([f["x"][1, 0] - f["x"][0, 0] for _, f in frames]) - r0
+    crossings = np.flatnonzero((separation[:-1] > 0) & (separation[1:] <= 0))
+    t = (crossings + separation[crossings] / (separation[crossings] - separation[crossings + 1])) * 1e-4
+    period = np.diff(t).mean()
+    # U''(r0) = 57.146 ε/σ² (36·2^{2/3}), μ = m/2: T = 2π √(μ / U'')
+    assert period == pytest.approx(2 * math.pi * math.sqrt(0.5 / (36 * 2 ** (2 / 3))), rel=1e-3)
+    assert period == pytest.approx(0.5877, abs=1e-4)
+
+
+def test_momentum_is_conserved_to_round_off():
+    sim = Simulation(crystal(cells=3, temperature=2.0))
+    p0 = sim.velocities().sum(0)
+    sim.step(500)
+    assert np.abs(sim.velocities().sum(0) - p0).max() < 1e-11
+
+
+def excursion(dt: float, duration: float = 50.0):
+    """The largest |E(t) − E(0)| per atom [ε] of 108 atoms of LJ liquid (a T = 1.44 fcc start,
+    melting) with the force-shifted cutoff, NVE, over `duration` [τ]; and the simulation."""
+    sim = Simulation(crystal(cells=3, shift="force", dt=dt))
+    meter = EnergyMeter(sim)
+    totals = []
+    for _ in range(100):
+        meter.measure()
+        totals.append(meter.totals.to_numpy().sum())
+        sim.step(int(round(duration / dt)) // 100)
+    return np.abs(np.array(totals) - totals[0]).max() / 108, sim, meter
+
+
+def test_nve_with_the_force_shift_keeps_its_energy():
+    """10,000 steps of dt = 0.005: the total energy stays within 1e-3 ε per atom of its start
+    (measured: 6.0e-4, the same on the all-pairs path), and that error is velocity Verlet's,
+    second order: half the step gives at least 3× less (measured: 4.7×)."""
+    coarse, sim, meter = excursion(0.005)
+    fine, _, _ = excursion(0.0025)
+    assert coarse < 1e-3
+    assert coarse / fine > 3
+    # the same as the numpy potential at the end
+    x = sim.positions()
+    d = x[:, None] - x[None]
+    d -= 3 * A * np.round(d / (3 * A))
+    r = np.sqrt((d * d).sum(-1))[np.triu_indices(108, 1)]
+    r = r[r < 2.5]
+    u = 4 * (r**-12 - r**-6) - 4 * (2.5**-12 - 2.5**-6) + (r - 2.5) * 24 * (2 * 2.5**-12 - 2.5**-6) / 2.5
+    meter.measure()
+    assert meter.totals.to_numpy()[1] == pytest.approx(u.sum(), rel=1e-12)
+
+
+def test_forces_once_per_step_gives_the_same_run_bit_for_bit():
+    """Velocity Verlet reuses the end-of-step forces when every force reads positions alone; a
+    drag of 0 (a velocity-dependent force that adds nothing) turns that off: same bits."""
+    rng = np.random.default_rng(2)
+    x = (np.mgrid[0:4, 0:4, 0:4].reshape(3, -1).T * 1.15 + rng.normal(0, 0.02, (64, 3))).tolist()
+
+    def run(extra):
+        scene = Scene.create(dt=0.002, steps=300, integrator="verlet", precision="f64")
+        scene.add_particles(position=x)
+        scene.add_force("lennard_jones")
+        if extra:
+            scene.add_force("drag", kd=0.0)
+        sim = Simulation(scene)
+        sim.run()
+        return sim, sim.positions()
+
+    fsal, x_fsal = run(False)
+    plain, x_plain = run(True)
+    assert fsal.integrator.fsal and not plain.integrator.fsal
+    assert np.array_equal(x_fsal, x_plain)
+
+
+def test_the_wrapped_positions_stay_in_the_box_and_count_images():
+    scene = crystal(cells=3, temperature=3.0)
+    sim = Simulation(scene)
+    sim.step(400)
+    x = sim.positions()
+    L = 3 * A
+    assert x.min() >= 0 and x.max() <= L
+    wrap = next(p for p in sim.parts.every if p.type_name == "periodic_box")
+    assert np.abs(wrap.images.to_numpy()).sum() > 0  # some atoms crossed a face at T = 3
+    grid = sim.parts.before_forces[0]
+    assert 0 < grid.builds[None] < 400 and grid.overflowing() == 0
+
+
+def test_grid_and_all_pairs_runs_agree_in_float32():
+    a = Simulation(crystal(cells=3, precision="f32"))
+    b = Simulation(crystal(cells=3, precision="f32", method="all_pairs"))
+    a.step(200)
+    b.step(200)
+    assert np.abs(a.positions() - b.positions()).max() < 1e-3
+
+
+def test_energies_of_a_recorded_run_match_the_running_meter(tmp_path):
+    from taichi_particles.engine.energy import trajectory_energies
+    from taichi_particles.io.trajectory_read import read_trajectory
+
+    sim = Simulation(crystal(cells=3, shift="energy"))
+    path = tmp_path / "lj.npz"
+    sim.record(path, steps=20, every=10)
+    meter = EnergyMeter(sim)
+    meter.measure()
+    energies = trajectory_energies(read_trajectory(path), str(path))
+    assert energies.potentials["lennard_jones"][-1] == pytest.approx(meter.totals.to_numpy()[1], rel=1e-6)
+
+
+BAD = [
+    (dict(epsilon=-1.0), "forces.0.epsilon"),
+    (dict(sigma=0.0), "forces.0.sigma"),
+    (dict(cutoff=0.5), "below sigma"),
+    (dict(cutoff=4.0), "more than half the periodic box"),
+]
+
+
+@pytest.mark.parametrize("params, fragment", BAD)
+def test_bad_parameters_are_one_scene_error(params, fragment):
+    scene = Scene.create(dt=1e-3, box=dict(lo=[0, 0, 0], hi=[6, 6, 6]))
+    scene.add_particles(position=[[1, 1, 1], [2, 1, 1]])
+    with pytest.raises(SceneError) as err:
+        scene.add_force("lennard_jones", **params)
+        build(scene)
+    assert fragment in str(err.value)
+
+
+LATTICE_SCENE = """
+[simulation]
+dt = 0.005
+steps = 5
+box = { lo = [0, 0, 0], hi = [5, 5, 5] }
+
+[[particles]]
+lattice = { type = "fcc", cells = [4, 3, 3], density = 0.8442 }
+
+[[forces]]
+type = "lennard_jones"
+"""
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (LATTICE_SCENE, "particles.0.lattice: does not fit the box"),
+    (LATTICE_SCENE.replace("density = 0.8442", "density = 0.8442, spacing = 1"), "either density or spacing"),
+    (LATTICE_SCENE.replace('"fcc"', '"hcp"'), "particles.0.lattice.type"),
+    (LATTICE_SCENE.replace("hi = [5, 5, 5]", "hi = [5, 0, 5]"), "simulation.box"),
+])
+def test_bad_md_input_is_one_line_and_exit_2(text, fragment, tmp_path, capsys):
+    path = tmp_path / "md.toml"
+    path.write_text(text)
+    assert main(["run", str(path)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0] and str(path) in lines[0], lines
