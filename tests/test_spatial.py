@@ -201,8 +201,8 @@ def test_the_wrapped_positions_stay_in_the_box_and_count_images():
     x = sim.positions()
     L = 3 * A
     assert x.min() >= 0 and x.max() <= L
-    wrap = next(p for p in sim.parts.every if p.type_name == "periodic_box")
-    assert np.abs(wrap.images.to_numpy()).sum() > 0  # some atoms crossed a face at T = 3
+    image = sim.state.values("image")
+    assert np.abs(image).sum() > 0 and np.array_equal(image, np.round(image))  # some atoms crossed a face at T = 3
     grid = sim.parts.before_forces[0]
     assert 0 < grid.builds[None] < 400 and grid.overflowing() == 0
 
@@ -272,3 +272,42 @@ def test_bad_md_input_is_one_line_and_exit_2(text, fragment, tmp_path, capsys):
     assert main(["run", str(path)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0] and str(path) in lines[0], lines
+
+
+def md_temperature(sim) -> float:
+    return kinetic_temperature(np.ones(sim.state.n), sim.velocities())
+
+
+def test_rescale_holds_the_temperature_exactly():
+    scene = crystal(cells=3, temperature=1.0)
+    scene.thermostats = [dict(type="rescale", temperature=0.5)]
+    scene = Scene.model_validate(scene.model_dump())
+    sim = Simulation(scene)
+    sim.step(50)
+    assert md_temperature(sim) == pytest.approx(0.5, rel=1e-12)
+    assert sim.integrator.fsal  # velocities alone change: the forces are still evaluated once
+
+
+def test_berendsen_relaxes_with_its_time_constant():
+    """Free particles (no force): T − T₀ decays as e^{−t/τ} exactly per substep, (1 − h/τ)^k."""
+    scene = Scene.create(dt=0.01, steps=100, precision="f64", seed=4)
+    scene.add_particles(count=200, box=[[0, 0, 0], [1, 1, 1]], temperature=2.0)
+    scene.thermostats = [dict(type="berendsen", temperature=1.0, tau=0.5)]
+    sim = Simulation(Scene.model_validate(scene.model_dump()))
+    sim.step(100)
+    assert md_temperature(sim) - 1.0 == pytest.approx((1 - 0.01 / 0.5) ** 100, rel=1e-9)
+
+
+def test_langevin_mean_temperature_is_its_target():
+    """An LJ liquid under Langevin at T₀ = 1.2 (τ = 0.1): the mean of Σ m v² / (3N k_B) over
+    100 τ after equilibration is within 1 % of T₀ (its standard error here: about 0.2 %)."""
+    scene = crystal(cells=3, temperature=0.3, shift="force", dt=0.005)
+    scene.thermostats = [dict(type="langevin", temperature=1.2, tau=0.1)]
+    sim = Simulation(Scene.model_validate(scene.model_dump()))
+    sim.step(1000)
+    samples = []
+    for _ in range(2000):
+        sim.step(10)
+        v = sim.velocities()
+        samples.append((v * v).sum() / (3 * len(v)))
+    assert np.mean(samples) == pytest.approx(1.2, rel=0.01)

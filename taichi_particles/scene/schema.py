@@ -238,6 +238,24 @@ class ParticleGroup(Strict):
         return len(self.position) if self.position is not None else self.count
 
 
+class ThermostatSpec(Strict):
+    """A thermostat (engine/passes/thermostat.py): a pass after each substep that steers the
+    kinetic temperature of the free particles towards `temperature`."""
+
+    type: Literal["berendsen", "langevin", "rescale"] = Field(description="how (see the pass)")
+    temperature: Real | tuple[Real, Real] = Field(description="target T [K] (energy / k_B), or [start, end] "
+                                                                "ramped linearly over the run")
+    tau: Real = Field(default=1.0, gt=0, description="time constant [s] (berendsen, langevin; rescale: none)")
+
+    @field_validator("temperature")
+    @classmethod
+    def _not_negative(cls, value):
+        values = value if isinstance(value, tuple) else (value,)
+        if any(t < 0 for t in values):
+            raise ValueError(f"must be ≥ 0, got {value}")
+        return value
+
+
 class TypedSpec(Strict):
     """A force or collider entry: `type` plus the parameters its class declares."""
 
@@ -368,6 +386,7 @@ class Scene(Strict):
     rope: list[RopeSpec] = Field(default_factory=list)
     soft_body: list[SoftBodySpec] = Field(default_factory=list)
     emitters: list[EmitterSpec] = Field(default_factory=list)
+    thermostats: list[ThermostatSpec] = Field(default_factory=list)
     output: OutputSpec = Field(default_factory=OutputSpec)
     render: RenderSpec = Field(default_factory=RenderSpec)
 

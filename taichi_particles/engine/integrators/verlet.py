@@ -30,8 +30,8 @@ class VelocityVerlet(StagedIntegrator):
     def bind(self, parts, serial: bool) -> None:
         forces = parts.unary + parts.nary
         self.fsal = (bool(forces) and all(force.position_only for force in forces) and not parts.colliders
-                     and not (parts.pre_step or parts.post_step or parts.hit_listeners)
-                     and all(part.keeps_forces for part in parts.after_step))
+                     and not (parts.pre_step or parts.hit_listeners)
+                     and all(part.keeps_forces for part in parts.after_step + parts.post_step))
 
     def reuses_forces(self, k: int) -> bool:
         return self.fsal and k == 0

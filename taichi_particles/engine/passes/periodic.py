@@ -22,6 +22,7 @@ class PeriodicWrap(Part):
 
     type_name = "periodic_box"
     keeps_forces = True
+    writes = ("image",)
 
     @classmethod
     def from_scene(cls, model) -> list[PartSpec]:
@@ -35,15 +36,11 @@ class PeriodicWrap(Part):
         return cls(spec.params, making.real, making.arena, making.n)
 
     def __init__(self, box, real, arena, n: int):
+        self.size = tuple(box.size)
         self.edge = [Frozen(L, real) for L in box.size]
         self.corner = [Frozen(lo, real) for lo in box.lo]
         """L and lo per axis as constants of the scene's precision (a float literal would be float32)"""
         self.lo, self.size, self.periodic = tuple(box.lo), tuple(box.size), tuple(box.periodic)
-        self.images = arena.vector(3, ti.i32, n)
-        """n_c per particle: how many times it was wrapped along each axis (+1 through the hi face)"""
-
-    def reset(self) -> None:
-        self.images.fill(0)
 
     @ti.func
     def after_step(self, state, i, x, v, h):
@@ -53,9 +50,11 @@ class PeriodicWrap(Part):
                 k = ti.floor((x[c] - self.corner[c][None]) / L)
                 if k != 0:
                     x[c] -= k * L
-                    self.images[i][c] += ti.cast(k, ti.i32)
+                    state.image[i][c] += ti.cast(k, ti.f32)  # (the record's image: whole numbers below 2^24)
         return x, v
 
-    def unwrapped(self, x: np.ndarray) -> np.ndarray:
-        """Unwrapped positions x + n L (n, 3) [m] of wrapped positions x (n, 3), by the counters now."""
-        return x + self.images.to_numpy() * np.asarray(self.size)
+    @staticmethod
+    def unwrapped(x: np.ndarray, image: np.ndarray, box) -> np.ndarray:
+        """Unwrapped positions x + n L [m] of wrapped positions x (..., 3) with image counts (..., 3)
+        in a box with edges box.size."""
+        return x + image * np.asarray(box.size)
