@@ -311,3 +311,38 @@ def test_langevin_mean_temperature_is_its_target():
         v = sim.velocities()
         samples.append((v * v).sum() / (3 * len(v)))
     assert np.mean(samples) == pytest.approx(1.2, rel=0.01)
+
+
+def test_md_plots_from_a_recorded_run(tmp_path, capsys):
+    """temperature equals Σ m v² / (k_B (3N − 3)) of each frame; g(r) of the first frame peaks at
+    a/√2; the msd of particles drifting at constant velocity through a periodic box is (v t)²."""
+    import csv
+
+    scene = crystal(cells=3, temperature=1.44)
+    scene.output.trajectory = str(tmp_path / "lj.npz")
+    scene.output.every = 20
+    Simulation(scene).record(scene.output.trajectory, steps=100, every=20)
+    assert main(["plot", scene.output.trajectory, "temperature", "--out", str(tmp_path / "T.png"), "--quiet"]) == 0
+    rows = np.loadtxt(tmp_path / "T.csv", delimiter=",", skiprows=1)
+    assert rows[0, 1] == pytest.approx(1.44, rel=1e-5)  # (float32 velocities)
+    assert main(["plot", scene.output.trajectory, "rdf", "--out", str(tmp_path / "g.png"), "--quiet"]) == 0
+    g = np.loadtxt(tmp_path / "g.csv", delimiter=",", skiprows=1)
+    assert g[np.argmax(g[:, 1]), 0] == pytest.approx(A / math.sqrt(2), abs=0.03)
+
+    drift = Scene.create(dt=0.01, steps=300, precision="f64", box=dict(lo=[0, 0, 0], hi=[1, 1, 1]))
+    drift.add_particles(position=[[0.5, 0.5, 0.5], [0.2, 0.7, 0.1]], velocity=[1.0, -0.5, 2.0])
+    path = tmp_path / "drift.npz"
+    Simulation(drift).record(path, steps=300, every=30)
+    assert main(["plot", str(path), "msd", "--out", str(tmp_path / "msd.png"), "--quiet"]) == 0
+    msd = np.loadtxt(tmp_path / "msd.csv", delimiter=",", skiprows=1)
+    assert np.allclose(msd[:, 1], 5.25 * msd[:, 0] ** 2, rtol=1e-9, atol=1e-12)  # |v|² = 1 + 0.25 + 4
+
+
+def test_md_plots_refuse_a_run_without_a_box(tmp_path, capsys):
+    scene = Scene.create(dt=0.01, steps=10)
+    scene.add_particles(position=[[0, 0, 0]])
+    path = tmp_path / "open.npz"
+    Simulation(scene).record(path, steps=10, every=5)
+    assert main(["plot", str(path), "rdf", "--out", str(tmp_path / "g.png")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "periodic box" in lines[0] and str(path) in lines[0]

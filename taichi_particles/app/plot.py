@@ -1,10 +1,17 @@
-"""`taichi-particles plot TRAJ energy | position | speed`: a figure (matplotlib, Agg) and its
-data as CSV beside it (fig.png → fig.csv, one row per recorded frame).
+"""`taichi-particles plot TRAJ energy | position | speed | temperature | rdf | msd`: a figure
+(matplotlib, Agg) and its data as CSV beside it (fig.png → fig.csv, one row per recorded frame;
+rdf: one row per distance).
 
 - energy: t [s], kinetic [J], potential_<force> [J] per conservative force, potential, total
   (energy.py: the forces' own `potential`s); notes on what does not conserve energy.
 - position: t, then p<i>_x, p<i>_y, p<i>_z [m] per chosen particle (empty while dead).
 - speed: t, then p<i>_speed = |v_i| [m/s] per chosen particle.
+- temperature: t, T = Σ m |v|² / (k_B (3N − 3)) [K] of the living particles (k_B: the scene's
+  [simulation] boltzmann).
+- rdf: r [m], then g(r) of the first, middle and last frames (engine/observables.py), in the
+  periodic box the run recorded.
+- msd: t, ⟨|x(t) − x(0)|²⟩ [m²] over the living particles, unwrapped by the recorded images
+  (x + image · L); its slope is 6 D (D: the diffusion constant).
 """
 from __future__ import annotations
 
@@ -14,7 +21,9 @@ import numpy as np
 
 from ..errors import OptionError, OutputPathError, TrajectoryError
 
-KINDS = ("energy", "position", "speed")
+KINDS = ("energy", "position", "speed", "temperature", "rdf", "msd")
+PER_PARTICLE = ("position", "speed")
+"""plots of chosen particles (--particles)"""
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 DEFAULT_PARTICLES = 3
 """--particles default: the first few"""
@@ -45,6 +54,8 @@ def table(data, kind: str, particles: list[int], where: str) -> tuple[list[str],
         e = trajectory_energies(data, where)
         names = ["t", "kinetic", *(f"potential_{k}" for k in e.potentials), "potential", "total"]
         return names, np.column_stack([t, e.kinetic, *e.potentials.values(), e.potential, e.total]), e.notes
+    if kind in ("temperature", "rdf", "msd"):
+        return md_table(data, kind, where)
     alive = data.stacked("alive")[:, particles]  # (F, P)
     if kind == "position":
         x = data.stacked("x")[:, particles].astype(np.float64)  # (F, P, 3)
@@ -54,6 +65,65 @@ def table(data, kind: str, particles: list[int], where: str) -> tuple[list[str],
     speed = np.linalg.norm(data.stacked("v")[:, particles].astype(np.float64), axis=2)  # (F, P)
     speed[~alive] = np.nan
     return ["t", *(f"p{i}_speed" for i in particles)], np.column_stack([t, speed]), []
+
+
+def md_table(data, kind: str, where: str) -> tuple[list[str], np.ndarray, list[str]]:
+    """The molecular-dynamics plots' (names, rows, notes): temperature, rdf, msd (module docstring)."""
+    import json
+
+    from ..engine.observables import radial_distribution
+
+    header = data.header(where)
+    t = np.asarray(data.t, np.float64)
+    if kind == "temperature":
+        if header.mass is None:
+            raise TrajectoryError(("mass",), "this trajectory does not record its masses (emitters draw them "
+                                             "at birth): no temperature", file=where)
+        try:
+            boltzmann = float(json.loads(header.scene)["simulation"].get("boltzmann", 1.0)) if header.scene else 1.0
+        except (ValueError, KeyError, TypeError, AttributeError):
+            boltzmann = 1.0
+        mass = np.asarray(header.mass, np.float64)
+        temps = []
+        for frame in data.frames():
+            alive = np.asarray(frame["alive"], bool)
+            v = np.asarray(frame["v"], np.float64)[alive]
+            temps.append((mass[alive, None] * v * v).sum() / (boltzmann * max(3 * int(alive.sum()) - 3, 1)))
+        return ["t", "temperature"], np.column_stack([t, temps]), [f"k_B = {boltzmann:g} J/K"]
+    box = header.box
+    if box is None or not all(box.periodic):
+        raise TrajectoryError(("box",), f"{kind} needs a run in a periodic box ([simulation] box with periodic = "
+                                        "[true, true, true]); this trajectory has none", file=where)
+    size = np.subtract(box.hi, box.lo)
+    if kind == "rdf":
+        picks = sorted({0, len(data) // 2, len(data) - 1})
+        columns, names = [], ["r"]
+        for k in picks:
+            frame = data.frame(k)
+            alive = np.asarray(frame["alive"], bool)
+            r, g = radial_distribution(np.asarray(frame["x"], np.float64)[alive], size)
+            columns.append(g)
+            names.append(f"g_t{t[k]:.4g}")
+        return names, np.column_stack([r, *columns]), []
+    first = data.frame(0)
+    start = unwrapped(first, size)
+    alive0 = np.asarray(first["alive"], bool)
+    msd = []
+    for frame in data.frames():
+        alive = alive0 & np.asarray(frame["alive"], bool)
+        d = unwrapped(frame, size)[alive] - start[alive]
+        msd.append((d * d).sum(axis=1).mean() if alive.any() else np.nan)
+    notes = [] if "image" in first else ["no images recorded (no particle crossed a face): positions as recorded"]
+    return ["t", "msd"], np.column_stack([t, msd]), notes
+
+
+def unwrapped(frame: dict, size: np.ndarray) -> np.ndarray:
+    """A frame's positions x + image · L [m] (as recorded where it has no images)."""
+    x = np.asarray(frame["x"], np.float64)
+    return x + np.asarray(frame["image"], np.float64) * size if "image" in frame else x
+
+
+UNITS = {"energy": "energy [J]", "speed": "speed [m/s]", "temperature": "T [K]", "msd": "⟨Δx²⟩ [m²]", "rdf": "g(r)"}
 
 
 def figure(kind: str, names: list[str], rows: np.ndarray, notes: list[str], title: str):
@@ -80,8 +150,8 @@ def figure(kind: str, names: list[str], rows: np.ndarray, notes: list[str], titl
     for col in range(1, len(names)):
         style = {"linewidth": 2.5, "color": "black"} if names[col] == "total" else {}
         ax.plot(t, rows[:, col], label=names[col], **style)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("energy [J]" if kind == "energy" else "speed [m/s]")
+    ax.set_xlabel("r [m]" if kind == "rdf" else "t [s]")
+    ax.set_ylabel(UNITS[kind])
     ax.legend(loc="best", fontsize="small", title="\n".join(notes) or None, title_fontsize="x-small")
     ax.set_title(title)
     return fig
@@ -99,7 +169,7 @@ def plot_trajectory(path, kind: str, out, particles: str | None = None, quiet: b
     with read_trajectory(path) as data:
         if not len(data):
             raise TrajectoryError((), "the trajectory has no frames: nothing to plot", file=where)
-        chosen = chosen_particles(particles, data.n, where) if kind != "energy" else []
+        chosen = chosen_particles(particles, data.n, where) if kind in PER_PARTICLE else []
         names, rows, notes = table(data, kind, chosen, where)
     csv = out.with_suffix(".csv")
     try:
@@ -112,5 +182,5 @@ def plot_trajectory(path, kind: str, out, particles: str | None = None, quiet: b
         if not quiet:
             print(f"{where}: note: {note}")
     if not quiet:
-        print(f"wrote {out} and {csv} ({len(rows)} frames)")
+        print(f"wrote {out} and {csv} ({len(rows)} {'distances' if kind == 'rdf' else 'frames'})")
     return 0
