@@ -346,3 +346,103 @@ def test_md_plots_refuse_a_run_without_a_box(tmp_path, capsys):
     assert main(["plot", str(path), "rdf", "--out", str(tmp_path / "g.png")]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "periodic box" in lines[0] and str(path) in lines[0]
+
+
+def nacl_madelung(cells: int, rc: float) -> float:
+    """M = −2 U r0 / (N k q²) of a rock-salt crystal (sc lattice of spacing r0 = 1, alternating
+    charges ±1) under coulomb's damped shifted force in its periodic box."""
+    scene = Scene.create(dt=1e-3, steps=1, precision="f64", box=dict(lo=[0, 0, 0], hi=[cells] * 3))
+    ijk = np.stack(np.meshgrid(*[np.arange(cells)] * 3, indexing="ij"), -1).transpose(2, 1, 0, 3).reshape(-1, 3)
+    q = np.where(ijk.sum(1) % 2 == 0, 1.0, -1.0)
+    scene.add_particles(lattice=dict(type="sc", cells=[cells] * 3, spacing=1.0), charge=q.tolist())
+    scene.add_force("coulomb", method="dsf", cutoff=rc)
+    sim = Simulation(scene)
+    meter = EnergyMeter(sim)
+    meter.measure()
+    assert np.abs(one_kick(scene, sim.positions())).max() < 1e-9  # a perfect crystal: no net force
+    return -2 * meter.totals.to_numpy()[1] / len(q)
+
+
+def test_nacl_madelung_constant_from_the_damped_shifted_force():
+    """Rc = 3.9 r0, α = 2.4/Rc in a box of 8³ ions: 1.74595 against 1.747565 (−0.09 %)."""
+    assert nacl_madelung(8, 3.9) == pytest.approx(1.747565, rel=2e-3)
+
+
+def test_coulomb_and_gravitation_over_every_pair_agree_with_numpy():
+    rng = np.random.default_rng(7)
+    x = rng.normal(0, 1, (60, 3))
+    q = rng.choice([-1.0, 2.0], 60)
+    m = rng.uniform(0.5, 2.0, 60)
+    scene = Scene.create(dt=1e-3, steps=1, integrator="symplectic_euler", precision="f64")
+    scene.add_particles(position=x.tolist(), charge=q.tolist(), mass=m.tolist())
+    scene.add_force("coulomb", k=2.0, softening=0.05)
+    scene.add_force("gravitation", G=3.0, softening=0.1)
+    d = x[:, None] - x[None]
+    r2 = (d * d).sum(-1)
+    coulomb = 2.0 * (q[:, None] * q[None])[..., None] * d / ((r2 + 0.05**2) ** 1.5)[..., None]
+    gravity = -3.0 * (m[:, None] * m[None])[..., None] * d / ((r2 + 0.1**2) ** 1.5)[..., None]
+    reference = (coulomb + gravity).sum(1)  # (the diagonal's d = 0 adds nothing)
+    forces = one_kick(scene, x) * m[:, None]
+    assert np.abs(forces - reference).max() < 1e-12 * np.abs(reference).max()
+
+
+def test_two_ions_in_a_harmonic_trap_settle_at_the_closed_form_distance():
+    """Coulomb repulsion k q² / d² balances the trap's pull m ω² d/2 on each: d³ = 2 k q² / (m ω²)."""
+    scene = Scene.create(dt=0.01, steps=20000, integrator="verlet", precision="f64")
+    scene.add_particles(position=[[-0.3, 0.1, 0.0], [0.4, -0.2, 0.1]], charge=1.5, mass=2.0)
+    scene.add_force("coulomb", k=1.0)
+    scene.add_force("harmonic_trap", omega=0.8)
+    scene.add_force("drag", kd=0.5)
+    sim = Simulation(scene)
+    sim.run()
+    d = np.linalg.norm(sim.positions()[0] - sim.positions()[1])
+    assert d == pytest.approx((2 * 1.0 * 1.5**2 / (2.0 * 0.8**2)) ** (1 / 3), rel=1e-9)
+
+
+def test_rutherford_scattering_angle():
+    """A charge shot past a heavy one: θ = 2 atan(k q₁q₂ / (μ v∞² b)), with v∞ and b from the
+    start's energy and angular momentum (the start is 1000 b⁻¹... far, not at infinity)."""
+    b, r0, kqq = 0.5, 1000.0, 1.0
+    heavy = 1e12
+    mu = heavy / (1 + heavy)
+    scene = Scene.create(dt=0.02, steps=100000, integrator="verlet", precision="f64")
+    scene.add_particles(position=[[-r0, b, 0.0], [0.0, 0.0, 0.0]], velocity=[[1.0, 0, 0], [0, 0, 0]],
+                        charge=[1.0, 1.0], mass=[1.0, heavy])
+    scene.add_force("coulomb", k=kqq)
+    sim = Simulation(scene)
+    sim.run()
+    v = sim.velocities()[0] - sim.velocities()[1]
+    r = np.hypot(r0, b)
+    v_inf2 = 1.0 + 2 * kqq / (mu * r)  # ½ μ v∞² = ½ μ v0² + k q₁q₂ / r0
+    b_inf = b * 1.0 / np.sqrt(v_inf2)  # L = μ b v0 = μ b∞ v∞
+    expected = 2 * np.arctan(kqq / (mu * v_inf2 * b_inf))
+    measured = np.arctan2(v[1], v[0])
+    assert np.linalg.norm(sim.positions()[0]) > 900  # far again
+    assert measured == pytest.approx(expected, abs=2e-3)  # (the finite start and end: about 1e-3)
+
+
+def test_a_plummer_sphere_stays_in_virial_equilibrium():
+    """1000 stars (G = M = 1, a = 3π/16, Plummer softening 0.01), ten crossing times (t_cross =
+    2√2) at dt = 0.01: the virial ratio 2K/|W| stays within 5 % of 1, and E within 1 %.
+
+    Measured: 3.0–3.4 % at most (seeds 11–13; a thousand stars fluctuate by a few %), E within
+    0.1–0.3 %. The softening is kept small against a (0.017 a) because a softened cluster's
+    equilibrium is 2K = −Σ r·F, not −W: at softening 0.05 the ratio settles about 1.5 % low and
+    touches 0.949."""
+    from taichi_particles.scene.clusters import plummer_sphere
+
+    x, v, m = plummer_sphere(1000, rng=np.random.default_rng(11))
+    scene = Scene.create(dt=0.01, steps=1, integrator="verlet", precision="f64")
+    scene.add_particles(position=x.tolist(), velocity=v.tolist(), mass=m.tolist())
+    scene.add_force("gravitation", G=1.0, softening=0.01)
+    sim = Simulation(scene)
+    meter = EnergyMeter(sim)
+    ratios, energies = [], []
+    for _ in range(30):
+        meter.measure()
+        kinetic, potential = meter.totals.to_numpy()[:2]
+        ratios.append(2 * kinetic / abs(potential))
+        energies.append(kinetic + potential)
+        sim.step(95)
+    assert np.abs(np.array(ratios) - 1).max() < 0.05
+    assert np.abs(np.array(energies) / energies[0] - 1).max() < 0.01

@@ -92,6 +92,7 @@ def header_of(model: Model) -> "Header":
         colliders=[entry_table(cls, params) for cls, params in colliders], collider_shapes=shapes,
         forces=[entry_table(cls, params) for cls, params in scene.typed_params("forces")],
         mass=None if scene.emitters else initial["mass"],  # masses drawn at birth are not recorded
+        charge=initial["charge"] if np.any(initial["charge"]) else None,
         emitters=[EmitterLook(offset=offset, capacity=spec.capacity, blend=spec.blend, streak=spec.streak)
                   for spec, offset in zip(scene.emitters, model.emitter_offsets)],
         box=None if scene.simulation.box is None else BoxShape(**scene.simulation.box.model_dump()),
@@ -126,7 +127,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     bodies (`meshes`, built), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
     death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
     rng = np.random.default_rng(scene.simulation.seed)
-    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius")}
+    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius", "charge")}
     for g in scene.particles:
         n = g.size
         if g.position is not None:
@@ -153,6 +154,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["alive"].append(np.full(n, g.alive, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, g.radius))
+        parts["charge"].append(np.broadcast_to(np.asarray(g.charge, dtype=np.float64), (n,)))
     for mesh in meshes:
         a, n = mesh.arrays, mesh.particle_count
         v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()
@@ -165,6 +167,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["alive"].append(np.ones(n, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, mesh.radius))
+        parts["charge"].append(np.zeros(n))
     for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass
         n = spec.capacity
         lo = lambda value: as_range(value)[0]  # noqa: E731
@@ -176,6 +179,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["alive"].append(np.zeros(n, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(lo(spec.color), dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, lo(spec.size)))
+        parts["charge"].append(np.zeros(n))
     out = {}
     for key, chunks in parts.items():
         width = RECORD[key].width if key in RECORD else 1

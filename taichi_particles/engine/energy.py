@@ -169,6 +169,8 @@ def trajectory_energies(data, where: str) -> Energies:
     arena = FieldArena()
     mass = np.asarray(header.mass, np.float64)
     initial = {"mass": mass, "inv_mass": np.where(mass > 0, 1.0 / np.where(mass > 0, mass, 1.0), 0.0)}
+    if header.charge is not None:
+        initial["charge"] = np.asarray(header.charge, np.float64)
     with arena.building():  # a bad table leaves no half-built field tree behind
         state = State(header.n, real, arena, initial, {"x", "v", "alive"})
         forces = recorded_forces(header, Making(real, arena, header.n, tunable=False), where)

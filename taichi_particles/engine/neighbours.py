@@ -2,16 +2,17 @@
 
 One `NeighbourGrid` per simulation, shared by every spatial force and made only when the
 scene has one (a scene part: `from_scene` finds the largest cutoff rc). Its reach is
-rc + skin; a rule (a @ti.func `rule(i, j, d, r2)` of a force, with d = x_i − x_j as the
-nearest image and r2 = |d|²) is summed over particle i's candidates by `sum_pairs`:
+rc + skin; a rule (a @ti.func `rule(acc, i, j, d, r2) -> acc` of a force, with d = x_i − x_j
+as the nearest image and r2 = |d|²) is folded over particle i's candidates by `sum_pairs`:
 
-1. **Cells.** Space is cut into cells at least `reach` wide. In a fully periodic box the
-   cells tile the box exactly (n_c = ⌊L / reach⌋ per axis, each index wrapped); otherwise
-   cell coordinates are hashed into a table of 2^k buckets (open space needs no bounds).
+1. **Cells.** Space is cut into cells of at least reach/2 (a pruned 5×5×5 stencil of cells
+   around a particle's own; reach wide and 27 cells where a periodic axis is too short for
+   five). In a fully periodic box the cells tile the box exactly (each index wrapped);
+   otherwise cell coordinates are hashed into a table of 2^k buckets (open space needs no bounds).
    Particles are counting-sorted into the cells: count (atomic adds), prefix sum, scatter,
    then each cell's slots in increasing order, so the lists do not depend on the threads' timing.
 2. **Verlet lists.** Each particle stores up to `capacity` candidates j with |x_i − x_j| <
-   reach from its own and the 26 surrounding cells. A particle with more walks the cells
+   reach from the stencil's cells. A particle with more walks the cells
    instead (correct, slower). The lists stay valid while no particle has moved more than
    skin/2 since they were built (then no pair can have come within rc unseen), so every
    force evaluation first checks that on the device (one pass, no host round trip) and
@@ -64,7 +65,17 @@ class NeighbourGrid(Part):
         if not entries:
             return []
         settings, box = scene.simulation.neighbours, scene.simulation.box
-        k, cutoff = max(entries, key=lambda e: e[1])
+        for k, cutoff in entries:
+            if not math.isfinite(cutoff) and box is not None and any(box.periodic):
+                raise SceneError(("forces", k, "method"), "sums over every pair, which a periodic box would need "
+                                                          "infinitely many images for; use a cutoff form (coulomb: "
+                                                          'method = "dsf") or an open box')
+        finite = [(k, c) for k, c in entries if math.isfinite(c)]
+        if not finite:  # only forces over every pair: no lists
+            return [PartSpec(cls, settings, {"cutoff": math.inf, "skin": 0.0, "capacity": 1, "all_pairs": True,
+                                             "box": None if box is None else (box.lo, box.hi, box.periodic)},
+                             ("simulation", "neighbours"))]
+        k, cutoff = max(finite, key=lambda e: e[1])
         if box is not None:
             for c in range(3):
                 if box.periodic[c] and cutoff > box.size[c] / 2:
@@ -84,8 +95,8 @@ class NeighbourGrid(Part):
     def __init__(self, arena, real, n: int, cutoff: float, skin: float, capacity: int, all_pairs: bool = False,
                  box=None):
         self.n, self.real, self.cutoff, self.skin, self.capacity = n, real, cutoff, skin, int(capacity)
-        self.reach = cutoff + skin
-        """[m] the lists hold every pair closer than this"""
+        self.reach = cutoff + skin if math.isfinite(cutoff) else 1.0
+        """[m] the lists hold every pair closer than this (1: a placeholder when every pair is summed)"""
         self.all_pairs = all_pairs
         lo, hi, periodic = box if box is not None else ((0.0,) * 3, (1.0,) * 3, (False,) * 3)
         self.lo, self.size = tuple(float(c) for c in lo), tuple(float(b - a) for a, b in zip(lo, hi))
@@ -229,17 +240,16 @@ class NeighbourGrid(Part):
 
     # -- what the forces call -------------------------------------------------------------------
     @ti.func
-    def sum_pairs(self, rule: ti.template(), state, i, zero):
+    def sum_pairs(self, rule: ti.template(), state, i, zero, every: ti.template() = False):
         """acc = rule(acc, i, j, d, r2) for each of particle i's neighbours j, from acc = `zero`
-        (its type: a vector for forces, f64 for energies), d = x_i − x_j (nearest image), r2 = |d|² [m²].
+        (its type: a vector for forces, f64 for energies), d = x_i − x_j (nearest image), r2 = |d|² [m²];
+        `every`: over every living j ≠ i whatever the lists (forces without a cutoff).
         Every pair closer than the cutoff is visited (and some up to rc + skin: the rule tests r2)."""
         acc = zero
         xi = state.x[i]
-        if ti.static(self.all_pairs):
-            for j in range(state.n):
-                if j != i and state.is_alive(j):
-                    d = self.image(xi - state.x[j])
-                    acc = rule(acc, i, j, d, d.dot(d))
+        if ti.static(self.all_pairs or every):
+            acc = self.over_range(rule, state, i, xi, 0, i, acc)  # j < i, then j > i: no test of
+            acc = self.over_range(rule, state, i, xi, i + 1, state.n, acc)  # j ≠ i in the loop
         else:
             count = self.count[i]
             if count <= ti.static(self.capacity):
@@ -254,6 +264,19 @@ class NeighbourGrid(Part):
     @ti.func
     def before_forces(self, state):
         self.update(state)
+
+    @ti.func
+    def over_range(self, rule: ti.template(), state, i, xi, lo, hi, acc):
+        """acc folded over the living j in lo … hi − 1 (every pair's sums)."""
+        for j in range(lo, hi):
+            if ti.static(state.is_field("alive")):
+                if state.is_alive(j):
+                    d = self.image(xi - state.x[j])
+                    acc = rule(acc, i, j, d, d.dot(d))
+            else:  # every slot lives: nothing to test, so the compiler can vectorise over j
+                d = self.image(xi - state.x[j])
+                acc = rule(acc, i, j, d, d.dot(d))
+        return acc
 
     @ti.func
     def update(self, state):

@@ -62,6 +62,7 @@ declare("color", 3, "f32", (0.9, 0.9, 0.9), "changed", "RGB in [0, 1]")
 declare("radius", 1, "f32", 0.02, "changed", "radius [m]: drawn, and kept from collider surfaces")
 declare("opacity", 1, "f32", 1.0, "changed", "opacity (alpha blending) or intensity (additive) in [0, 1]")
 declare("temperature", 1, REAL, 0.0, "changed", "temperature [K] (fire, smoke): buoyancy and colour read it")
+declare("charge", 1, REAL, 0.0, "never", "electric charge q [C] (coulomb reads it)")
 declare("image", 3, "f32", (0.0, 0.0, 0.0), "changed", "periodic images crossed per axis (passes/periodic.py): "
                                                      "x + image · L is the unwrapped position [m]; whole numbers")
 

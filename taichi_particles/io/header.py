@@ -142,6 +142,8 @@ class Header:
     """the scene's [[forces]] tables, each with its type (plot energy asks them for potentials)"""
     mass: np.ndarray | None = None
     """masses [kg] (N,) float64, or None when emitters draw masses at birth (not recorded)"""
+    charge: np.ndarray | None = None
+    """charges [C] (N,) float64, or None when every particle is neutral"""
     emitters: list[EmitterLook] = field(default_factory=list)
     """how each emitter's slots are drawn"""
     box: BoxShape | None = None
@@ -155,7 +157,8 @@ class Header:
         static = {name: np.asarray(value, np.float32)
                   for name, value in (("color", self.color), ("radius", self.radius)) if name not in frame_keys}
         static["springs"] = self.springs
-        for name in ("spring_ks", "spring_kd", "spring_rest", "triangles", "back_color", "mesh_members", "mass"):
+        for name in ("spring_ks", "spring_kd", "spring_rest", "triangles", "back_color", "mesh_members", "mass",
+                     "charge"):
             if getattr(self, name) is not None:
                 static[name] = getattr(self, name)
         static["ground"] = np.asarray(self.ground, np.float64)
@@ -221,7 +224,7 @@ class Header:
                      back_color=stored("back_color"), mesh_members=stored("mesh_members"),
                      ground=[float(h) for h in stored("ground", [])], colliders=table("colliders"),
                      collider_shapes=checked(ColliderShape, "collider_shapes"), forces=table("forces"),
-                     mass=stored("mass"), emitters=checked(EmitterLook, "emitters"), scene=str(static.get("scene", "")))
+                     mass=stored("mass"), charge=stored("charge"), emitters=checked(EmitterLook, "emitters"), scene=str(static.get("scene", "")))
         header.check(where)
         return header
 
@@ -242,16 +245,17 @@ class Header:
                 raise TrajectoryError(("emitters", k, "capacity"), f"slots {e.offset}..{end - 1} lie beyond the "
                                                                    f"{self.n} particles recorded", file=where)
         for name, count in (("spring_ks", len(self.springs)), ("spring_kd", len(self.springs)),
-                            ("spring_rest", len(self.springs)), ("mass", self.n)):
+                            ("spring_rest", len(self.springs)), ("mass", self.n), ("charge", self.n)):
             values = getattr(self, name)
             if values is None:
                 continue
-            what = "springs" if name != "mass" else "particles"
+            what = "springs" if name not in ("mass", "charge") else "particles"
             if values.shape != (count,) or values.dtype.kind not in "fiu":
                 raise TrajectoryError((name,), f"has shape {values.shape} ({values.dtype}) for {count} {what}, "
                                                f"expected ({count},) numbers", file=where)
-            if not (np.isfinite(values).all() and (values >= 0).all()):
-                raise TrajectoryError((name,), "must hold finite numbers ≥ 0", file=where)
+            if not np.isfinite(values).all() or (name != "charge" and (values < 0).any()):
+                raise TrajectoryError((name,), "must hold finite numbers" + (" ≥ 0" if name != "charge" else ""),
+                                      file=where)
         if self.colliders and len(self.collider_shapes) not in (0, len(self.colliders)):
             raise TrajectoryError(("collider_shapes",), f"{len(self.collider_shapes)} shapes for "
                                                        f"{len(self.colliders)} colliders", file=where)

@@ -10,7 +10,7 @@ Stored once ("static"; the recording header, header.py):
   spring_rest [m] (S,) (optional), triangles (T, 3) indices (optional, counter-
   clockwise about the front normal) with back_color (T, 3) in [0, 1], the back side's
   colour of each triangle (or (3,) for all; only with triangles), mesh_members (N,)
-  bool: the particles of cloths and soft bodies (optional), mass (N,) [kg] (optional),
+  bool: the particles of cloths and soft bodies (optional), mass (N,) [kg] (optional), charge (N,) [C] (optional),
   ground (K,) heights [m] of horizontal floors, and JSON strings: render (the scene's
   [render] table), colliders and forces (the scene's [[colliders]] and [[forces]] as lists
   of tables, each with its type), collider_shapes (what each collider looks like),
@@ -94,7 +94,7 @@ def layout_problem(t, frames: dict, static: dict) -> str | None:
             return f"mesh_members has shape {_shape(members)} ({members.dtype}), expected ({n},) bool"
     if "ground" in static and static["ground"].ndim != 1:
         return f"ground has shape {_shape(static['ground'])}, expected (count,) heights"
-    for k in ("ground", "mass", "spring_ks", "spring_kd", "spring_rest"):
+    for k in ("ground", "mass", "charge", "spring_ks", "spring_kd", "spring_rest"):
         if k in static and static[k].size and static[k].dtype.kind not in "fiu":
             return f"{k} has dtype {static[k].dtype}, expected numbers"
     if "render" in static:

@@ -196,6 +196,8 @@ class ParticleGroup(Strict):
     velocity: OneOrListVec3 = Field(default=(0.0, 0.0, 0.0), description="[m/s], one 3-vector or (n, 3)")
     mass: OneOrListReal = Field(default=1.0, description="[kg], scalar or (n,)")
     pinned: list[Int] = Field(default_factory=list, description="indices within the group that never move")
+    charge: OneOrListReal = Field(default=0.0, description="electric charge q [C] (or any unit consistent with "
+                                                          "coulomb's k), scalar or (n,)")
     color: Color = (0.9, 0.9, 0.9)
     radius: Real = Field(default=0.02, gt=0, description="[m]: drawn at this size, and colliders keep the centre this far from their surface")
     lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
@@ -218,6 +220,8 @@ class ParticleGroup(Strict):
             raise ValueError(f"velocity: {len(self.velocity)} vectors for {n} particles")
         if isinstance(self.mass, list) and len(self.mass) != n:
             raise ValueError(f"mass: {len(self.mass)} values for {n} particles")
+        if isinstance(self.charge, list) and len(self.charge) != n:
+            raise ValueError(f"charge: {len(self.charge)} values for {n} particles")
         for k in self.pinned:
             if not 0 <= k < n:
                 raise ValueError(f"pinned: index {k} out of range for {n} particles")

@@ -2,8 +2,10 @@
 unary force, springs.py for an n-ary one), decorate it with
 `@register_force("name")`, and import the module below."""
 from . import aerodynamic  # noqa: F401  (registers aerodynamic)
-from . import central  # noqa: F401  (registers central_gravity)
+from . import central  # noqa: F401  (registers central_gravity, harmonic_trap)
+from . import coulomb  # noqa: F401  (registers coulomb)
 from . import flows  # noqa: F401  (registers turbulence, vortex)
+from . import gravitation  # noqa: F401  (registers gravitation)
 from . import lennard_jones  # noqa: F401  (registers lennard_jones)
 from . import thermal  # noqa: F401  (registers buoyancy)
 from . import unary  # noqa: F401  (registers gravity, drag, wind)

@@ -75,7 +75,7 @@ class NaryForce(Parametric):
     spring_count: int | None = None
     """pairs it walks each pass, for the step's cost estimate (system.py); None: a per-particle force"""
     pair_count: int | None = None
-    """a spatial force's pairs per pass (neighbour lists, gathered without atomics), for the cost estimate"""
+    """a spatial force's pair visits per pass (each particle gathers its own: no atomics), for the cost estimate"""
 
     @classmethod
     def cutoff(cls, params) -> float | None:

@@ -47,3 +47,27 @@ class CentralGravity(UnaryForce):
         if r > 0:
             u = -self.gm[None] * m / r
         return u
+
+
+@register_force("harmonic_trap")
+class HarmonicTrap(UnaryForce):
+    """A harmonic trap (a Paul or Penning trap's time-averaged pull, optical tweezers):
+    f = −m ω² (x − c), U = ½ m ω² |x − c|²; every particle oscillates at ω [rad/s]."""
+
+    conservative = True
+    position_only = True
+
+    class Params(ParamsModel):
+        omega: Real = Field(default=1.0, gt=0)
+        """ω: the trap's angular frequency [rad/s], > 0"""
+        center: Vec3 = (0.0, 0.0, 0.0)
+        """the trap's centre [m]"""
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return -m * self.omega[None] * self.omega[None] * (x - self.center[None])
+
+    @ti.func
+    def potential(self, i, x, v, m):
+        r = x - self.center[None]
+        return 0.5 * m * self.omega[None] * self.omega[None] * r.dot(r)

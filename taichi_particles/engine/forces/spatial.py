@@ -13,6 +13,8 @@ To add one: a module here with a `SpatialForce` subclass that defines `Params` (
 cutoff), `cutoff(params)`, `pair_force` and `pair_potential` (@ti.func), decorated with
 `@register_force("name")`, and one import line in forces/__init__.py (lennard_jones.py is the model).
 """
+import math
+
 import taichi as ti
 
 from ..frozen import Frozen
@@ -29,15 +31,21 @@ class SpatialForce(NaryForce):
 
     @classmethod
     def cutoff(cls, params) -> float:
+        """rc [m]; math.inf: every pair (an open system's Coulomb or gravity)."""
         raise NotImplementedError
 
     def link(self, parts: list) -> None:
         self.grid = next(part for part in parts if isinstance(part, NeighbourGrid))
         self.rc = float(type(self).cutoff(self.params))
         """the cutoff [m], compiled in (changing it changes the lists' reach: not a tunable)"""
-        self.rc_value, self.rc2 = Frozen(self.rc, self.real), Frozen(self.rc**2, self.real)
+        self.every_pair = not math.isfinite(self.rc)
+        """no cutoff (coulomb and gravitation over all pairs): every pair is summed, no list is read"""
+        finite = self.rc if not self.every_pair else 0.0
+        self.rc_value, self.rc2 = Frozen(finite, self.real), Frozen(finite**2, self.real)
         """rc [m] and rc² [m²] as constants of the scene's precision"""
-        self.pair_count = None if self.grid.all_pairs else self.grid.n * self.grid.capacity // 2
+        n = self.grid.n
+        self.pair_count = n * n if self.grid.all_pairs or self.every_pair else int(n * self.grid.capacity / 1.6)
+        """pair visits per pass (each particle sums its own pairs), for the step's cost estimate"""
 
     def set(self, name: str, value, world: int | None = None) -> None:
         """As Parametric.set, refusing a value that would change the cutoff the lists are built for."""
@@ -61,14 +69,18 @@ class SpatialForce(NaryForce):
     @ti.func
     def force_within(self, f, i, j, d, r2):
         """f plus j's force on i if j is within the cutoff."""
-        if r2 < self.rc2[None]:
+        if ti.static(self.every_pair):
+            f += self.pair_force(i, j, d, r2)
+        elif r2 < self.rc2[None]:
             f += self.pair_force(i, j, d, r2)
         return f
 
     @ti.func
     def energy_within(self, u, i, j, d, r2):
         """u plus the pair's energy (f64) if j is within the cutoff."""
-        if r2 < self.rc2[None]:
+        if ti.static(self.every_pair):
+            u += ti.cast(self.pair_potential(i, j, r2), ti.f64)
+        elif r2 < self.rc2[None]:
             u += ti.cast(self.pair_potential(i, j, r2), ti.f64)
         return u
 
@@ -76,7 +88,8 @@ class SpatialForce(NaryForce):
     def accumulate(self, state):
         for i in range(state.n):
             if state.is_alive(i):
-                state.f[i] += self.grid.sum_pairs(self.force_within, state, i, ti.Vector.zero(state.real, 3))
+                state.f[i] += self.grid.sum_pairs(self.force_within, state, i, ti.Vector.zero(state.real, 3),
+                                                  self.every_pair)
 
     @ti.func
     def potential(self, state, total: ti.template(), k):
@@ -84,4 +97,10 @@ class SpatialForce(NaryForce):
         self.grid.update(state)  # the lists at the positions measured
         for i in range(state.n):
             if state.is_alive(i):
-                total[k] += 0.5 * self.grid.sum_pairs(self.energy_within, state, i, ti.cast(0, ti.f64))
+                pairs = self.grid.sum_pairs(self.energy_within, state, i, ti.cast(0, ti.f64), self.every_pair)
+                total[k] += 0.5 * pairs + self.self_energy(state, i)
+
+    @ti.func
+    def self_energy(self, state, i):
+        """A per-particle term of U [J] besides the pairs (the damped shifted Coulomb sum's), f64."""
+        return ti.cast(0, ti.f64)
