@@ -58,7 +58,7 @@ from ...scene.emitters import EmitterSpec, as_range
 from ..passes.aging import age_now
 from ..record import declare
 from .curves import curve
-from .random import birth_hash, emitter_key, uniform
+from ..counter_rng import birth_hash, emitter_key, uniform
 from .shapes import basis, in_cone, sample
 
 declare("hits", 1, "i8", 0, "never", "collisions counted by an emitter's on_collision rules")

@@ -12,7 +12,7 @@ towards the target T₀ (a number, or [start, end] ramped linearly over the run)
       v ← c v + √((1 − c²) k_B T₀ / m) ξ,   c = e^{−h/τ},   ξ ~ N(0, 1)³,
 
   the "O" of BAOAB splitting, with ξ from counter-based random numbers of (seed, slot, substep)
-  (emitters/random.py), so a run is the same however it is split or parallelised. It samples
+  (counter_rng.py), so a run is the same however it is split or parallelised. It samples
   the canonical ensemble (mean temperature T₀).
 
 Velocities alone change, so velocity Verlet still evaluates position-only forces once per step
@@ -22,7 +22,7 @@ import numpy as np
 import taichi as ti
 
 from ...registry import register_scene_part
-from ..emitters.random import GOLDEN, MASK32, birth_hash, mix32_host, uniform
+from ..counter_rng import GOLDEN, MASK32, birth_hash, mix32_host, uniform
 from ..frozen import Frozen
 from ..parts import Part, PartSpec
 
