@@ -25,6 +25,7 @@ import os
 
 import numpy as np
 
+from ..errors import SceneError
 from ..io.header import BoxShape, ColliderShape, EmitterLook, Header
 from . import emitters, forces, passes  # noqa: F401  (their modules register the scene's parts)
 from ..registry import SCENE_PARTS
@@ -47,7 +48,8 @@ def build(scene) -> Model:
     for values in initial.values():
         values.setflags(write=False)
     model = Model(scene=scene, initial=initial, meshes=meshes, surfaces=mesh_surfaces(meshes),
-                  springs=spring_arrays(scene, meshes, initial["x"]), emitter_offsets=emitter_offsets(scene))
+                  springs=spring_arrays(scene, meshes, initial["x"]), emitter_offsets=emitter_offsets(scene),
+                  species_names=species_names(scene))
     parts = entry_specs(model)
     for cls in sorted(SCENE_PARTS, key=lambda c: SCENE_PARTS[c]):
         parts += cls.from_scene(model)
@@ -93,6 +95,8 @@ def header_of(model: Model) -> "Header":
         forces=[entry_table(cls, params) for cls, params in scene.typed_params("forces")],
         mass=None if scene.emitters else initial["mass"],  # masses drawn at birth are not recorded
         charge=initial["charge"] if np.any(initial["charge"]) else None,
+        species_names=model.species_names,
+        species=initial["species"].astype(np.int8) if len(model.species_names) > 1 else None,
         emitters=[EmitterLook(offset=offset, capacity=spec.capacity, blend=spec.blend, streak=spec.streak)
                   for spec, offset in zip(scene.emitters, model.emitter_offsets)],
         box=None if scene.simulation.box is None else BoxShape(**scene.simulation.box.model_dump()),
@@ -120,6 +124,36 @@ def collider_shape(cls, params) -> ColliderShape:
     return ColliderShape(**shape)
 
 
+MAX_SPECIES = 127
+"""species a scene may name (the record stores an int8 index)"""
+SPECIES_STREAM = 0x5EC1E5
+"""the random stream that shuffles species fractions, apart from the seed's main one"""
+
+
+def species_names(scene) -> list[str]:
+    """The scene's species, sorted: a particle's `species` attribute is its name's index here.
+    Cloths, ropes, soft bodies and emitters' particles are species "A", as groups that name none."""
+    names = {name for g in scene.particles for name in ([g.species] if isinstance(g.species, str) else g.species)}
+    if not scene.particles or scene.cloth or scene.rope or scene.soft_body or scene.emitters:
+        names.add("A")
+    return sorted(names)
+
+
+def species_of(group, names: list[str], rng) -> np.ndarray:
+    """Each particle's index into `names` (n,) int: the group's one name, its list, or its
+    fractions as exact counts (largest remainders) in an order shuffled by `rng`."""
+    n, species = group.size, group.species
+    if isinstance(species, str):
+        return np.full(n, names.index(species))
+    if isinstance(species, list):
+        return np.array([names.index(name) for name in species])
+    keys = list(species)
+    quotas = np.array([species[k] for k in keys]) * n
+    counts = np.floor(quotas).astype(int)
+    counts[np.argsort(counts - quotas)[: n - counts.sum()]] += 1  # the largest remainders round up
+    return rng.permutation(np.repeat([names.index(k) for k in keys], counts))
+
+
 def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
     scene's particle groups (listed positions, a box drawn from the seed, or a lattice;
@@ -127,7 +161,12 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     bodies (`meshes`, built), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
     death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
     rng = np.random.default_rng(scene.simulation.seed)
-    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius", "charge")}
+    parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius", "charge", "species")}
+    names = species_names(scene)
+    if len(names) > MAX_SPECIES:
+        raise SceneError(("particles",), f"names {len(names)} species; at most {MAX_SPECIES} are supported")
+    default = names.index("A") if "A" in names else 0
+    shuffles = np.random.default_rng([scene.simulation.seed, SPECIES_STREAM])  # apart: velocities do not move it
     for g in scene.particles:
         n = g.size
         if g.position is not None:
@@ -155,6 +194,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, g.radius))
         parts["charge"].append(np.broadcast_to(np.asarray(g.charge, dtype=np.float64), (n,)))
+        parts["species"].append(species_of(g, names, shuffles).astype(np.float64))
     for mesh in meshes:
         a, n = mesh.arrays, mesh.particle_count
         v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()
@@ -168,6 +208,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, mesh.radius))
         parts["charge"].append(np.zeros(n))
+        parts["species"].append(np.full(n, default, dtype=np.float64))
     for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass
         n = spec.capacity
         lo = lambda value: as_range(value)[0]  # noqa: E731
@@ -180,6 +221,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["color"].append(np.broadcast_to(np.asarray(lo(spec.color), dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, lo(spec.size)))
         parts["charge"].append(np.zeros(n))
+        parts["species"].append(np.full(n, default, dtype=np.float64))
     out = {}
     for key, chunks in parts.items():
         width = RECORD[key].width if key in RECORD else 1

@@ -142,7 +142,7 @@ def recorded_forces(header, making: Making, where: str) -> list:
             bad = from_validation_error(err, cls.Params, ("forces", k))
             raise TrajectoryError(bad.path, bad.message, file=where) from None
         if cls.conservative:
-            forces.append(cls.make(cls.spec_for(params, None, ("forces", k)), making))
+            forces.append(cls.make(cls.spec_for(params, header, ("forces", k)), making))  # (the header says species_names)
     cutoffs = [cls.cutoff(params) for cls, params in ((type(f), f.params) for f in forces) if cls.kind == "nary"]
     cutoffs = [c for c in cutoffs if c is not None]
     if cutoffs:  # spatial forces: every pair, in the recorded box (a few frames, not a run)
@@ -171,6 +171,8 @@ def trajectory_energies(data, where: str) -> Energies:
     initial = {"mass": mass, "inv_mass": np.where(mass > 0, 1.0 / np.where(mass > 0, mass, 1.0), 0.0)}
     if header.charge is not None:
         initial["charge"] = np.asarray(header.charge, np.float64)
+    if header.species is not None:
+        initial["species"] = np.asarray(header.species, np.float64)
     with arena.building():  # a bad table leaves no half-built field tree behind
         state = State(header.n, real, arena, initial, {"x", "v", "alive"})
         forces = recorded_forces(header, Making(real, arena, header.n, tunable=False), where)

@@ -31,6 +31,8 @@ class Model:
     parts: list = field(default_factory=list)
     """a PartSpec per part (parts.py), in the order the step uses them: the [[forces]] and
     [[colliders]] entries, then the parts the scene implies (build.SCENE_PARTS)"""
+    species_names: list[str] = field(default_factory=lambda: ["A"])
+    """the scene's species, sorted (a particle's `species` is an index here; build.species_names)"""
     header: object = None
     """what a recording stores once besides its frames (io/header.py Header)"""
 

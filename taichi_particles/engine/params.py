@@ -51,7 +51,9 @@ class Parametric(Part):
     @classmethod
     def spec_for(cls, params: ParamsModel, model, where: tuple) -> PartSpec:
         """The PartSpec of a scene entry of this type with validated `params` (model: the Model
-        being built, for a part that needs its topology, such as aerodynamic's triangles)."""
+        being built, for a part that needs its topology, such as aerodynamic's triangles; for a
+        conservative force remade from a recording (energy.py), the recording's Header, which
+        says the species_names too)."""
         return PartSpec(cls, params, {}, where)
 
     @classmethod

@@ -63,6 +63,7 @@ declare("radius", 1, "f32", 0.02, "changed", "radius [m]: drawn, and kept from c
 declare("opacity", 1, "f32", 1.0, "changed", "opacity (alpha blending) or intensity (additive) in [0, 1]")
 declare("temperature", 1, REAL, 0.0, "changed", "temperature [K] (fire, smoke): buoyancy and colour read it")
 declare("charge", 1, REAL, 0.0, "never", "electric charge q [C] (coulomb reads it)")
+declare("species", 1, "i8", 0, "never", "species: an index into the scene's species names (build.species_names)")
 declare("image", 3, "f32", (0.0, 0.0, 0.0), "changed", "periodic images crossed per axis (passes/periodic.py): "
                                                      "x + image · L is the unwrapped position [m]; whole numbers")
 

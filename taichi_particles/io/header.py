@@ -144,6 +144,10 @@ class Header:
     """masses [kg] (N,) float64, or None when emitters draw masses at birth (not recorded)"""
     charge: np.ndarray | None = None
     """charges [C] (N,) float64, or None when every particle is neutral"""
+    species_names: list[str] = field(default_factory=lambda: ["A"])
+    """the scene's species, sorted (spatial forces' per-pair tables are indexed by them)"""
+    species: np.ndarray | None = None
+    """each particle's species, an index into species_names, (N,) int8; None: one species"""
     emitters: list[EmitterLook] = field(default_factory=list)
     """how each emitter's slots are drawn"""
     box: BoxShape | None = None
@@ -158,7 +162,7 @@ class Header:
                   for name, value in (("color", self.color), ("radius", self.radius)) if name not in frame_keys}
         static["springs"] = self.springs
         for name in ("spring_ks", "spring_kd", "spring_rest", "triangles", "back_color", "mesh_members", "mass",
-                     "charge"):
+                     "charge", "species"):
             if getattr(self, name) is not None:
                 static[name] = getattr(self, name)
         static["ground"] = np.asarray(self.ground, np.float64)
@@ -166,6 +170,7 @@ class Header:
         static["colliders"] = json.dumps(self.colliders)
         static["collider_shapes"] = json.dumps([s.model_dump(mode="json") for s in self.collider_shapes])
         static["forces"] = json.dumps(self.forces)
+        static["species_names"] = json.dumps(self.species_names)
         if self.emitters:
             static["emitters"] = json.dumps([e.model_dump(mode="json") for e in self.emitters])
         if self.box is not None:
@@ -207,6 +212,15 @@ class Header:
                     raise TrajectoryError((name, k) + bad.path, bad.message, file=where) from None
             return rows
 
+        def names(name: str) -> list[str]:
+            try:
+                entries = json.loads(str(static[name])) if name in static else ["A"]
+            except ValueError:
+                entries = None
+            if not isinstance(entries, list) or not entries or not all(isinstance(e, str) for e in entries):
+                raise TrajectoryError((name,), "is not a JSON list of names", file=where)
+            return entries
+
         try:
             render = json.loads(str(static["render"])) if "render" in static else {}
         except ValueError:
@@ -224,7 +238,8 @@ class Header:
                      back_color=stored("back_color"), mesh_members=stored("mesh_members"),
                      ground=[float(h) for h in stored("ground", [])], colliders=table("colliders"),
                      collider_shapes=checked(ColliderShape, "collider_shapes"), forces=table("forces"),
-                     mass=stored("mass"), charge=stored("charge"), emitters=checked(EmitterLook, "emitters"), scene=str(static.get("scene", "")))
+                     mass=stored("mass"), charge=stored("charge"), species_names=names("species_names"),
+                     species=stored("species"), emitters=checked(EmitterLook, "emitters"), scene=str(static.get("scene", "")))
         header.check(where)
         return header
 
@@ -256,6 +271,11 @@ class Header:
             if not np.isfinite(values).all() or (name != "charge" and (values < 0).any()):
                 raise TrajectoryError((name,), "must hold finite numbers" + (" ≥ 0" if name != "charge" else ""),
                                       file=where)
+        species = self.species
+        if species is not None and (species.shape != (self.n,) or species.dtype.kind not in "iu"
+                                    or not ((0 <= species) & (species < len(self.species_names))).all()):
+            raise TrajectoryError(("species",), f"must hold ({self.n},) indices into the {len(self.species_names)} "
+                                                "species_names", file=where)
         if self.colliders and len(self.collider_shapes) not in (0, len(self.colliders)):
             raise TrajectoryError(("collider_shapes",), f"{len(self.collider_shapes)} shapes for "
                                                        f"{len(self.colliders)} colliders", file=where)

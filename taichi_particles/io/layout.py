@@ -11,10 +11,12 @@ Stored once ("static"; the recording header, header.py):
   clockwise about the front normal) with back_color (T, 3) in [0, 1], the back side's
   colour of each triangle (or (3,) for all; only with triangles), mesh_members (N,)
   bool: the particles of cloths and soft bodies (optional), mass (N,) [kg] (optional), charge (N,) [C] (optional),
+  species (N,) int8 indices into species_names (optional: one species),
   ground (K,) heights [m] of horizontal floors, and JSON strings: render (the scene's
   [render] table), colliders and forces (the scene's [[colliders]] and [[forces]] as lists
   of tables, each with its type), collider_shapes (what each collider looks like),
-  emitters (how each pool is drawn), box (the simulation box: lo, hi, periodic), scene (the whole validated scene); a file without
+  emitters (how each pool is drawn), box (the simulation box: lo, hi, periodic),
+  species_names (the scene's species, sorted), scene (the whole validated scene); a file without
   one of the optional entries reads as having none.
 """
 from __future__ import annotations

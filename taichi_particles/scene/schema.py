@@ -8,6 +8,7 @@ parameter model that the registered type declares.
 """
 from __future__ import annotations
 
+import re
 import warnings
 import weakref
 from typing import Literal
@@ -186,6 +187,10 @@ class LatticeSpec(Strict):
         return lattice_spacing(self.type, self.density, self.spacing)
 
 
+SPECIES_NAME = re.compile(r"[A-Za-z0-9_]+")
+"""what a species may be called"""
+
+
 class ParticleGroup(Strict):
     lattice: LatticeSpec | None = Field(default=None, description="{ type, cells, density | spacing }: a crystal")
     temperature: Real | None = Field(default=None, ge=0, description="[K]: Maxwell-Boltzmann velocities at exactly this "
@@ -198,6 +203,10 @@ class ParticleGroup(Strict):
     pinned: list[Int] = Field(default_factory=list, description="indices within the group that never move")
     charge: OneOrListReal = Field(default=0.0, description="electric charge q [C] (or any unit consistent with "
                                                           "coulomb's k), scalar or (n,)")
+    species: str | list[str] | dict[str, Real] = Field(
+        default="A", description='a name (letters, digits, _), a name per particle (n,), or fractions '
+        '{ A = 0.8, B = 0.2 } (exact counts, shuffled from the seed): spatial forces look their parameters '
+        'up by the pair of species (lennard_jones)')
     color: Color = (0.9, 0.9, 0.9)
     radius: Real = Field(default=0.02, gt=0, description="[m]: drawn at this size, and colliders keep the centre this far from their surface")
     lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
@@ -222,6 +231,7 @@ class ParticleGroup(Strict):
             raise ValueError(f"mass: {len(self.mass)} values for {n} particles")
         if isinstance(self.charge, list) and len(self.charge) != n:
             raise ValueError(f"charge: {len(self.charge)} values for {n} particles")
+        self._check_species(n)
         for k in self.pinned:
             if not 0 <= k < n:
                 raise ValueError(f"pinned: index {k} out of range for {n} particles")
@@ -234,6 +244,18 @@ class ParticleGroup(Strict):
         if bad is not None:
             raise ValueError(f"mass: particle {bad[0]} has mass {bad[1]}; unpinned particles need mass > 0")
         return self
+
+    def _check_species(self, n: int) -> None:
+        names = [self.species] if isinstance(self.species, str) else list(self.species)
+        bad = next((name for name in names if not SPECIES_NAME.fullmatch(name)), None)
+        if bad is not None:
+            raise ValueError(f"species: {bad!r} is not a name of letters, digits and _")
+        if isinstance(self.species, list) and len(self.species) != n:
+            raise ValueError(f"species: {len(self.species)} names for {n} particles")
+        if isinstance(self.species, dict):
+            fractions = list(self.species.values())
+            if not fractions or any(f < 0 for f in fractions) or abs(sum(fractions) - 1) > 1e-9:
+                raise ValueError(f"species: fractions {fractions} must be ≥ 0 and add up to 1")
 
     @property
     def size(self) -> int:
@@ -333,6 +355,7 @@ class RenderSpec(Strict):
     springs: bool = Field(default=True, description="draw springs as lines")
     mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
     mesh_springs: bool = Field(default=False, description="also draw springs between two mesh vertices as lines")
+    box: bool = Field(default=True, description="draw the simulation box ([simulation] box) as a wireframe")
     shadows: bool = Field(default=True, description="soft shadows of particles and meshes on the floors "
                                                      "(software renderer)")
     aa: Literal[1, 2, 3, 4] = Field(default=1, description="supersampling: render aa x aa samples per pixel and "
