@@ -169,7 +169,9 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     shuffles = np.random.default_rng([scene.simulation.seed, SPECIES_STREAM])  # apart: velocities do not move it
     for g in scene.particles:
         n = g.size
-        if g.position is not None:
+        if g.file is not None:
+            x = g.file_values("x")
+        elif g.position is not None:
             x = np.asarray(g.position, dtype=np.float64).reshape(n, 3)
         elif g.lattice is not None:
             x = lattice_positions(g.lattice.type, g.lattice.edge, g.lattice.cells, scene.lattice_origin(g))
@@ -178,8 +180,11 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
             x = lo + (hi - lo) * rng.random((n, 3))
         pinned = np.zeros(n, dtype=bool)
         pinned[list(g.pinned)] = True
-        mass = np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,))
-        if g.temperature is not None:  # the free particles' thermal motion (pinned ones stay still)
+        mass = np.broadcast_to(np.asarray(g.mass, dtype=np.float64), (n,)) if g.file_values("mass") is None \
+            else g.file_values("mass")
+        if g.file_values("v") is not None:
+            v = g.file_values("v").copy()
+        elif g.temperature is not None:  # the free particles' thermal motion (pinned ones stay still)
             v = np.zeros((n, 3))
             v[~pinned] = thermal_velocities(mass[~pinned], g.temperature, scene.simulation.boltzmann, rng)
         else:
@@ -193,7 +198,8 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["alive"].append(np.full(n, g.alive, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, g.radius))
-        parts["charge"].append(np.broadcast_to(np.asarray(g.charge, dtype=np.float64), (n,)))
+        charge = g.file_values("charge")
+        parts["charge"].append(np.broadcast_to(np.asarray(g.charge, dtype=np.float64), (n,)) if charge is None else charge)
         parts["species"].append(species_of(g, names, shuffles).astype(np.float64))
     for mesh in meshes:
         a, n = mesh.arrays, mesh.particle_count

@@ -89,14 +89,16 @@ def apply_override(data: dict, assignment: str) -> None:
             node = node[key]
 
 
-def resolve_mesh_paths(data: dict, folder: Path) -> None:
-    """Make each `[[soft_body]]` mesh path that names a file beside the scene file absolute
-    (others are looked up from the working directory, then the repository, on validation)."""
-    bodies = data.get("soft_body")
-    for body in bodies if isinstance(bodies, list) else ():
-        mesh = body.get("mesh") if isinstance(body, dict) else None
-        if isinstance(mesh, str) and mesh and not Path(mesh).is_absolute() and (folder / mesh).is_file():
-            body["mesh"] = str((folder / mesh).resolve())
+def resolve_file_paths(data: dict, folder: Path) -> None:
+    """Make each `[[soft_body]]` mesh and `[[particles]]` file path that names a file beside
+    the scene file absolute (others are looked up from the working directory on validation;
+    meshes then in the repository)."""
+    for table, key in (("soft_body", "mesh"), ("particles", "file")):
+        entries = data.get(table)
+        for entry in entries if isinstance(entries, list) else ():
+            name = entry.get(key) if isinstance(entry, dict) else None
+            if isinstance(name, str) and name and not Path(name).is_absolute() and (folder / name).is_file():
+                entry[key] = str((folder / name).resolve())
 
 
 def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
@@ -105,7 +107,7 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     try:
         for assignment in overrides:
             apply_override(data, assignment)
-        resolve_mesh_paths(data, Path(path).resolve().parent)
+        resolve_file_paths(data, Path(path).resolve().parent)
         return validated(Scene, data)
     except SceneError as err:
         err.file = str(path)

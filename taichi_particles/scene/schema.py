@@ -14,7 +14,7 @@ import weakref
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from ..errors import SceneError, SceneWarning, from_validation_error
 from ..registry import COLLIDERS, FORCES, INTEGRATORS
@@ -32,6 +32,7 @@ from ..types import (
     norm,
 )
 from .emitters import EmitterSpec
+from .particle_file import particle_state
 from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
 from .strict import Strict
 
@@ -193,6 +194,12 @@ SPECIES_NAME = re.compile(r"[A-Za-z0-9_]+")
 
 class ParticleGroup(Strict):
     lattice: LatticeSpec | None = Field(default=None, description="{ type, cells, density | spacing }: a crystal")
+    file: str | None = Field(default=None, description="an .npz or .h5 with x (n, 3) and optionally v, mass, charge, "
+                                                       "species; or a trajectory of this project (with frame)")
+    frame: Int | None = Field(default=None, description="the trajectory's frame for file (default the last; negative "
+                                                        "counts from the end)")
+    _file_state: dict | None = PrivateAttr(default=None)
+    """file's arrays (particle_file.py), read once on validation"""
     temperature: Real | None = Field(default=None, ge=0, description="[K]: Maxwell-Boltzmann velocities at exactly this "
                                                                       "temperature, zero total momentum (from the seed)")
     position: list[Vec3] | None = Field(default=None, description="positions [m], (n, 3)")
@@ -214,8 +221,12 @@ class ParticleGroup(Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
-        if (self.position is not None) + (self.count is not None) + (self.lattice is not None) != 1:
-            raise ValueError("give one of position (a list of 3-vectors), count with box, or lattice")
+        if (self.position is not None) + (self.count is not None) + (self.lattice is not None) + (self.file is not None) != 1:
+            raise ValueError("give one of position (a list of 3-vectors), count with box, lattice, or file")
+        if self.frame is not None and self.file is None:
+            raise ValueError("frame is for file (a trajectory's frame)")
+        if self.file is not None:
+            self._read_file()
         if self.temperature is not None and self.velocity != (0.0, 0.0, 0.0):
             raise ValueError("give either velocity or temperature (thermal velocities), not both")
         if self.position is not None and not self.position:
@@ -245,6 +256,30 @@ class ParticleGroup(Strict):
             raise ValueError(f"mass: particle {bad[0]} has mass {bad[1]}; unpinned particles need mass > 0")
         return self
 
+    def _read_file(self) -> None:
+        """The file's arrays, read once on validation: x, and v, mass, charge, species where the
+        file has them and the group does not set them to other than their defaults itself
+        (values, not keys: a scene's groups are validated again from their dump as it grows)."""
+        try:
+            state = particle_state(self.file, self.frame)
+        except ValueError as err:
+            raise ValueError(f"file: {err}") from None
+        given = {name for name, info in type(self).model_fields.items()
+                 if name in ("velocity", "temperature", "mass", "charge", "species")
+                 and getattr(self, name) != info.get_default(call_default_factory=True)}
+        if "v" in state and ("velocity" in given or "temperature" in given):
+            del state["v"]
+        for key in ("mass", "charge", "species"):
+            if key in state and key in given:
+                del state[key]
+        if "species" in state:
+            self.__dict__["species"] = state.pop("species").tolist()  # (no re-validation of the group)
+        self._file_state = state
+
+    def file_values(self, key: str):
+        """The group's values of `key` read from its file ((n, 3) or (n,) float64), or None."""
+        return None if self._file_state is None else self._file_state.get(key)
+
     def _check_species(self, n: int) -> None:
         names = [self.species] if isinstance(self.species, str) else list(self.species)
         bad = next((name for name in names if not SPECIES_NAME.fullmatch(name)), None)
@@ -259,6 +294,8 @@ class ParticleGroup(Strict):
 
     @property
     def size(self) -> int:
+        if self.file is not None:
+            return len(self._file_state["x"])
         if self.lattice is not None:
             return self.lattice.size
         return len(self.position) if self.position is not None else self.count
