@@ -8,9 +8,12 @@ Framing rule: a collider whose bounding box is at most FRAME_WHOLE times the
 particles' size is framed whole (the sphere a cloth falls on); of a bigger one
 (a planet, a wall, a container) only the part of its box nearest the particles:
 their bounding box clamped into it (like the floor under them), so it cannot
-blow up the picture.
+blow up the picture. The simulation box (a `WholeBox` in a Look's framing) is
+always framed whole: its wireframe is the edge of the domain the particles wrap in.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,6 +22,19 @@ FRAME_WHOLE = 4.0
 """colliders up to this many times the particles' size are framed whole"""
 MIN_SIZE = 1.0
 """[m] the particles' size used for framing and drawing is at least this (one particle: 1 m)"""
+
+
+@dataclass(frozen=True)
+class WholeBox:
+    """An extent (lo (3,), hi (3,)) [m] the automatic camera frames whole, whatever its size:
+    the simulation box drawn as a wireframe (draw.draw_box)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    whole = True
+
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.lo, np.float64), np.asarray(self.hi, np.float64)
 
 
 def particle_size(points: np.ndarray) -> float:
@@ -38,16 +54,17 @@ def surfaces(shapes: list, points: np.ndarray) -> list[tuple[np.ndarray, np.ndar
 
 def framed(points: np.ndarray, shapes: list) -> np.ndarray:
     """The particles' points (P, 3) [m] and the corners of the collider extents (shapes,
-    io/header.py) the auto camera should see too (see the module's framing rule)."""
-    boxes = [box for box in (shape.box() for shape in shapes) if box is not None]
+    io/header.py) the auto camera should see too (see the module's framing rule; a shape whose
+    `whole` is true, the simulation box, is framed whole)."""
+    boxes = [(box, getattr(shape, "whole", False)) for shape in shapes if (box := shape.box()) is not None]
     if not boxes:
         return points
     finite = points[np.isfinite(points).all(axis=1)] if len(points) else np.zeros((0, 3))
     size = particle_size(finite)
     signs = np.array([[sx, sy, sz] for sx in (0, 1) for sy in (0, 1) for sz in (0, 1)])
     extra = []
-    for lo, hi in boxes:
-        if len(finite) and float((hi - lo).max()) > FRAME_WHOLE * size:
+    for (lo, hi), whole in boxes:
+        if not whole and len(finite) and float((hi - lo).max()) > FRAME_WHOLE * size:
             # the particles' box clamped into the collider's: the part of it nearest them
             lo, hi = np.clip(finite.min(axis=0), lo, hi), np.clip(finite.max(axis=0), lo, hi)
         extra.append(lo + signs * (hi - lo))

@@ -1,5 +1,6 @@
 """One picture of a recorded frame: `draw_frame(renderer, look, frame)` draws the floor, the
-colliders, springs, meshes, particles and emitters' particles, then the overlays."""
+colliders, the simulation box's wireframe, springs, meshes, particles and emitters' particles,
+then the overlays."""
 import math
 
 import numpy as np
@@ -12,6 +13,10 @@ SPRING_COLOR = (0.75, 0.78, 0.85)
 
 COLLIDER_COLOR = (0.52, 0.58, 0.66)
 """RGB of the colliders' surfaces (spheres, boxes, tilted planes): a neutral blue-grey"""
+
+BOX_COLOR = (0.95, 0.68, 0.25)
+"""RGB of the simulation box's edges: an amber that reads on the dark default background (and on
+a light one), apart from the default grey particles and the blue-grey springs and colliders"""
 
 
 def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlays=None, t: float | None = None):
@@ -30,6 +35,7 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlay
         for height in look.ground:
             renderer.ground(height=height, tile=ground_tile(look.camera))
     draw_colliders(renderer, look)
+    draw_box(renderer, look)
     springs = look.shown_springs
     if look.spec.springs and len(springs):
         pairs = springs[alive[springs[:, 0]] & alive[springs[:, 1]]]
@@ -94,6 +100,37 @@ def draw_colliders(renderer, look: Look) -> None:
         facing = np.einsum("ij,ij->i", np.cross(b - a, c - a), eye - a) > 0
         if facing.any():
             renderer.mesh(vertices, triangles[facing], color=COLLIDER_COLOR)
+
+
+def box_edges(lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """The 12 edges of the axis-aligned box lo … hi [m]: (starts (12, 3), ends (12, 3)), 4 along
+    each axis (x, then y, then z), each from its lo end to its hi end."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    starts, ends = [], []
+    for axis in range(3):
+        u, v = (k for k in range(3) if k != axis)
+        for su in (0, 1):
+            for sv in (0, 1):
+                a = lo.copy()
+                a[u], a[v] = (lo, hi)[su][u], (lo, hi)[sv][v]
+                b = a.copy()
+                b[axis] = hi[axis]
+                starts.append(a)
+                ends.append(b)
+    return np.array(starts), np.array(ends)
+
+
+def box_width_px(height: int) -> int:
+    """Line width [px] of the box's edges: thin, height / 1080 rounded, at least 1 (1 px at 720p and 1080p)."""
+    return max(1, round(height / 1080))
+
+
+def draw_box(renderer, look: Look) -> None:
+    """The simulation box (look.box) as its 12 edges: unlit lines in BOX_COLOR, depth-tested, so
+    particles in front of an edge hide it (and an edge in front of particles shows over them)."""
+    if look.box is not None:
+        starts, ends = box_edges(*look.box)
+        renderer.lines(starts, ends, color=BOX_COLOR, width_px=box_width_px(renderer.height))
 
 
 def ground_tile(camera: Camera) -> float:

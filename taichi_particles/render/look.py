@@ -9,7 +9,7 @@ from ..errors import SceneError, TrajectoryError
 from ..io.header import Header
 from ..scene.schema import CameraSpec, RenderSpec, validated
 from .camera import Camera, auto_frame
-from .colliders import framed, surfaces
+from .colliders import WholeBox, framed, surfaces
 
 
 @dataclass
@@ -33,7 +33,11 @@ class Look:
     camera_mode: str = "fixed"
     """"fixed": `camera` throughout; "follow" / "orbit": Movie moves it every frame (FollowCamera)"""
     framing: list = field(default_factory=list)
-    """the colliders' shapes (io/header.py) a following camera frames with the particles (colliders.framed)"""
+    """the colliders' shapes (io/header.py) a following camera frames with the particles (colliders.framed),
+    and the drawn simulation box (a colliders.WholeBox, framed whole)"""
+    box: tuple | None = None
+    """the simulation box drawn as a wireframe (draw.draw_box): (lo (3,), hi (3,)) [m]; None: none
+    (no [simulation] box, or [render] box = false)"""
     orbit_points: np.ndarray | None = None
     """points [m] (P, 3) a moving camera frames in every frame (render TRAJ: every frame's bounds); None: the frame's"""
     emitters: list = field(default_factory=list)
@@ -100,16 +104,21 @@ def camera_for(spec: RenderSpec, positions: np.ndarray, ground: list, colliders:
 
 def look_from_header(header: Header, spec: RenderSpec, points: np.ndarray, default_camera: str = "follow") -> Look:
     """How frames of a recording are drawn: its header's colours, radii, springs, meshes,
-    colliders and emitters with the [render] settings `spec`; the camera frames `points` (P, 3) [m]
-    (and the colliders near them and the floor under them); no [render] camera: `default_camera`."""
+    colliders, emitters and simulation box with the [render] settings `spec`; the camera frames
+    `points` (P, 3) [m] (and the colliders near them, the floor under them and the whole box when
+    it is drawn); no [render] camera: `default_camera`."""
     shapes = header.collider_shapes
+    box = None
+    if header.box is not None and spec.box:
+        box = (np.asarray(header.box.lo, np.float64), np.asarray(header.box.hi, np.float64))
+    framing = list(shapes) + ([WholeBox(*box)] if box is not None else [])
     triangles = np.zeros((0, 3), np.int64) if header.triangles is None else header.triangles
     back = None if header.back_color is None else np.asarray(header.back_color, np.float32)
     color, radius = np.asarray(header.color, np.float32), np.asarray(header.radius, np.float32)
-    return Look(spec, camera_for(spec, points, header.ground, shapes), color, radius, header.springs,
+    return Look(spec, camera_for(spec, points, header.ground, framing), color, radius, header.springs,
                 list(header.ground), colliders=surfaces(shapes, points), triangles=triangles, back_color=back,
-                members=header.mesh_members, camera_mode=camera_mode(spec, default_camera), framing=list(shapes),
-                emitters=list(header.emitters), mass=header.mass)
+                members=header.mesh_members, camera_mode=camera_mode(spec, default_camera), framing=framing,
+                emitters=list(header.emitters), mass=header.mass, box=box)
 
 
 def look_for_simulation(sim) -> Look:
