@@ -179,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="plot a trajectory's energy, positions, speeds, temperature, "
                                            "g(r) or mean square displacement (PNG + CSV of the data)")
     plot.add_argument("trajectory", metavar="TRAJ.h5|.npz")
-    plot.add_argument("what", choices=["energy", "position", "speed", "temperature", "rdf", "msd"])
+    plot.add_argument("what", choices=["energy", "position", "speed", "temperature", "pressure", "rdf", "msd"])
     plot.add_argument("--particles", metavar="I,J", help="position, speed: particle indices (default the first 3)")
     plot.add_argument("--out", required=True, metavar="FIG.png", help="the figure (.png, .pdf, .svg); its data goes to FIG.csv")
     plot.add_argument("--quiet", action="store_true", help="print nothing on success")

@@ -446,3 +446,58 @@ def test_a_plummer_sphere_stays_in_virial_equilibrium():
         sim.step(95)
     assert np.abs(np.array(ratios) - 1).max() < 0.05
     assert np.abs(np.array(energies) / energies[0] - 1).max() < 0.01
+
+
+def test_the_pressure_of_in_lj_at_step_0_is_lammps_press(tmp_path):
+    """in.lj's fcc lattice (5³ cells, density 0.8442) at exactly T = 1.44: P = (Σ m|v|² + W)/(3V)
+    from the pair virial W gives LAMMPS's step-0 `Press` −5.0221006 (LAMMPS 22 Jul 2025, the
+    same 500 atoms: the lattice's virial does not depend on the random velocities)."""
+    scene = crystal(cells=5, temperature=1.44, shift="none")
+    path = tmp_path / "lj.npz"
+    Simulation(scene).record(path, steps=1, every=1)
+    assert main(["plot", str(path), "pressure", "--out", str(tmp_path / "p.png"), "--quiet"]) == 0
+    rows = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
+    assert rows[0, 1] == pytest.approx(-5.0221006, abs=2e-7)
+
+
+def test_the_pressure_of_an_ideal_gas_is_n_kt_over_v(tmp_path):
+    scene = Scene.create(dt=0.01, steps=5, precision="f64", box=dict(lo=[0, 0, 0], hi=[2.0, 3.0, 4.0]))
+    scene.add_particles(count=50, box=[[0, 0, 0], [2, 3, 4]], temperature=1.7, mass=2.0)
+    path = tmp_path / "gas.npz"
+    Simulation(scene).record(path, steps=5, every=5)
+    assert main(["plot", str(path), "pressure", "--out", str(tmp_path / "p.png"), "--quiet"]) == 0
+    rows = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
+    assert np.allclose(rows[:, 1], 49 * 1.7 / 24.0, rtol=1e-12)  # (N − 1) k_B T / V: 3N − 3 degrees of freedom
+
+
+def test_batched_worlds_refuse_spatial_forces_and_implicit_euler_says_they_are_explicit():
+    from taichi_particles.engine.batch import BatchedSimulation
+
+    with pytest.raises(SceneError, match=r"forces\.0: batched worlds support unary forces and springs; lennard_jones"):
+        BatchedSimulation(crystal(cells=3), worlds=2)
+    sim = Simulation(crystal(cells=3, integrator="implicit_euler"))
+    sim.step(2)
+    assert sim.integrator.choice.endswith("explicit (no Jacobian): lennard_jones")
+
+
+def test_output_unwrapped_records_continuous_paths(tmp_path):
+    """Two particles drifting through a periodic box for 300 steps (several faces crossed):
+    `unwrapped` is x0 + v t to round-off while x stays in the box; a scene without a box is refused."""
+    from taichi_particles.io.trajectory_read import read_trajectory
+
+    scene = Scene.create(dt=0.01, steps=300, precision="f64", box=dict(lo=[0, 0, 0], hi=[1, 1, 1]))
+    x0, v = np.array([[0.5, 0.5, 0.5], [0.2, 0.7, 0.1]]), np.array([1.03, -0.45, 2.1])
+    scene.add_particles(position=x0.tolist(), velocity=v.tolist())
+    scene.output.unwrapped = True
+    path = tmp_path / "drift.npz"
+    Simulation(scene).record(path, steps=300, every=100)
+    data = read_trajectory(path)
+    last = data.frame(len(data) - 1)
+    assert np.allclose(last["unwrapped"], x0 + v * 3.0, rtol=0, atol=1e-12)
+    assert last["x"].min() >= 0 and last["x"].max() < 1
+    assert np.allclose(last["x"], np.mod(x0 + v * 3.0, 1.0), atol=1e-12)
+
+    open_space = tmp_path / "open.toml"
+    open_space.write_text("[simulation]\ndt = 0.01\nsteps = 1\n[output]\nunwrapped = true\n"
+                          "[[particles]]\nposition = [[0, 0, 0]]\n")
+    assert main(["run", str(open_space), "--quiet"]) == 2

@@ -1,4 +1,4 @@
-"""`taichi-particles plot TRAJ energy | position | speed | temperature | rdf | msd`: a figure
+"""`taichi-particles plot TRAJ energy | position | speed | temperature | pressure | rdf | msd`: a figure
 (matplotlib, Agg) and its data as CSV beside it (fig.png → fig.csv, one row per recorded frame;
 rdf: one row per distance).
 
@@ -8,6 +8,8 @@ rdf: one row per distance).
 - speed: t, then p<i>_speed = |v_i| [m/s] per chosen particle.
 - temperature: t, T = Σ m |v|² / (k_B (3N − 3)) [K] of the living particles (k_B: the scene's
   [simulation] boltzmann).
+- pressure: t, P = (Σ m |v|² + W) / (3V) [Pa] in the recorded box of volume V, W = Σ_{i<j} d_ij · f_ij
+  the spatial forces' pair virial (energy.py); Σ m |v|² = (3N − 3) k_B T, as LAMMPS's `Press`.
 - rdf: r [m], then g(r) of the first, middle and last frames (engine/observables.py), in the
   periodic box the run recorded.
 - msd: t, ⟨|x(t) − x(0)|²⟩ [m²] over the living particles, unwrapped by the recorded images
@@ -21,7 +23,7 @@ import numpy as np
 
 from ..errors import OptionError, OutputPathError, TrajectoryError
 
-KINDS = ("energy", "position", "speed", "temperature", "rdf", "msd")
+KINDS = ("energy", "position", "speed", "temperature", "pressure", "rdf", "msd")
 PER_PARTICLE = ("position", "speed")
 """plots of chosen particles (--particles)"""
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
@@ -54,7 +56,7 @@ def table(data, kind: str, particles: list[int], where: str) -> tuple[list[str],
         e = trajectory_energies(data, where)
         names = ["t", "kinetic", *(f"potential_{k}" for k in e.potentials), "potential", "total"]
         return names, np.column_stack([t, e.kinetic, *e.potentials.values(), e.potential, e.total]), e.notes
-    if kind in ("temperature", "rdf", "msd"):
+    if kind in ("temperature", "pressure", "rdf", "msd"):
         return md_table(data, kind, where)
     alive = data.stacked("alive")[:, particles]  # (F, P)
     if kind == "position":
@@ -68,29 +70,45 @@ def table(data, kind: str, particles: list[int], where: str) -> tuple[list[str],
 
 
 def md_table(data, kind: str, where: str) -> tuple[list[str], np.ndarray, list[str]]:
-    """The molecular-dynamics plots' (names, rows, notes): temperature, rdf, msd (module docstring)."""
+    """The molecular-dynamics plots' (names, rows, notes): temperature, pressure, rdf, msd (module docstring)."""
     import json
 
     from ..engine.observables import radial_distribution
+    from ..scene.lattice import kinetic_temperature
 
     header = data.header(where)
     t = np.asarray(data.t, np.float64)
-    if kind == "temperature":
+    box = header.box
+    if kind in ("temperature", "pressure"):
         if header.mass is None:
             raise TrajectoryError(("mass",), "this trajectory does not record its masses (emitters draw them "
-                                             "at birth): no temperature", file=where)
+                                             f"at birth): no {kind}", file=where)
         try:
             boltzmann = float(json.loads(header.scene)["simulation"].get("boltzmann", 1.0)) if header.scene else 1.0
         except (ValueError, KeyError, TypeError, AttributeError):
             boltzmann = 1.0
         mass = np.asarray(header.mass, np.float64)
-        temps = []
+        temps, twice_kinetic = [], []
         for frame in data.frames():
             alive = np.asarray(frame["alive"], bool)
             v = np.asarray(frame["v"], np.float64)[alive]
-            temps.append((mass[alive, None] * v * v).sum() / (boltzmann * max(3 * int(alive.sum()) - 3, 1)))
-        return ["t", "temperature"], np.column_stack([t, temps]), [f"k_B = {boltzmann:g} J/K"]
-    box = header.box
+            temps.append(kinetic_temperature(mass[alive], v, boltzmann))
+            twice_kinetic.append(float((mass[alive, None] * v * v).sum()))
+        notes = [f"k_B = {boltzmann:g} J/K"]
+        if kind == "temperature":
+            return ["t", "temperature"], np.column_stack([t, temps]), notes
+        if box is None:
+            raise TrajectoryError(("box",), "pressure needs a run in a box ([simulation] box: its volume); this "
+                                            "trajectory has none", file=where)
+        from ..engine.energy import trajectory_energies
+
+        virial = trajectory_energies(data, where).virial
+        if virial is None:
+            virial = np.zeros(len(t))
+            notes.append("no spatial force: the ideal gas's kinetic pressure only")
+        volume = float(np.prod(np.subtract(box.hi, box.lo)))
+        pressure = (np.array(twice_kinetic) + virial) / (3 * volume)
+        return ["t", "pressure"], np.column_stack([t, pressure]), notes
     if box is None or not all(box.periodic):
         raise TrajectoryError(("box",), f"{kind} needs a run in a periodic box ([simulation] box with periodic = "
                                         "[true, true, true]); this trajectory has none", file=where)
@@ -113,17 +131,20 @@ def md_table(data, kind: str, where: str) -> tuple[list[str], np.ndarray, list[s
         alive = alive0 & np.asarray(frame["alive"], bool)
         d = unwrapped(frame, size)[alive] - start[alive]
         msd.append((d * d).sum(axis=1).mean() if alive.any() else np.nan)
-    notes = [] if "image" in first else ["no images recorded (no particle crossed a face): positions as recorded"]
+    notes = [] if "image" in first or "unwrapped" in first else ["no images recorded (no particle crossed a face): positions as recorded"]
     return ["t", "msd"], np.column_stack([t, msd]), notes
 
 
 def unwrapped(frame: dict, size: np.ndarray) -> np.ndarray:
-    """A frame's positions x + image · L [m] (as recorded where it has no images)."""
+    """A frame's positions x + image · L [m]: as [output] unwrapped recorded them, else from the
+    recorded images (as recorded where it has none)."""
+    if "unwrapped" in frame:
+        return np.asarray(frame["unwrapped"], np.float64)
     x = np.asarray(frame["x"], np.float64)
     return x + np.asarray(frame["image"], np.float64) * size if "image" in frame else x
 
 
-UNITS = {"energy": "energy [J]", "speed": "speed [m/s]", "temperature": "T [K]", "msd": "⟨Δx²⟩ [m²]", "rdf": "g(r)"}
+UNITS = {"energy": "energy [J]", "speed": "speed [m/s]", "temperature": "T [K]", "pressure": "P [Pa]", "msd": "⟨Δx²⟩ [m²]", "rdf": "g(r)"}
 
 
 def figure(kind: str, names: list[str], rows: np.ndarray, notes: list[str], title: str):

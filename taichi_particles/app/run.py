@@ -181,7 +181,7 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_f
 
             def on_frame(step, frame, record, film):
                 if record and writer is not None:
-                    writer.add(step * sim.dt, frame)
+                    writer.add(step * sim.dt, sim.file_frame(frame))
                 if film and movie is not None:
                     movie.add(frame, t=step * sim.dt)
                 if film and each_frame is not None:

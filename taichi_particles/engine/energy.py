@@ -28,6 +28,7 @@ from .. import runtime
 from ..errors import TrajectoryError, from_validation_error
 from ..registry import FORCES
 from .arena import FieldArena, adopt
+from .forces.spatial import SpatialForce
 from .forces.springs import Springs
 from .neighbours import NeighbourGrid
 from .parts import Making
@@ -46,6 +47,8 @@ class Energies:
     kinetic: np.ndarray
     potentials: dict[str, np.ndarray] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    virial: np.ndarray | None = None
+    """W = Σ_{i<j} d_ij · f_ij (F,) [J] of the spatial forces (pressure.py), or None without one"""
 
     @property
     def potential(self) -> np.ndarray:
@@ -78,9 +81,12 @@ class EnergyMeter:
         self.unary = [f for f in forces if f.kind == "unary" and f.conservative]
         self.nary = [f for f in forces if f.kind == "nary" and f.conservative]
         self.names = [f.type_name for f in self.unary + self.nary]
+        self.spatial = [f for f in self.nary if isinstance(f, SpatialForce)]
         arena = FieldArena()
         self.totals = arena.scalar(ti.f64, 1 + len(self.names))
         """[K, U_1, ...] [J] of the last `measure`"""
+        self.virial = arena.scalar(ti.f64, 1)
+        """[W] [J]: the spatial forces' pair virial Σ_{i<j} d_ij · f_ij at the last `measure`"""
         arena.finalize()
         adopt(self, arena)  # freed at a later reap (destroying a tree drops every compiled kernel)
         self.notes = notes
@@ -98,6 +104,9 @@ class EnergyMeter:
                     self.totals[1 + k] += ti.cast(force.potential(i, s.x[i], s.v[i], m), ti.f64)
         for k, force in ti.static(enumerate(self.nary)):
             force.potential(s, self.totals, ti.static(1 + len(self.unary) + k))
+        self.virial[0] = 0.0
+        for force in ti.static(self.spatial):
+            force.virial(s, self.virial, 0)
 
     def frame(self, frame: dict) -> np.ndarray:
         """[K, U_1, ...] [J] of one recorded frame (x, v, alive arrays)."""
@@ -183,9 +192,14 @@ def trajectory_energies(data, where: str) -> Energies:
         force.bind(state, None)
         force.upload()
     meter = EnergyMeter.over(state, forces, notes_for(header))
-    rows = np.array([meter.frame(frame) for frame in data.frames()]).reshape(len(data), -1)
+    rows, virials = [], []
+    for frame in data.frames():
+        rows.append(meter.frame(frame))
+        virials.append(meter.virial.to_numpy()[0])
+    rows = np.array(rows).reshape(len(data), -1)
     potentials = {}
     for k, name in enumerate(meter.names):  # two forces of one type: gravity, gravity_2
         key = name if name not in potentials else f"{name}_{k + 1}"
         potentials[key] = rows[:, 1 + k]
-    return Energies(np.asarray(data.t, np.float64), rows[:, 0], potentials, meter.notes)
+    return Energies(np.asarray(data.t, np.float64), rows[:, 0], potentials, meter.notes,
+                    np.array(virials) if meter.spatial else None)

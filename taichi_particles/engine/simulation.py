@@ -349,6 +349,17 @@ class Simulation:
         self._usable()
         return self.system.snapshot()
 
+    def file_frame(self, frame: dict) -> dict:
+        """A frame as a trajectory file stores it: with `unwrapped` = x + image · L (n, 3) [m] when
+        [output] unwrapped asks (image counts are recorded whenever a periodic box wraps)."""
+        if not self.scene.output.unwrapped:
+            return frame
+        size = np.asarray(self.scene.simulation.box.size, np.float64)
+        image = frame.get("image")
+        x = np.asarray(frame["x"])
+        shift = 0.0 if image is None else np.asarray(image, np.float64) * size
+        return {**frame, "unwrapped": (x + shift).astype(x.dtype)}
+
     def record(self, path, steps: int | None = None, every: int | None = None) -> int:
         """Run `steps` (default: the scene's) and stream a frame every `every` steps (default
         output.every; and the first and last) to a trajectory file, .h5 (written frame by
@@ -362,7 +373,7 @@ class Simulation:
         plan = RunPlan(steps, record_every=every)
         check_output(path, "trajectory")
         with open_writer(path, self.header_static()) as writer:
-            execute(self, plan, on_frame=lambda k, frame, record, film: writer.add(k * self.dt, frame))
+            execute(self, plan, on_frame=lambda k, frame, record, film: writer.add(k * self.dt, self.file_frame(frame)))
         return writer.frames
 
     def run(self, steps: int | None = None, every: int | None = None, on_frame=None,

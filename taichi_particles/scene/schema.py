@@ -346,6 +346,8 @@ class OutputSpec(Strict):
     every: Int = Field(default=1, ge=1, le=I32_MAX, description="record every k steps")
     video: str | None = Field(default=None, description="path of a .mp4 or .gif to render")
     frames: str | None = Field(default=None, description="folder for PNG frames")
+    unwrapped: bool = Field(default=False, description="the trajectory also records `unwrapped` = x + image · L "
+                                                       "[m] per frame (continuous paths through a periodic box)")
 
 
 class CameraSpec(Strict):
@@ -531,6 +533,9 @@ class Scene(Strict):
         self._check_positions()
         self._check_lattices()
         self._check_emitters()
+        if self.output.unwrapped and (self.simulation.box is None or not any(self.simulation.box.periodic)):
+            raise SceneError(("output", "unwrapped"), "needs a periodic [simulation] box (only there do "
+                                                      "positions wrap)")
         n = self.particle_count
         first_seen, repeats = {}, []
         for s, springs in enumerate(self.springs):

@@ -101,6 +101,24 @@ class SpatialForce(NaryForce):
                 total[k] += 0.5 * pairs + self.self_energy(state, i)
 
     @ti.func
+    def virial_within(self, w, i, j, d, r2):
+        """w plus d · (j's force on i) [J] (f64) if j is within the cutoff."""
+        if ti.static(self.every_pair):
+            w += ti.cast(d.dot(self.pair_force(i, j, d, r2)), ti.f64)
+        elif r2 < self.rc2[None]:
+            w += ti.cast(d.dot(self.pair_force(i, j, d, r2)), ti.f64)
+        return w
+
+    @ti.func
+    def virial(self, state, total: ti.template(), k):
+        """total[k] += W = Σ_{i<j} d_ij · f_ij [J] (f64), the pair virial of the pressure
+        P = (Σ m |v|² + W) / (3V)."""
+        self.grid.update(state)
+        for i in range(state.n):
+            if state.is_alive(i):
+                total[k] += 0.5 * self.grid.sum_pairs(self.virial_within, state, i, ti.cast(0, ti.f64), self.every_pair)
+
+    @ti.func
     def self_energy(self, state, i):
         """A per-particle term of U [J] besides the pairs (the damped shifted Coulomb sum's), f64."""
         return ti.cast(0, ti.f64)
