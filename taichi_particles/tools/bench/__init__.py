@@ -70,7 +70,9 @@ def run_benchmark(what: str, args) -> int:
         emitters,
         export,
         implicit,
+        md,
         memory,
+        nbody,
         render,
         stability,
         sweep,
@@ -78,7 +80,8 @@ def run_benchmark(what: str, args) -> int:
 
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
-               "export": export.main, "sweep": sweep.main}
+               "export": export.main, "sweep": sweep.main, "md": md.main,
+               "nbody": nbody.main}
     writable_folder(args.out, "benchmark")  # before minutes of measuring, not after
     try:
         return runners[what](args)
