@@ -95,3 +95,17 @@ def test_a_bad_file_is_one_line_naming_the_key(tmp_path, capsys, arrays, extra, 
     assert main(["run", str(scene), "--quiet"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and str(scene) in lines[0] and "particles.0" in lines[0] and message in lines[0], lines
+
+
+def test_positions_outside_a_periodic_box_start_wrapped_with_their_images(tmp_path):
+    """An unwrapped state (a diffusion run's) starts inside the box, its images counted, so
+    x + image · L is the file's positions and the forces see the nearest images."""
+    x = np.array([[-0.5, 2.0, 11.0], [4.0, -7.3, 2.5]])
+    np.savez(tmp_path / "unwrapped.npz", x=x)
+    scene = boxed()
+    scene.add_particles(file=str(tmp_path / "unwrapped.npz"))
+    model = build(scene)
+    L = 5.0387886
+    assert model.initial["x"].min() >= 0 and model.initial["x"].max() < L
+    assert np.allclose(model.initial["x"] + model.initial["image"] * L, x, atol=1e-12)
+    assert model.initial["image"].tolist() == [[-1, 0, 2], [0, -2, 0]]

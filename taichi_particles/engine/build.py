@@ -238,6 +238,13 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     out["age"] = np.zeros(len(mass))
     out["death"] = out["lifespan"].copy()  # born at t = 0: each dies at its lifespan (inf: never)
     out["f"] = np.zeros((len(mass), 3))
+    box = scene.simulation.box
+    if box is not None and any(box.periodic):  # into the box, the images counted (neighbours.py `image` needs it)
+        axes = np.array(box.periodic)
+        k = np.floor((out["x"] - np.array(box.lo)) / np.array(box.size))
+        k[:, ~axes] = 0.0
+        out["x"] = out["x"] - k * np.array(box.size)
+        out["image"] = k
     return out
 
 

@@ -123,7 +123,7 @@ class NeighbourGrid(Part):
         self.stencil = arena.vector(3, ti.i32, len(self.offsets))
         # constants in the kernels' precision (a plain float literal would be float32)
         self.edge = [Frozen(L, real) for L in self.size]
-        self.inverse_edge = [Frozen(1.0 / L, real) for L in self.size]
+        self.half_edge = [Frozen(0.5 * L, real) for L in self.size]
         self.corner = [Frozen(lo, ti.f64) for lo in self.lo]
         self.per_cell = [Frozen(1.0 / w, ti.f64) for w in self.cell_width]
         self.reach2 = Frozen(self.reach**2, real)
@@ -170,11 +170,16 @@ class NeighbourGrid(Part):
     # -- geometry -----------------------------------------------------------------------------
     @ti.func
     def image(self, d):
-        """The nearest periodic image of a difference d [m]: d − L·round(d/L) on periodic axes."""
+        """The nearest periodic image of a difference d [m] with |d_c| < 1.5 L_c: d ∓ L where
+        |d_c| > L_c/2 on periodic axes. Positions start inside the box (build.py wraps them) and
+        are wrapped after every step (passes/periodic.py), so within a step two particles differ
+        by less than L plus their drift: two compares instead of d − L·round(d/L), whose floor
+        costs more than the Lennard-Jones terms on a CPU without SSE4.1 rounding."""
         for c in ti.static(range(3)):
             if ti.static(self.periodic[c]):  # (constants of d's precision: a float literal would be f32)
                 L = self.edge[c][None]
-                d[c] -= L * ti.floor(d[c] * self.inverse_edge[c][None] + 0.5)
+                half = self.half_edge[c][None]
+                d[c] = ti.select(d[c] > half, d[c] - L, ti.select(d[c] < -half, d[c] + L, d[c]))
         return d
 
     @ti.func
