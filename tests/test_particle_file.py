@@ -80,6 +80,7 @@ def test_a_run_restarts_from_another_runs_last_frame(tmp_path):
 
 @pytest.mark.parametrize("arrays, extra, message", [
     (None, "", "no such file"),
+    ("not arrays", "", "is not a readable .npz file"),
     (dict(x=np.ones((4, 2))), "", "x has shape (4, 2)"),
     (dict(x=np.ones((4, 3)), v=np.full((4, 3), np.nan)), "", "v has shape (4, 3) (float64); expected (4, 3) finite"),
     (dict(x=np.ones((4, 3)), mass=np.zeros(4)), "", "mass must be > 0"),
@@ -88,7 +89,9 @@ def test_a_run_restarts_from_another_runs_last_frame(tmp_path):
     (dict(v=np.ones((4, 3))), "", "has no array 'x'"),
 ])
 def test_a_bad_file_is_one_line_naming_the_key(tmp_path, capsys, arrays, extra, message):
-    if arrays is not None:
+    if isinstance(arrays, str):
+        (tmp_path / "init.npz").write_text(arrays)
+    elif arrays is not None:
         np.savez(tmp_path / "init.npz", **arrays)
     scene = tmp_path / "scene.toml"
     scene.write_text(f'[simulation]\ndt = 0.01\nsteps = 2\n\n[[particles]]\nfile = "init.npz"\n{extra}\n')

@@ -24,6 +24,8 @@ KEYS = ("x", "v", "mass", "charge", "species")
 
 def read_arrays(path: Path) -> dict[str, np.ndarray]:
     """Every array of an .npz or HDF5 file at its top level, loaded (a ValueError if unreadable)."""
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, not a file")
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
     try:
@@ -34,8 +36,9 @@ def read_arrays(path: Path) -> dict[str, np.ndarray]:
                 return {k: np.asarray(f[k][()]) for k in f if isinstance(f[k], h5py.Dataset)}
         with np.load(path, allow_pickle=False) as f:
             return {k: np.asarray(f[k]) for k in f.files}
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path}: cannot be read as .npz or HDF5 ({str(err).splitlines()[0]})") from None
+    except (OSError, ValueError, EOFError):  # (a text file reads as "pickled data", a damaged one as OSError)
+        kind = "HDF5" if path.suffix.lower() in (".h5", ".hdf5") else ".npz"
+        raise ValueError(f"{path}: is not a readable {kind} file") from None
 
 
 def particle_state(path: str | Path, frame: int | None = None) -> dict[str, np.ndarray]:
