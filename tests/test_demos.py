@@ -37,7 +37,9 @@ def test_every_demo_is_tested():
     scripts = sorted(p.stem for p in DEMOS.glob("*.py"))
     assert scripts == sorted(["campfire", "cloth_over_sphere", "curtain", "flag_in_wind", "fountain", "grinder_sparks",
                               "rope_bridge", "smoke_crosswind", "soft_body_drop", "projectile_crosswind", "bounce_heights",
-                              "spring_chain", "double_pendulum", "kepler_integrators"])
+                              "spring_chain", "double_pendulum", "kepler_integrators",
+                              # tests/test_md_demos.py:
+                              "lj_freezing", "coulomb_crystal", "rutherford", "plummer_cluster", "galaxy_collision"])
 
 
 def test_cloth_over_sphere_rests_on_the_sphere_not_inside_it(tmp_path):
@@ -288,7 +290,7 @@ def test_demo_list_names_every_demo_and_a_bad_name_is_one_line(tmp_path, capsys,
     lines = capsys.readouterr().out.strip().splitlines()
     names = [line.split()[0] for line in lines]
     scripts = sorted(p.stem for p in DEMOS.glob("*.py"))
-    assert names == sorted(set(scripts) | {"bouncing_balls", "campfire"})  # one line each, scenes and scripts
+    assert names == sorted(set(scripts) | {"bouncing_balls", "campfire", "kob_andersen", "lj_benchmark"})  # one line each, scenes and scripts
     assert any(line.startswith("spring_chain") and "A chain of six masses on springs" in line for line in lines)
     assert main(["demo", "no_such_demo"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

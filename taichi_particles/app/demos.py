@@ -140,23 +140,42 @@ SMALL_VIDEO = (320, 180, 24)
 """width, height [pixels] and fps of a demo's --small video (full size: the [render] defaults)"""
 
 
+def demo_arguments(name: str, doc: str | None, small: str, argv=None):
+    """The options every script in demos/ takes (--out, --dump, --frames, --small, --renderer,
+    --quiet), parsed; `small` says what --small runs."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog=f"{name}.py", description=(doc or "").strip().split("\n")[0])
+    parser.add_argument("--out", default=f"out/{name}.mp4", help="video (.mp4 or .gif); default out/%(prog)s.mp4")
+    parser.add_argument("--dump", help="also write the trajectory (.npz or .h5)")
+    parser.add_argument("--frames", help="also write every video frame as a PNG into this folder")
+    parser.add_argument("--small", action="store_true", help=small)
+    parser.add_argument("--renderer", choices=["auto", "ggui", "software"])
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    return parser.parse_args(argv)
+
+
+def filmed_demo_main(film, name: str, doc: str | None, small: str, argv=None) -> int:
+    """The command line of a demo that films itself (labels and plots drawn into its frames):
+    `film(out, small, renderer, frames, dump, quiet)` writes the video; bad input is one line, exit 2."""
+    args = demo_arguments(name, doc, small, argv)
+    try:
+        film(args.out, args.small, args.renderer or "auto", args.frames, args.dump, args.quiet)
+    except InputError as err:
+        err.file = err.file or f"{name}.py"
+        print(f"error: {err}", file=sys.stderr)
+        return BAD_INPUT
+    return 0
+
+
 def demo_main(build, name: str, argv=None, each_frame=None) -> int:
     """The command line every script in demos/ shares: `python demos/NAME.py [--out VIDEO]
     [--dump TRAJ] [--frames DIR] [--small] [--renderer KIND] [--quiet]`. `build(small)` returns the Scene (`small`: a
     tiny, short version for tests, filmed at SMALL_VIDEO); the video goes to out/NAME.mp4
     unless --out says."""
-    import argparse
-
     from .run import film
 
-    parser = argparse.ArgumentParser(prog=f"{name}.py", description=(build.__doc__ or "").strip().split("\n")[0])
-    parser.add_argument("--out", default=f"out/{name}.mp4", help="video (.mp4 or .gif); default out/%(prog)s.mp4")
-    parser.add_argument("--dump", help="also write the trajectory (.npz or .h5)")
-    parser.add_argument("--frames", help="also write every video frame as a PNG into this folder")
-    parser.add_argument("--small", action="store_true", help="a tiny, short run (what the tests use)")
-    parser.add_argument("--renderer", choices=["auto", "ggui", "software"])
-    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    args = parser.parse_args(argv)
+    args = demo_arguments(name, build.__doc__, "a tiny, short run (what the tests use)", argv)
     try:
         scene = build(small=args.small)
         if args.small:
