@@ -12,6 +12,7 @@ import taichi_particles
 from taichi_particles import Scene, Simulation, build
 from taichi_particles.cli import main
 from taichi_particles.engine.energy import EnergyMeter
+from taichi_particles.errors import SceneError
 from taichi_particles.scene.loader import load_scene
 
 KOB_ANDERSEN = Path(taichi_particles.__file__).parent / "scenes" / "kob_andersen.toml"
@@ -172,3 +173,14 @@ def test_the_energy_of_a_recorded_mixture_matches_the_running_meter(tmp_path):
     meter.measure()
     energies = trajectory_energies(read_trajectory(path), str(path))
     assert energies.potentials["lennard_jones"][-1] == pytest.approx(meter.totals.to_numpy()[1], rel=1e-12)
+
+
+def test_a_colour_per_species():
+    scene = load_scene(KOB_ANDERSEN)
+    model = build(scene)
+    kind = model.initial["species"].astype(int)
+    expected = np.array([[0.93, 0.62, 0.25], [0.3, 0.55, 0.95]])[kind]
+    assert np.array_equal(model.initial["color"], expected)
+    with pytest.raises(SceneError, match="no colour for species B"):
+        Scene.create(dt=0.01, steps=1).add_particles(position=[[0, 0, 0], [1, 0, 0]], species=["A", "B"],
+                                                     color={"A": [1, 0, 0]})

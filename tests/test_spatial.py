@@ -501,3 +501,26 @@ def test_output_unwrapped_records_continuous_paths(tmp_path):
     open_space.write_text("[simulation]\ndt = 0.01\nsteps = 1\n[output]\nunwrapped = true\n"
                           "[[particles]]\nposition = [[0, 0, 0]]\n")
     assert main(["run", str(open_space), "--quiet"]) == 2
+
+
+@pytest.mark.parametrize("precision", ["f32", "f64"])
+def test_positions_in_cell_order_change_no_recorded_result_bit_for_bit(tmp_path, precision):
+    """A liquid whose slots are in random spatial order (a shuffled lattice), 300 steps with
+    several list rebuilds: the force passes reading a cell-ordered copy of the positions
+    (`neighbours.sorted`, the default) record the same bits as reading the slots directly."""
+    lattice = build(crystal(cells=4)).initial["x"]
+    order = np.random.default_rng(5).permutation(len(lattice))
+    frames = []
+    for sort in (True, False):
+        scene = crystal(cells=4, precision=precision)
+        scene.particles[0] = type(scene.particles[0]).model_validate(
+            dict(position=lattice[order].tolist(), temperature=1.44))
+        scene.simulation.neighbours.sorted = sort
+        sim = Simulation(scene)
+        path = tmp_path / f"{sort}.npz"
+        sim.record(path, steps=300, every=100)
+        grid = next(part for part in sim.parts.every if part.type_name == "neighbours")
+        assert grid.builds[None] >= 5  # the lists (and the cell order) were rebuilt along the way
+        frames.append(np.load(path))
+    for key in ("x", "v", "image"):
+        assert np.array_equal(frames[0][key], frames[1][key]), key

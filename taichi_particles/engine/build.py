@@ -196,11 +196,16 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["pinned"].append(pinned)
         parts["lifespan"].append(np.full(n, math.inf if g.lifespan is None else g.lifespan))
         parts["alive"].append(np.full(n, g.alive, dtype=bool))
-        parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
+        kinds = species_of(g, names, shuffles)
+        if isinstance(g.color, dict):  # one colour per species (the group's own species all have one)
+            palette = np.array([g.color.get(name, (0.9, 0.9, 0.9)) for name in names], dtype=np.float64)
+            parts["color"].append(palette[kinds])
+        else:
+            parts["color"].append(np.broadcast_to(np.asarray(g.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, g.radius))
         charge = g.file_values("charge")
         parts["charge"].append(np.broadcast_to(np.asarray(g.charge, dtype=np.float64), (n,)) if charge is None else charge)
-        parts["species"].append(species_of(g, names, shuffles).astype(np.float64))
+        parts["species"].append(kinds.astype(np.float64))
     for mesh in meshes:
         a, n = mesh.arrays, mesh.particle_count
         v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()

@@ -83,7 +83,7 @@ class NeighbourGrid(Part):
                                                               f"{'xyz'[c]} ({box.size[c]:g} m): a particle would meet two "
                                                               "images of another; use a larger box or a smaller cutoff")
         skin = settings.skin if settings.skin is not None else DEFAULT_SKIN * cutoff
-        data = {"cutoff": cutoff, "skin": skin, "all_pairs": settings.method == "all_pairs",
+        data = {"cutoff": cutoff, "skin": skin, "all_pairs": settings.method == "all_pairs", "sort": settings.sorted,
                 "box": None if box is None else (box.lo, box.hi, box.periodic)}
         data["capacity"] = settings.max or list_capacity(model.initial["x"][model.initial["alive"]], cutoff + skin, box)
         return [PartSpec(cls, settings, data, ("simulation", "neighbours"))]
@@ -93,8 +93,10 @@ class NeighbourGrid(Part):
         return cls(making.arena, making.real, making.n, **spec.data)
 
     def __init__(self, arena, real, n: int, cutoff: float, skin: float, capacity: int, all_pairs: bool = False,
-                 box=None):
+                 box=None, sort: bool = True):
         self.n, self.real, self.cutoff, self.skin, self.capacity = n, real, cutoff, skin, int(capacity)
+        self.sort = sort and not all_pairs
+        """lists hold positions in cell order (s), whose x_binned is refreshed before each force pass"""
         self.reach = cutoff + skin if math.isfinite(cutoff) else 1.0
         """[m] the lists hold every pair closer than this (1: a placeholder when every pair is summed)"""
         self.all_pairs = all_pairs
@@ -146,8 +148,8 @@ class NeighbourGrid(Part):
         self.filled = arena.scalar(ti.i32, self.cell_count)
         self.by_cell = arena.scalar(ti.i32, n)
         self.x_binned = arena.vector(3, real, n)
-        """the positions at the last build in cell order (x_binned[s] = x[by_cell[s]]: the list
-        build reads them contiguously)"""
+        """the positions in cell order, x_binned[s] = x[by_cell[s]]: at the last build (the list
+        build reads them contiguously), and with `sort` refreshed before every force pass"""
         """particle slots sorted by cell (cell c's are by_cell[cell_start[c] : cell_start[c + 1]])"""
         self.count = arena.scalar(ti.i32, n)
         """each particle's candidates (may exceed capacity: it then walks the cells)"""
@@ -240,7 +242,10 @@ class NeighbourGrid(Part):
                     else:
                         xj = state.x[j]
                     d = self.image(xi - xj)
-                    acc = rule(acc, i, j, d, d.dot(d))
+                    if ti.static(at_build and self.sort):  # the list build: sorted lists hold s
+                        acc = rule(acc, i, s, d, d.dot(d))
+                    else:
+                        acc = rule(acc, i, j, d, d.dot(d))
         return acc
 
     # -- what the forces call -------------------------------------------------------------------
@@ -259,9 +264,14 @@ class NeighbourGrid(Part):
             count = self.count[i]
             if count <= ti.static(self.capacity):
                 for k in range(count):
-                    j = self.listed[i, k]
-                    d = self.image(xi - state.x[j])
-                    acc = rule(acc, i, j, d, d.dot(d))
+                    if ti.static(self.sort):  # neighbours near each other in memory (cell order)
+                        s = self.listed[i, k]
+                        d = self.image(xi - self.x_binned[s])
+                        acc = rule(acc, i, self.by_cell[s], d, d.dot(d))
+                    else:
+                        j = self.listed[i, k]
+                        d = self.image(xi - state.x[j])
+                        acc = rule(acc, i, j, d, d.dot(d))
             else:
                 acc = self.walk_cells(rule, state, i, xi, zero, False)
         return acc
@@ -290,6 +300,9 @@ class NeighbourGrid(Part):
         if ti.static(not self.all_pairs):
             self.check_moved(state)
             self.build(state)
+            if ti.static(self.sort):
+                for s in range(self.cell_start[self.cell_count]):  # the living particles, in cell order
+                    self.x_binned[s] = state.x[self.by_cell[s]]
 
     @ti.func
     def check_moved(self, state):

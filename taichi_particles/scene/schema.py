@@ -74,6 +74,8 @@ class NeighbourSpec(Strict):
                                                               "a particle has moved half of it (default 0.12 × cutoff)")
     max: Int | None = Field(default=None, ge=1, le=4096, description="neighbours stored per particle (default from the "
                                                                       "density); particles with more walk the cells instead")
+    sorted: bool = Field(default=True, description="the force passes read positions from a copy in cell order (cache "
+                                                   "locality; slots keep their meaning): the same bits either way")
 
 
 class SimulationSpec(Strict):
@@ -214,7 +216,8 @@ class ParticleGroup(Strict):
         default="A", description='a name (letters, digits, _), a name per particle (n,), or fractions '
         '{ A = 0.8, B = 0.2 } (exact counts, shuffled from the seed): spatial forces look their parameters '
         'up by the pair of species (lennard_jones)')
-    color: Color = (0.9, 0.9, 0.9)
+    color: Color | dict[str, Color] = Field(default=(0.9, 0.9, 0.9), description="RGB in [0, 1], or one per species "
+                                            "{ A = [...], B = [...] }")
     radius: Real = Field(default=0.02, gt=0, description="[m]: drawn at this size, and colliders keep the centre this far from their surface")
     lifespan: Real | None = Field(default=None, gt=0, description="[s]; particles die at this age")
     alive: bool = Field(default=True, description="false: the group's slots start dead (room for particles born later)")
@@ -287,6 +290,10 @@ class ParticleGroup(Strict):
             raise ValueError(f"species: {bad!r} is not a name of letters, digits and _")
         if isinstance(self.species, list) and len(self.species) != n:
             raise ValueError(f"species: {len(self.species)} names for {n} particles")
+        if isinstance(self.color, dict):
+            missing = sorted(set(names) - set(self.color))
+            if missing:
+                raise ValueError(f"color: no colour for species {', '.join(missing)}")
         if isinstance(self.species, dict):
             fractions = list(self.species.values())
             if not fractions or any(f < 0 for f in fractions) or abs(sum(fractions) - 1) > 1e-9:
