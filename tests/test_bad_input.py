@@ -36,7 +36,7 @@ CASES = {
     "unknown_simulation_key": (edit("steps = 10", "steps = 10\nstpes = 3"), ["simulation.stpes", "unknown key", "steps"]),
     "unknown_force_key": (edit('type = "gravity"', 'type = "gravity"\ngg = [0, 1, 0]'), ["forces.0.gg", "valid keys: g"]),
     # (forces registered by other tests, e.g. the checker's checker_trap, may sit between the package's names)
-    "unknown_force_type": (edit('type = "gravity"', 'type = "gravty"'), ["forces.0.type", "gravty", "choose from: aerodynamic, buoyancy, central_gravity, ", "drag, gravity"]),
+    "unknown_force_type": (edit('type = "gravity"', 'type = "gravty"'), ["forces.0.type", "gravty", "choose from: aerodynamic, buoyancy, central_gravity, ", "drag, gravitation, gravity"]),
     "unknown_collider_type": (edit('type = "plane"', 'type = "cylinder"'), ["colliders.0.type", "cylinder", "box, plane, sphere"]),
     "unknown_preconditioner": (edit("steps = 10", 'steps = 10\ncg_preconditioner = "ssor"'),
                                ["simulation.cg_preconditioner", "'auto', 'jacobi', 'gauss_seidel' or 'multigrid'", "ssor"]),

@@ -67,20 +67,25 @@ class SpatialForce(NaryForce):
         raise NotImplementedError
 
     @ti.func
+    def counts(self, r2):
+        """Whether a pair at r² = r2 interacts: within the cutoff, and apart (two particles at one
+        point have no direction between them: they exert nothing, as central_gravity at its centre)."""
+        inside = r2 > 0
+        if ti.static(not self.every_pair):
+            inside = inside and r2 < self.rc2[None]
+        return inside
+
+    @ti.func
     def force_within(self, f, i, j, d, r2):
         """f plus j's force on i if j is within the cutoff."""
-        if ti.static(self.every_pair):
-            f += self.pair_force(i, j, d, r2)
-        elif r2 < self.rc2[None]:
+        if self.counts(r2):
             f += self.pair_force(i, j, d, r2)
         return f
 
     @ti.func
     def energy_within(self, u, i, j, d, r2):
         """u plus the pair's energy (f64) if j is within the cutoff."""
-        if ti.static(self.every_pair):
-            u += ti.cast(self.pair_potential(i, j, r2), ti.f64)
-        elif r2 < self.rc2[None]:
+        if self.counts(r2):
             u += ti.cast(self.pair_potential(i, j, r2), ti.f64)
         return u
 
@@ -103,9 +108,7 @@ class SpatialForce(NaryForce):
     @ti.func
     def virial_within(self, w, i, j, d, r2):
         """w plus d · (j's force on i) [J] (f64) if j is within the cutoff."""
-        if ti.static(self.every_pair):
-            w += ti.cast(d.dot(self.pair_force(i, j, d, r2)), ti.f64)
-        elif r2 < self.rc2[None]:
+        if self.counts(r2):
             w += ti.cast(d.dot(self.pair_force(i, j, d, r2)), ti.f64)
         return w
 
