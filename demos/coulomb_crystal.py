@@ -92,39 +92,20 @@ class Extras:
         return image
 
 
-def write_lines(image: np.ndarray, lines: list[str]) -> np.ndarray:
-    """The picture with `lines` of text in its top-left corner (white on a shadow)."""
-    from PIL import Image, ImageDraw
-
-    from taichi_particles.render.overlays import font
-
-    pil = Image.fromarray(image)
-    draw = ImageDraw.Draw(pil)
-    h = image.shape[0]
-    size = max(9, h // 30)
-    face, margin = font(size), max(4, h // 60)
-    for k, text in enumerate(lines):
-        y = margin + k * round(size * 1.35)
-        draw.text((margin + 1, y + 1), text, fill=(0, 0, 0), font=face)
-        draw.text((margin, y), text, fill=(235, 235, 235), font=face)
-    return np.asarray(pil)
-
-
 def film_crystal(out, small: bool = False, renderer: str = "auto", frames=None, dump=None, quiet: bool = False) -> dict:
     """Cool the ions into a crystal, writing the video `out` (and PNG `frames`, trajectory
     `dump`); returns {"t", "energy": K + U per frame, "x": final positions, "v": final velocities}."""
     from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
-    from taichi_particles.app.run import check_outputs
+    from taichi_particles.app.demos import FilmedOutputs
+    from taichi_particles.render.overlays import text_lines
     from taichi_particles.engine.energy import EnergyMeter
-    from taichi_particles.io import open_writer
-    from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.render import make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
 
     where = "coulomb_crystal.py"
-    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
-                          "trajectory": (dump, ("--dump",))})
+    outputs = FilmedOutputs(where, out, frames, dump)
     p = SMALL if small else FULL
     scene = build(small)
     R = cloud_radius(p["ions"])
@@ -135,8 +116,7 @@ def film_crystal(out, small: bool = False, renderer: str = "auto", frames=None, 
     look = look_for_simulation(sim)
     draw, _ = make_renderer(renderer, width, height)
     extras = Extras(R)
-    writers = [FrameWriter(path, fps=fps) for path in (out, frames) if path]
-    traj = open_writer(dump, sim.header_static()) if dump else None
+    outputs.start(sim, fps)
     steps = round(p["duration"] / DT) // p["frames"]
     result = {"t": [], "energy": []}
     for k in range(p["frames"] + 1):
@@ -147,8 +127,7 @@ def film_crystal(out, small: bool = False, renderer: str = "auto", frames=None, 
         energy = float(meter.totals.to_numpy().sum())  # K + U_trap + U_coulomb
         result["t"].append(sim.time)
         result["energy"].append(energy)
-        if traj is not None:
-            traj.add(sim.time, frame)
+        outputs.record(sim.time, frame)
         r = np.linalg.norm(np.asarray(frame["x"], np.float64), axis=1)
         found = shells(r)
         image = draw_frame(draw, look, frame, overlays=extras, t=sim.time)
@@ -157,13 +136,9 @@ def film_crystal(out, small: bool = False, renderer: str = "auto", frames=None, 
         if len(found) > 1 and float(meter.totals.to_numpy()[0]) < 1e-3 * p["ions"]:  # cold: the shells have formed
             lines.append("shells: " + ", ".join(f"{len(s)} at r = {s.mean():.2f}" for s in reversed(found)))
             lines.append(f"cold-cloud radius R = (N k q²/(m ω²))^(1/3) = {R:.2f}")
-        image = write_lines(image, lines if not small else lines[:1] + lines[2:3])
-        for writer in writers:
-            writer.write(image)
-    for writer in writers:
-        writer.close()
-    if traj is not None:
-        traj.close()
+        image = text_lines(image, lines if not small else lines[:1] + lines[2:3], size=max(9, image.shape[0] // 30))
+        outputs.write(image)
+    outputs.close()
     draw.close()
     result.update(x=sim.positions(), v=sim.velocities(), R=R)
     if not quiet:

@@ -77,39 +77,20 @@ def build(small: bool = False) -> Scene:
     return scene
 
 
-def write_lines(image: np.ndarray, lines: list[str]) -> np.ndarray:
-    """The picture with `lines` of text in its top-left corner (white on a shadow)."""
-    from PIL import Image, ImageDraw
-
-    from taichi_particles.render.overlays import font
-
-    pil = Image.fromarray(image)
-    draw = ImageDraw.Draw(pil)
-    h = image.shape[0]
-    size = max(9, h // 32)
-    face, margin = font(size), max(4, h // 60)
-    for k, text in enumerate(lines):
-        y = margin + k * round(size * 1.35)
-        draw.text((margin + 1, y + 1), text, fill=(0, 0, 0), font=face)
-        draw.text((margin, y), text, fill=(225, 225, 230), font=face)
-    return np.asarray(pil)
-
-
 def film_collision(out, small: bool = False, renderer: str = "auto", frames=None, dump=None,
                    quiet: bool = False) -> dict:
     """Run the encounter, writing the video `out` (and PNG `frames`, trajectory `dump`); returns
     {"t": frame times, "cores": core positions (F, 2, 3), "x": the last frame's positions}."""
     from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
-    from taichi_particles.app.run import check_outputs
-    from taichi_particles.io import open_writer
-    from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.app.demos import FilmedOutputs
+    from taichi_particles.render.overlays import text_lines
+    from taichi_particles.render import make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
 
     where = "galaxy_collision.py"
-    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
-                          "trajectory": (dump, ("--dump",))})
+    outputs = FilmedOutputs(where, out, frames, dump)
     p = SMALL if small else FULL
     scene = build(small)
     width, height, fps = SMALL_VIDEO if small else (scene.render.width, scene.render.height, scene.render.fps)
@@ -117,8 +98,7 @@ def film_collision(out, small: bool = False, renderer: str = "auto", frames=None
     sim = Simulation(scene)
     look = look_for_simulation(sim)
     draw, _ = make_renderer(renderer, width, height)
-    writers = [FrameWriter(path, fps=fps) for path in (out, frames) if path]
-    traj = open_writer(dump, sim.header_static()) if dump else None
+    outputs.start(sim, fps)
     count = scene.simulation.step_count() // p["every"]
     result = {"t": [], "cores": []}
     for k in range(count + 1):
@@ -127,19 +107,14 @@ def film_collision(out, small: bool = False, renderer: str = "auto", frames=None
         frame = sim.snapshot()
         result["t"].append(sim.time)
         result["cores"].append(np.asarray(frame["x"][:2], np.float64))
-        if traj is not None:
-            traj.add(sim.time, frame)
+        outputs.record(sim.time, frame)
         image = draw_frame(draw, look, frame, t=sim.time)
         separation = float(np.linalg.norm(frame["x"][1] - frame["x"][0]))
         lines = [f"2 × {p['stars']:,} stars around two cores (G = M = 1)   t = {sim.time:4.1f}",
                  f"core separation {separation:.2f}   (parabola, pericentre q = {PERICENTRE:g})"]
-        image = write_lines(image, lines if not small else lines[:1])
-        for writer in writers:
-            writer.write(image)
-    for writer in writers:
-        writer.close()
-    if traj is not None:
-        traj.close()
+        image = text_lines(image, lines if not small else lines[:1], color=(225, 225, 230))
+        outputs.write(image)
+    outputs.close()
     draw.close()
     result.update(cores=np.array(result["cores"]), x=sim.positions(), stars=p["stars"])
     if not quiet:

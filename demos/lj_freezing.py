@@ -184,16 +184,14 @@ def film_freezing(out, small: bool = False, renderer: str = "auto", frames=None,
     "temperature": kinetic T per frame}."""
     from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
-    from taichi_particles.app.run import check_outputs
-    from taichi_particles.io import open_writer
-    from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.app.demos import FilmedOutputs
+    from taichi_particles.render import make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
     from taichi_particles.scene.lattice import kinetic_temperature
 
     where = "lj_freezing.py"
-    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
-                          "trajectory": (dump, ("--dump",))})
+    outputs = FilmedOutputs(where, out, frames, dump)
     p = SMALL if small else FULL
     scene = build(small)
     L, a = box_edge(p["cells"]), (4 / DENSITY) ** (1 / 3)
@@ -205,8 +203,7 @@ def film_freezing(out, small: bool = False, renderer: str = "auto", frames=None,
     draw, _ = make_renderer(renderer, side, side)
     panel = Panel(width - side, height, a)
     extras = Extras()
-    writers = [FrameWriter(path, fps=fps) for path in (out, frames) if path]
-    traj = open_writer(dump, sim.header_static()) if dump else None
+    outputs.start(sim, fps)
     steps = round((p["duration"] - MELT) / DT) // p["frames"]
     mass = np.ones(sim.state.n)
     result = {"t": [], "crystalline": [], "temperature": []}
@@ -225,20 +222,15 @@ def film_freezing(out, small: bool = False, renderer: str = "auto", frames=None,
         result["t"].append(sim.time)
         result["crystalline"].append(float(extras.solid.mean()))
         result["temperature"].append(float(temperature))
-        if traj is not None:
-            traj.add(sim.time, frame)
+        outputs.record(sim.time, frame)
         image = draw_frame(draw, look, frame, overlays=extras, t=sim.time)
         title = (f"t = {sim.time:.0f} τ  T = {temperature:.2f}  crystal {100 * extras.solid.mean():.0f} %" if small else
                  f"t = {sim.time:5.1f} τ   T = {temperature:.2f} ε/k_B   "
                  f"crystalline {100 * extras.solid.mean():3.0f} %")
         plot = panel.draw(r, g, history[0], title)
         sheet = np.concatenate([image, plot], axis=1)
-        for writer in writers:
-            writer.write(sheet)
-    for writer in writers:
-        writer.close()
-    if traj is not None:
-        traj.close()
+        outputs.write(sheet)
+    outputs.close()
     draw.close()
     result.update(r=r, g_first=history[0], g_last=history[-1], a=a, x=np.asarray(frame["x"], np.float64), L=L)
     if not quiet:

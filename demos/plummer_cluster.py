@@ -111,16 +111,14 @@ def film_cluster(out, small: bool = False, renderer: str = "auto", frames=None, 
     {"t": frame times, "ratio": 2K/|W| per frame, "energy": K + W per frame}."""
     from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
-    from taichi_particles.app.run import check_outputs
+    from taichi_particles.app.demos import FilmedOutputs
     from taichi_particles.engine.energy import EnergyMeter
-    from taichi_particles.io import open_writer
-    from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.render import make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
 
     where = "plummer_cluster.py"
-    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
-                          "trajectory": (dump, ("--dump",))})
+    outputs = FilmedOutputs(where, out, frames, dump)
     p = SMALL if small else FULL
     scene = build(small)
     width, height, fps = SMALL_VIDEO if small else (scene.render.width, scene.render.height, scene.render.fps)
@@ -132,8 +130,7 @@ def film_cluster(out, small: bool = False, renderer: str = "auto", frames=None, 
     draw, _ = make_renderer(renderer, side, side)
     panel = Panel(width - side, height, p["crossings"])
     extras = Extras()
-    writers = [FrameWriter(path, fps=fps) for path in (out, frames) if path]
-    traj = open_writer(dump, sim.header_static()) if dump else None
+    outputs.start(sim, fps)
     count = scene.simulation.step_count() // p["every"]
     result = {"t": [], "ratio": [], "energy": []}
     for k in range(count + 1):
@@ -145,8 +142,7 @@ def film_cluster(out, small: bool = False, renderer: str = "auto", frames=None, 
         result["t"].append(sim.time)
         result["ratio"].append(float(2 * kinetic / abs(potential)))
         result["energy"].append(float(kinetic + potential))
-        if traj is not None:
-            traj.add(sim.time, frame)
+        outputs.record(sim.time, frame)
         image = draw_frame(draw, look, frame, overlays=extras, t=sim.time)
         t = np.array(result["t"]) / T_CROSS
         e = np.array(result["energy"]) / result["energy"][0]
@@ -154,12 +150,8 @@ def film_cluster(out, small: bool = False, renderer: str = "auto", frames=None, 
                  f"2K/|W| = {result['ratio'][-1]:.3f}")
         plot = panel.draw(t, result["ratio"], e, title)
         sheet = np.concatenate([image, plot], axis=1)
-        for writer in writers:
-            writer.write(sheet)
-    for writer in writers:
-        writer.close()
-    if traj is not None:
-        traj.close()
+        outputs.write(sheet)
+    outputs.close()
     draw.close()
     if not quiet:
         ratio = np.array(result["ratio"])

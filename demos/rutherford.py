@@ -62,41 +62,21 @@ def expected_angle(b: float, far: float) -> float:
     return 2 * math.atan(kqq / (mu * v_inf2 * b_inf))
 
 
-def write_lines(image: np.ndarray, lines: list, at=(None, None), size=None) -> np.ndarray:
-    """The picture with lines of text ((text, RGB) each) from pixel `at` (default the top-left)."""
-    from PIL import Image, ImageDraw
-
-    from taichi_particles.render.overlays import font
-
-    pil = Image.fromarray(image)
-    draw = ImageDraw.Draw(pil)
-    h = image.shape[0]
-    size = size or max(9, h // 32)
-    face, margin = font(size), max(4, h // 60)
-    x0, y0 = at[0] if at[0] is not None else margin, at[1] if at[1] is not None else margin
-    for k, (text, color) in enumerate(lines):
-        y = y0 + k * round(size * 1.35)
-        draw.text((x0 + 1, y + 1), text, fill=(0, 0, 0), font=face)
-        draw.text((x0, y), text, fill=tuple(int(255 * c) for c in color), font=face)
-    return np.asarray(pil)
-
-
 def film_scattering(out, small: bool = False, renderer: str = "auto", frames=None, dump=None,
                     quiet: bool = False) -> dict:
     """Shoot the projectiles, film the middle of their flight into `out` (and PNG `frames`,
     trajectory `dump`); returns {"b": impact parameters, "measured", "expected": θ [rad] each}."""
     from taichi_particles import Simulation
     from taichi_particles.app.demos import SMALL_VIDEO
-    from taichi_particles.app.run import check_outputs
-    from taichi_particles.io import open_writer
-    from taichi_particles.render import FrameWriter, make_renderer
+    from taichi_particles.app.demos import FilmedOutputs
+    from taichi_particles.render.overlays import text_lines
+    from taichi_particles.render import make_renderer
     from taichi_particles.render.draw import draw_frame
     from taichi_particles.render.look import look_for_simulation
     from taichi_particles.render.overlays import Overlays
 
     where = "rutherford.py"
-    check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
-                          "trajectory": (dump, ("--dump",))})
+    outputs = FilmedOutputs(where, out, frames, dump)
     impact = IMPACT[::2] if small else IMPACT
     far = FAR / 4 if small else FAR
     colors = COLORS[::2] if small else COLORS
@@ -122,11 +102,9 @@ def film_scattering(out, small: bool = False, renderer: str = "auto", frames=Non
     look = look_for_simulation(sim)
     draw, _ = make_renderer(renderer, width, height)
     trails = Overlays(look.spec, sim.state.n)
-    writers = [FrameWriter(path, fps=fps) for path in (out, frames) if path]
-    traj = open_writer(dump, sim.header_static()) if dump else None
+    outputs.start(sim, fps)
     for k, (t, frame) in enumerate(shot):
-        if traj is not None:
-            traj.add(t, frame)
+        outputs.record(t, frame)
         image = draw_frame(draw, look, frame, overlays=trails, t=t)
         trails.advance()
         x, u = frame["x"][1:], frame["v"][1:]
@@ -144,15 +122,11 @@ def film_scattering(out, small: bool = False, renderer: str = "auto", frames=Non
                       f"{math.degrees(want):.2f}°", color) for b, color, seen, got, want in
                      zip(impact, colors, done, measured, expected)]
         else:
-            image = write_lines(image, title, at=(None, height - len(title) * step - step // 2), size=size)
+            image = text_lines(image, title, at=(None, height - len(title) * step - step // 2), size=size)
         x0 = width - (round(0.4 * width) if not small else 150)
-        image = write_lines(image, table, at=(x0, height - len(table) * step - step // 2), size=size)
-        for writer in writers:
-            writer.write(image)
-    for writer in writers:
-        writer.close()
-    if traj is not None:
-        traj.close()
+        image = text_lines(image, table, at=(x0, height - len(table) * step - step // 2), size=size)
+        outputs.write(image)
+    outputs.close()
     draw.close()
     if not quiet:
         for b, got, want in zip(impact, measured, expected):

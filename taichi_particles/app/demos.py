@@ -140,6 +140,41 @@ SMALL_VIDEO = (320, 180, 24)
 """width, height [pixels] and fps of a demo's --small video (full size: the [render] defaults)"""
 
 
+class FilmedOutputs:
+    """What a demo that films itself writes: its video `out`, PNG `frames` and trajectory `dump`,
+    checked writable before anything runs (one line, exit 2); `start` opens them, `record` adds a
+    filmed state to the trajectory, `write` a picture to the video and frames, `close` ends them."""
+
+    def __init__(self, where: str, out=None, frames=None, dump=None):
+        from .run import check_outputs
+
+        check_outputs(where, {"video": (out, ("--out",)), "frames": (frames, ("--frames",)),
+                              "trajectory": (dump, ("--dump",))})
+        self.paths, self.dump = [path for path in (out, frames) if path], dump
+        self.writers, self.trajectory = [], None
+
+    def start(self, sim, fps: float) -> None:
+        from ..io import open_writer
+        from ..render import FrameWriter
+
+        self.writers = [FrameWriter(path, fps=fps) for path in self.paths]
+        self.trajectory = open_writer(self.dump, sim.header_static()) if self.dump else None
+
+    def record(self, t: float, frame: dict) -> None:
+        if self.trajectory is not None:
+            self.trajectory.add(t, frame)
+
+    def write(self, image) -> None:
+        for writer in self.writers:
+            writer.write(image)
+
+    def close(self) -> None:
+        for writer in self.writers:
+            writer.close()
+        if self.trajectory is not None:
+            self.trajectory.close()
+
+
 def demo_arguments(name: str, doc: str | None, small: str, argv=None):
     """The options every script in demos/ takes (--out, --dump, --frames, --small, --renderer,
     --quiet), parsed; `small` says what --small runs."""

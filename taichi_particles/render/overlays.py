@@ -92,6 +92,27 @@ def font(size: int):
         return ImageFont.load_default(size=size)
 
 
+def text_lines(image: np.ndarray, lines: list, at=(None, None), size: int | None = None,
+               color=(235, 235, 235)) -> np.ndarray:
+    """The picture (H, W, 3) uint8 with lines of text from pixel `at` (default: the top-left
+    margin), each a string in `color` (0–255 RGB) or a (text, RGB in [0, 1]) pair, with a
+    black shadow so it reads on any background; `size` px (default H/32, at least 9)."""
+    from PIL import Image, ImageDraw
+
+    pil = Image.fromarray(image)
+    draw = ImageDraw.Draw(pil)
+    h = image.shape[0]
+    size = size or max(9, h // 32)
+    face, margin = font(size), max(4, h // 60)
+    x0, y0 = at[0] if at[0] is not None else margin, at[1] if at[1] is not None else margin
+    for k, line in enumerate(lines):
+        text, fill = (line, tuple(color)) if isinstance(line, str) else (line[0], tuple(int(255 * c) for c in line[1]))
+        y = y0 + k * round(size * 1.35)
+        draw.text((x0 + 1, y + 1), text, fill=(0, 0, 0), font=face)
+        draw.text((x0, y), text, fill=fill, font=face)
+    return np.asarray(pil)
+
+
 class Overlays:
     """The [render] overlays of one video, for `n` particle slots; `mass` (N,) [kg] is
     needed for force arrows only. Call `colors`, `draw_scene` (before end_frame),
