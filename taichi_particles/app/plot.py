@@ -138,10 +138,11 @@ def md_table(data, kind: str, where: str) -> tuple[list[str], np.ndarray, list[s
 def unwrapped(frame: dict, size: np.ndarray) -> np.ndarray:
     """A frame's positions x + image · L [m]: as [output] unwrapped recorded them, else from the
     recorded images (as recorded where it has none)."""
+    from ..engine.passes.periodic import PeriodicWrap
+
     if "unwrapped" in frame:
         return np.asarray(frame["unwrapped"], np.float64)
-    x = np.asarray(frame["x"], np.float64)
-    return x + np.asarray(frame["image"], np.float64) * size if "image" in frame else x
+    return PeriodicWrap.unwrapped(frame["x"], frame.get("image"), size)
 
 
 UNITS = {"energy": "energy [J]", "speed": "speed [m/s]", "temperature": "T [K]", "pressure": "P [Pa]", "msd": "⟨Δx²⟩ [m²]", "rdf": "g(r)"}

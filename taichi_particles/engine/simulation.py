@@ -22,6 +22,7 @@ from .emitters.emitter import PoolOverflow
 from .frozen import Frozen
 from .model import Model
 from .parts import Making, Parts
+from .passes.periodic import PeriodicWrap
 from .plan import RunPlan, execute
 from .record import RECORD, bytes_per_slot, numpy_dtype
 from .stability import stable_dt_for, substeps_for
@@ -354,11 +355,8 @@ class Simulation:
         [output] unwrapped asks (image counts are recorded whenever a periodic box wraps)."""
         if not self.scene.output.unwrapped:
             return frame
-        size = np.asarray(self.scene.simulation.box.size, np.float64)
-        image = frame.get("image")
-        x = np.asarray(frame["x"])
-        shift = 0.0 if image is None else np.asarray(image, np.float64) * size
-        return {**frame, "unwrapped": (x + shift).astype(x.dtype)}
+        x = PeriodicWrap.unwrapped(frame["x"], frame.get("image"), self.scene.simulation.box.size)
+        return {**frame, "unwrapped": x.astype(np.asarray(frame["x"]).dtype)}
 
     def record(self, path, steps: int | None = None, every: int | None = None) -> int:
         """Run `steps` (default: the scene's) and stream a frame every `every` steps (default

@@ -54,7 +54,8 @@ class PeriodicWrap(Part):
         return x, v
 
     @staticmethod
-    def unwrapped(x: np.ndarray, image: np.ndarray, box) -> np.ndarray:
-        """Unwrapped positions x + n L [m] of wrapped positions x (..., 3) with image counts (..., 3)
-        in a box with edges box.size."""
-        return x + image * np.asarray(box.size)
+    def unwrapped(x: np.ndarray, image: np.ndarray | None, size) -> np.ndarray:
+        """Unwrapped positions x + n L [m] (float64) of wrapped positions x (..., 3) with image counts
+        n (..., 3; None: none crossed) in a box of edges `size` (3,) [m]."""
+        x = np.asarray(x, np.float64)
+        return x if image is None else x + np.asarray(image, np.float64) * np.asarray(size, np.float64)
