@@ -84,7 +84,7 @@ def direct_metrics(sim, params: dict) -> dict:
     energy = EnergyMeter(sim).frame(last).sum()
     return {"max_height": repr(float(y.max())), "final_energy": repr(float(energy)),
             "final_speed": repr(float(speed[-1].mean())), "max_speed": repr(float(speed.max())),
-            "final_alive": repr(float(sim.state.n))}
+            "final_alive": str(sim.state.n)}  # a count: a whole number
 
 
 def test_manifest_has_a_row_per_combination(six):
@@ -199,3 +199,53 @@ def test_ray_manifest_equals_the_local_one(six, scene, tmp_path):
         ray.shutdown()
     assert comparable(manifest.read(tmp_path / "sweep.csv")) == comparable(six.rows)
     assert remote.stats.ok == 6 and (tmp_path / "sheet.mp4").is_file()
+
+
+EMITTER_SCENE = """
+[simulation]
+dt = 0.01
+steps = 40
+seed = 3
+
+[[emitters]]
+capacity = 1000
+rate = 500.0
+position = [0.0, 0.0, 0.0]
+speed = [0.2, 0.6]
+lifespan = [5.0, 6.0]
+
+[[forces]]
+type = "drag"
+kd = 0.1
+"""
+
+
+def test_the_default_plot_shows_a_metric_that_suits_the_scene_and_counts_are_whole(tmp_path):
+    path = tmp_path / "emitter.toml"
+    path.write_text(EMITTER_SCENE)
+    # 40 steps of 10 ms at 200, 500 and 2000 particles/s living 5 s or more (none dies): 80, 200 and 800 alive
+    result = run_sweep(path, ["emitters.0.rate=200,500,2000"], tmp_path / "out", tile=None)
+    assert result.files[-1].name == "final_alive_vs_emitters.0.rate.png"  # not max_height: emitters make particles
+    rows = manifest.read(result.files[0])
+    assert [r["final_alive"] for r in rows] == ["80", "200", "800"]  # a count, not 800.0
+    assert "." in rows[0]["final_speed"]  # the other metrics keep their repr
+
+
+def test_the_plot_metric_is_one_that_differs_between_the_runs(scene):
+    from types import SimpleNamespace
+
+    gravity = load_scene(scene)
+    assert metrics.plot_order(gravity)[:2] == ["max_height", "final_energy"]  # falls and bounces
+    assert metrics.plot_order(load_scene(scene, ["emitters=[{ capacity = 10, rate = 10.0 }]"]))[0] == "final_alive"
+    assert metrics.plot_order(taichi_particles.Scene.create(dt=1e-3))[:2] == ["final_energy", "final_speed"]
+    assert sorted(metrics.plot_order(gravity)) == sorted(metrics.METRICS)
+
+    def runs(*energies):  # dropped from rest: the highest point is the start, whatever the sweep changes
+        return {i: SimpleNamespace(status="ok", metrics={"max_height": 2.0, "final_energy": e, "final_speed": 1.0})
+                for i, e in enumerate(energies)}
+
+    names = list(metrics.METRICS)
+    assert metrics.plot_metric(metrics.plot_order(gravity), names, runs(1.0, 3.0)) == "final_energy"
+    # none differs beyond rounding: the scene's first
+    assert metrics.plot_metric(metrics.plot_order(gravity), names, runs(1.0, 1.0 + 1e-15)) == "max_height"
+    assert metrics.plot_metric(["final_alive"], ["max_height"], runs(1.0)) == "max_height"  # only what was measured

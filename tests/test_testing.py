@@ -37,6 +37,23 @@ class AnchorSignError(UnaryForce):
         return 0.5 * self.k[None] * x.dot(x)
 
 
+@register_force("test_damped_trap_without_the_flag")
+class DampedTrapWithoutTheFlag(UnaryForce):
+    """f = −k x − c v with U = ½ k |x|² and no `conservative = True`: f = −∇U at rest (v = 0)."""
+
+    class Params(ParamsModel):
+        k: float = 3.0
+        c: float = 0.7
+
+    @ti.func
+    def force(self, i, x, v, m):
+        return -self.k[None] * x - self.c[None] * v
+
+    @ti.func
+    def potential(self, i, x, v, m):
+        return 0.5 * self.k[None] * x.dot(x)
+
+
 @register_force("test_one_sided_pairs")
 @ti.data_oriented
 class OneSidedPairs(NaryForce):
@@ -62,6 +79,12 @@ def test_a_sign_error_is_flagged_by_the_gradient():
     assert report.numbers["gradient"] == pytest.approx(2.0, rel=1e-6)  # |f + ∇U| / |f| = |2 k x| / |k x|
     assert report["finite"].passed and report["shape"].passed
     assert report.numbers["mass"] == 0.0  # f = k x: no mass in it, one power for every particle
+
+
+def test_a_velocity_dependent_force_with_a_potential_is_gradient_checked_at_rest():
+    report = check_force("test_damped_trap_without_the_flag")
+    assert report.passed, report.text()
+    assert report.numbers["gradient"] < 1e-8  # the damping −c v vanishes at v = 0
 
 
 def test_a_pair_force_that_breaks_momentum_is_flagged():
@@ -172,3 +195,93 @@ def test_a_package_name_cannot_be_taken_over(tmp_path):
     gravity = FORCES["gravity"]
     assert main([str(clash)]) == 2
     assert FORCES["gravity"] is gravity  # the package's own class is back
+
+
+# -- a force with a potential is gradient-checked, flag or not (conservative = False opts out) ----
+PLANET = (SOLUTIONS / "planet_gravity.py").read_text()
+SIGN_ERROR = ("-self.gm[None] * m * r", "self.gm[None] * m * r")
+FLAG = "    conservative = True\n"
+
+
+def planet(folder: Path, name: str, *edits) -> Path:
+    """The planet solution with each (old, new) edit made (each must occur), as folder/name."""
+    text = PLANET
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("flag", ["conservative = True", "no flag"])
+def test_a_sign_error_in_a_force_with_a_potential_fails_with_or_without_the_flag(tmp_path, capsys, flag):
+    edits = [SIGN_ERROR] + ([] if flag == "conservative = True" else [(FLAG, "")])
+    reports = []
+    assert main([str(planet(tmp_path, "sign_error.py", *edits))], reports) == 1
+    out = capsys.readouterr().out
+    assert "FAIL  gradient" in out and "declares no potential" not in out and out.rstrip().endswith("FAILED")
+    assert reports[-1].reports[0].numbers["gradient"] == pytest.approx(2.0, rel=1e-6)  # |f + ∇U| = 2|f|
+
+
+def test_a_right_force_with_a_potential_and_no_flag_passes_its_gradient_check(tmp_path, capsys):
+    reports = []
+    assert main([str(planet(tmp_path, "no_flag.py", (FLAG, "")))], reports) == 0
+    out = capsys.readouterr().out
+    assert "PASS  gradient" in out and reports[-1].reports[0].numbers["gradient"] < 1e-8
+    assert "does not declare conservative = True" in out  # its U is left out of the energy plots: says so
+
+
+def test_conservative_false_opts_out_of_the_gradient_check_and_the_report_says_so(tmp_path, capsys):
+    path = planet(tmp_path, "opt_out.py", SIGN_ERROR, (FLAG, "    conservative = False\n"))
+    reports = []
+    assert main([str(path)], reports) == 0  # the sign error is not looked for: the file says f ≠ −∇U
+    out = capsys.readouterr().out
+    assert "gradient" not in reports[-1].reports[0].numbers
+    assert "note: gradient: not checked (the class defines potential, but declares conservative = False" in out
+
+
+# -- nothing a checked file does can change the checker's exit status -----------------------------
+def grade(*paths) -> subprocess.CompletedProcess:
+    """The checker as a student runs it: its own process, the real exit status."""
+    return subprocess.run([sys.executable, "-m", "taichi_particles.tools.grader", *map(str, paths)],
+                          capture_output=True, text=True)
+
+
+def test_sys_exit_0_at_import_is_a_load_error(tmp_path):
+    path = planet(tmp_path, "exits.py", ("import taichi as ti\n", "import sys\n\nimport taichi as ti\n"))
+    path.write_text(path.read_text() + "\nsys.exit(0)\n")
+    run = grade(path)
+    assert run.returncode == 2 and "Traceback" not in run.stderr and "PASSED" not in run.stdout
+    assert run.stderr.strip() == (f"error: {path}: called sys.exit(0) while loading; a checked file only defines "
+                                  "and registers its classes")
+
+
+def test_os_exit_0_at_import_is_a_load_error(tmp_path):
+    path = planet(tmp_path, "os_exits.py")
+    path.write_text(path.read_text() + "\nimport os\nos._exit(0)\n")
+    run = grade(path)
+    assert run.returncode == 2 and "PASSED" not in run.stdout
+    assert run.stderr.strip().startswith(f"error: {path}: the checker's process ended while loading it (exit status 0)")
+
+
+def test_os_exit_0_in_an_atexit_hook_cannot_forge_the_verdict_of_one_file_or_two(tmp_path):
+    hook = "\nimport atexit\nimport os\n\natexit.register(lambda: os._exit(0))\n"
+    wrong = planet(tmp_path, "wrong_with_hook.py", SIGN_ERROR)
+    wrong.write_text(wrong.read_text() + hook)
+    run = grade(wrong)
+    assert run.returncode == 1 and "FAIL  gradient" in run.stdout and run.stdout.rstrip().endswith("FAILED")
+    right = planet(tmp_path, "right_with_hook.py")
+    right.write_text(right.read_text() + hook)
+    both = grade(right, planet(tmp_path, "wrong.py", SIGN_ERROR))  # one passes (and exits 0 at exit), one fails
+    assert both.returncode == 1
+    assert [line for line in both.stdout.splitlines() if line in ("PASSED", "FAILED")] == ["PASSED", "FAILED"]
+
+
+def test_a_load_error_does_not_stop_the_other_files(tmp_path, capsys):
+    broken = tmp_path / "broken.py"
+    broken.write_text("def force(:\n")
+    reports = []
+    assert main([str(broken), str(SOLUTIONS / "planet_gravity.py")], reports) == 2  # the worst of 2 and 0
+    assert f"error: {broken}: syntax error" in capsys.readouterr().err
+    assert len(reports) == 1 and reports[0].passed

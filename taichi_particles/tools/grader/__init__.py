@@ -2,6 +2,7 @@
 
     python -m taichi_particles.tools.grader my_force.py     # exit 0: every check passes, 1: one fails,
                                                        # 2: the file cannot be loaded
+                                                       # (each file checked in a process of its own)
 
 or from Python:
 
@@ -34,7 +35,11 @@ def check_file(path) -> FileReport:
             return FileReport(str(path), [check_cloth(path)])
         except SceneError as err:
             raise LoadError(str(err) if err.file else f"{path}: {err}") from None
-    forces, integrators = load_file(path)
+    return check_loaded(path, *load_file(path))
+
+
+def check_loaded(path, forces: dict, integrators: dict) -> FileReport:
+    """The FileReport of what `load_file(path)` returned (forces, integrators)."""
     reports = [check_force(cls) for cls in forces.values()] + [check_integrator(cls) for cls in integrators.values()]
     return FileReport(str(path), reports)
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ...engine.forces import FORCES, Springs
+from ...engine.forces import FORCES, NaryForce, Springs, UnaryForce
 from ...errors import SceneError
 from ...scene import Scene
 from .probe import ForceProbe
@@ -141,11 +141,39 @@ def check_force(force, params: dict | None = None) -> Report:
     else:
         report.notes.append("momentum: not applicable (a unary force acts from outside the particles)")
 
-    if cls.conservative:
+    potential, declared = has_potential(cls), declared_conservative(cls)
+    if potential and declared is False:
+        report.notes.append("gradient: not checked (the class defines potential, but declares conservative = False: "
+                            "it opts out of the check, and the energy plots leave its U out)")
+    elif potential or cls.conservative:
+        if not cls.conservative:  # a potential without the flag: checked all the same
+            for force in [*sim.parts.unary, *sim.parts.nary]:
+                if isinstance(force, cls):
+                    force.conservative = True  # this probe's own instance: its EnergyMeter then sums the U
+            report.notes.append("gradient: checked because the class defines potential; it does not declare "
+                                "conservative = True, so the engine's energy plots leave its U out (add "
+                                "conservative = True, or conservative = False to opt out of this check)")
         _gradient_check(report, probe, states, sim)
     else:
-        report.notes.append("gradient: not applicable (the force declares no potential: conservative = False)")
+        report.notes.append("gradient: not applicable (the force defines no potential)")
     return report
+
+
+def _defined_by(cls, name: str):
+    """The class in cls's MRO whose own body defines `name` (None: none does)."""
+    return next((klass for klass in cls.__mro__ if name in vars(klass)), None)
+
+
+def has_potential(cls) -> bool:
+    """Whether the force defines its own `potential` (not the base classes' placeholder)."""
+    return _defined_by(cls, "potential") not in (None, UnaryForce, NaryForce)
+
+
+def declared_conservative(cls) -> bool | None:
+    """`conservative` as the force (or a class it derives from, other than the bases) sets it; None:
+    left at the base classes' default."""
+    owner = _defined_by(cls, "conservative")
+    return None if owner in (None, UnaryForce, NaryForce) else bool(cls.conservative)
 
 
 def _mass_check(report, cls, probe, states, mass, f) -> None:

@@ -7,7 +7,7 @@ True when every check passed, `.numbers` maps each check's name to its measured 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 
 @dataclass
@@ -74,6 +74,16 @@ class FileReport:
     @property
     def passed(self) -> bool:
         return bool(self.reports) and all(r.passed for r in self.reports)
+
+    def to_dict(self) -> dict:
+        """Plain data (JSON-able: measured values may be nan or inf), as `from_dict` reads it back."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "FileReport":
+        reports = [Report(r["kind"], r["name"], [Check(**c) for c in r["checks"]], list(r["notes"]))
+                   for r in data["reports"]]
+        return cls(str(data["path"]), reports)
 
     def text(self) -> str:
         body = "\n\n".join(r.text() for r in self.reports)

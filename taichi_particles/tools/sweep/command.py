@@ -32,7 +32,9 @@ def add_parser(sub, whole_number, add_common, max_steps: int, i32_max: int):
     sweep.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="a fixed override, as in run")
     sweep.add_argument("--metric", action="append", metavar="NAME",
                        help=f"measured and written to the manifest (repeat or comma-separate; default all: "
-                            f"{', '.join(METRICS)}); the plot shows the first")
+                            f"{', '.join(METRICS)}); the plot shows the first given, by default one that differs "
+                            f"between the runs, chosen for the scene: final_alive with emitters, max_height "
+                            f"under gravity, else final_energy")
     sweep.add_argument("--out", default="sweep", metavar="DIR", help="folder for sweep.csv, sheet.mp4 and the plot")
     sweep.add_argument("--steps", type=whole_number(0, max_steps), help="steps per run (default: the scene's)")
     sweep.add_argument("--every", type=whole_number(1, i32_max),

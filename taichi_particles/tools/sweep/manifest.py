@@ -3,7 +3,8 @@
 Columns: one per swept path (named by the path, e.g. `forces.1.kd`), then `seed`,
 `version` (the package's), `backend` (the Taichi arch that ran it), `status`
 (ok | blew_up | error), one per metric (empty unless ok), and `wall_s` (the run's wall
-time [s]). Numbers are written with Python's repr, which reads back bit for bit.
+time [s]). Numbers are written with Python's repr, which reads back bit for bit; counts
+(final_alive) as whole numbers.
 The file is rewritten (to a temporary file, then renamed) after every finished run, so an
 interrupted sweep leaves the rows done so far.
 """
@@ -15,6 +16,7 @@ import os
 from pathlib import Path
 
 from .grid import show
+from .metrics import show as show_metric
 
 FIXED = ("seed", "version", "backend", "status")
 WALL = "wall_s"
@@ -29,7 +31,7 @@ def row(combo, seed: int, version: str, backend: str, result, metrics: list[str]
     values = {path: show(value) for path, value in combo.values.items()}
     values.update(seed=str(seed), version=version, backend=backend, status=result.status)
     for name in metrics:
-        values[name] = repr(float(result.metrics[name])) if result.status == "ok" else ""
+        values[name] = show_metric(name, result.metrics[name]) if result.status == "ok" else ""
     values[WALL] = f"{result.wall_s:.4f}"
     return values
 

@@ -200,7 +200,8 @@ def package_version() -> str:
 def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, jobs=1, ray_address=None,
               overrides=(), every=None, tile=(320, 180), renderer="software", quiet=False) -> Sweep:
     """Run every combination and write DIR/sweep.csv, DIR/sheet.mp4 (tile=None: none) and
-    DIR/METRIC_vs_PATH.png (for the first metric). `ray_address`: run on that Ray cluster
+    DIR/METRIC_vs_PATH.png (for the first of `metric_names`; without them, the one metrics.plot_metric
+    picks for the scene: a metric whose value differs between the runs). `ray_address`: run on that Ray cluster
     ("auto": the one this machine's `ray start` made; a process that called ray.init uses it)."""
     from ... import runtime
     from ...io import Interrupted, interruptible
@@ -248,8 +249,9 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
             sheet.write_sheet(out / "sheet.mp4", frame_files, labels, (tile[1], tile[0]),
                               plan.scenes[0].render.fps)
             files.append(out / "sheet.mp4")
-        files.append(sheet.write_plot(sheet.plot_path(out, names[0], plan.axes[0].path), plan.axes, plan.combos,
-                                      results, names[0], metrics.METRICS[names[0]].unit))
+        shown = names[0] if metric_names else metrics.plot_metric(metrics.plot_order(plan.scenes[0]), names, results)
+        files.append(sheet.write_plot(sheet.plot_path(out, shown, plan.axes[0].path), plan.axes, plan.combos,
+                                      results, shown, metrics.METRICS[shown].unit, metrics.METRICS[shown].integer))
     except Interrupted as err:
         status, files = err.status, [out / "sweep.csv"]
         manifest.write(out / "sweep.csv", header, rows)

@@ -45,9 +45,10 @@ def plot_path(out_dir: str | Path, metric: str, first_path: str) -> Path:
     return Path(out_dir) / f"{metric}_vs_{first_path}.png"
 
 
-def write_plot(out: str | Path, axes: list, combos: list, results: dict, metric: str, unit: str) -> Path:
+def write_plot(out: str | Path, axes: list, combos: list, results: dict, metric: str, unit: str,
+               integer: bool = False) -> Path:
     """METRIC against the first axis, one line per value of the other axes (a matplotlib PNG).
-    results: {combination index: RunResult}."""
+    results: {combination index: RunResult}; `integer`: a count (whole-number ticks)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,6 +71,10 @@ def write_plot(out: str | Path, axes: list, combos: list, results: dict, metric:
         ax.set_xticks(positions, [show(v) for v in first.values])
     ax.set_xlabel(first.path)
     ax.set_ylabel(f"{metric} [{unit}]")
+    if integer:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(f"{metric} against {first.path}")
     ax.grid(alpha=0.3)
     if rest:
