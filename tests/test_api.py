@@ -85,7 +85,7 @@ def test_lifespan_ages_and_kills_particles():
     scene.add_particles(position=[[0, 0, 0]], velocity=[1, 0, 0], lifespan=0.255)
     scene.add_particles(position=[[0, 0, 0]], velocity=[1, 0, 0])
     scene.add_force("gravity", g=[0, 0, 0])
-    traj = Simulation(scene).run()
+    traj = Simulation(scene).run(every=1)  # every step (the default is one frame per video frame)
     alive = traj.stacked("alive")
     assert alive[25, 0] and not alive[26, 0] and alive[:, 1].all()
     assert traj.x[-1, 0, 0] == pytest.approx(0.26)  # frozen once dead

@@ -1,4 +1,5 @@
 """`taichi-particles run` end to end: trajectory file, --set, --steps, JSON scenes, watchdog."""
+import argparse
 import json
 
 import numpy as np
@@ -95,3 +96,32 @@ def test_demo_renders_a_video(tmp_path):
     assert main(args) == 0
     # 200 steps of 1 ms; frame k at t = k / 30 s, the nearest step round(k · 33.3): 0, 33, 67, ..., 200 (k = 0 … 6)
     assert iio.imread(out).shape == (7, 90, 160, 3)
+
+
+def test_help_lists_every_command(capsys):
+    from taichi_particles.cli import build_parser
+
+    parser = build_parser()
+    (commands,) = [a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert {"run", "render", "demo", "check", "export", "plot", "grade", "sweep", "bench"} <= set(commands)
+    with pytest.raises(SystemExit) as stop:
+        main(["--help"])
+    assert stop.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the description: join its lines
+    assert f"Command line: taichi-particles {' | '.join(commands)}." in text
+    for name in commands:
+        assert f" {name} " in text.split("positional arguments:")[1]  # and each has its help line
+
+
+def test_dump_writes_only_what_was_asked(tmp_path, capsys):
+    scene = tmp_path / "named.toml"
+    video, traj = tmp_path / "named.gif", tmp_path / "named.npz"
+    scene.write_text(SCENE + f'trajectory = "{traj}"\nvideo = "{video}"\n')  # into the [output] table
+    video.write_bytes(b"an earlier video")
+    dump = tmp_path / "asked.npz"
+    assert main(["run", str(scene), "--dump", str(dump)]) == 0
+    assert dump.is_file() and not traj.exists() and video.read_bytes() == b"an earlier video"  # left as it was
+    out = capsys.readouterr().out
+    assert (f"{scene}: writing only the outputs the command line names, not [output] trajectory = {traj} (--dump "
+            f"{traj} writes it too), [output] video = {video} (--out {video} writes it too)") in out
+    assert main(["run", str(scene), "--dump", str(dump), "--quiet"]) == 0 and capsys.readouterr().out == ""

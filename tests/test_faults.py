@@ -166,7 +166,7 @@ def test_interrupted_run_exits_128_plus_signal_and_leaves_whole_files(tmp_path, 
     assert child.returncode == 128 + sig, err[-2000:]
     assert "Traceback" not in err and "Traceback" not in out
     name = signal.Signals(sig).name
-    lines = [line for line in error_lines(err) if "interrupt" in line.lower()]
+    lines = [line for line in error_lines(err) if "interrupted by" in line]  # (the tmp path says "interrupted" too)
     assert len(lines) == 1 and name in lines[0], err
     stopped_at = int(lines[0].split("at step ")[1].split()[0]) if "at step " in lines[0] else None
     with read_trajectory(tmp_path / "out.h5") as data:

@@ -5,8 +5,9 @@ import sys
 import time
 
 from ..errors import OUTPUT_FAULT
-from ..io import Interrupted, OutputError, interruptible
+from ..io import Interrupted, OutputError, interruptible, read_trajectory
 from ..io.export import export_trajectory
+from ..io.finite import scan_finite
 
 
 def export_job(path, fmt: str, out, quiet: bool = False) -> int:
@@ -19,8 +20,11 @@ def export_job(path, fmt: str, out, quiet: bool = False) -> int:
         count[0] = k + 1
 
     try:
-        with interruptible():
-            files = export_trajectory(path, fmt, out, on_file, where)
+        with interruptible(), read_trajectory(path) as data:
+            warning = len(data) and scan_finite(data).warning(where, "they are exported as they are (NaN, inf)")
+            if warning:
+                print(warning, file=sys.stderr)
+            files = export_trajectory(data, fmt, out, on_file, where)
     except Interrupted as err:
         print(f"{where}: interrupted by {err.signal_name}: {count[0]} frames exported to {out}", file=sys.stderr)
         return err.status

@@ -116,6 +116,13 @@ def run_scene(scene_path, overrides=(), steps=None, dump=None, out=None, frames=
     scene = load_scene(scene_path, overrides)
     if cam is not None:
         scene.render = with_camera(scene.render, cam)
+    if dump or out or frames:  # the command line names its outputs: only those are written, not [output]'s too
+        unasked = {k: (getattr(scene.output, k), option) for k, option in
+                   (("trajectory", "--dump"), ("video", "--out"), ("frames", "--frames")) if getattr(scene.output, k)}
+        if unasked:
+            say(quiet, f"{scene_path}: writing only the outputs the command line names, not " + ", ".join(
+                f"[output] {k} = {path} ({option} {path} writes it too)" for k, (path, option) in unasked.items()))
+            scene.output = scene.output.model_copy(update=dict.fromkeys(unasked))
     return run_loaded(scene, str(scene_path), steps, dump, out, frames, renderer, quiet)
 
 
@@ -145,9 +152,43 @@ def run_loaded(scene, where: str, steps=None, dump=None, out=None, frames=None, 
     steps = scene.simulation.step_count() if steps is None else steps
     outs = [p for p in (video, frames) if p]
     movie = open_movie(look_for_simulation(sim), outs, renderer or scene.render.renderer, quiet, where) if outs else None
-    plan = RunPlan(steps, record_every=scene.output.every if dump else 0,
+    plan = RunPlan(steps, record_every=sim.scene.record_every() if dump else 0,
                    return_each_frame=each_frame is not None, **movie_cadence(scene.render, sim.dt, movie))
+    if dump:
+        line, warning = recording_lines(sim, plan, dump, where)
+        say(quiet, line)
+        if warning:
+            print(warning, file=sys.stderr)
     return simulate(sim, plan, where, dump, movie, outs, quiet, each_frame)
+
+
+LARGE_TRAJECTORY = 2**30
+"""bytes of a trajectory file above which `run` warns before it starts (1 GiB)"""
+
+
+def recording_lines(sim, plan, dump, where: str) -> tuple[str, str | None]:
+    """Before the run: how many frames the trajectory takes and about how large it will be; and a
+    warning when that is above LARGE_TRAJECTORY (None otherwise)."""
+    every, steps = plan.record_every, plan.steps
+    frames = steps // every + 1 + (1 if steps % every else 0)  # every multiple of every, the first and the last
+    unwrapped = 3 * (8 if sim.scene.simulation.precision == "f64" else 4) * sim.state.n  # stored like x
+    size = frames * (sim.state.frame_bytes() + (unwrapped if sim.scene.output.unwrapped else 0) + 8)  # + t
+    fps = sim.scene.render.fps
+    why = "" if sim.scene.output.every is not None else f", one per video frame at [render] fps = {fps:g}"
+    compressed = " before compression" if str(dump).endswith(".npz") else ""
+    line = (f"{where}: recording {frames:,} frame{'s' if frames != 1 else ''} to {dump} (every {every:,} "
+            f"step{'s' if every != 1 else ''}{why}): about {size_words(size)}{compressed}")
+    warning = None
+    if size > LARGE_TRAJECTORY:
+        warning = (f"warning: {where}: the trajectory {dump} will take about {size_words(size)}{compressed} "
+                   f"({frames:,} frames of {sim.state.n:,} particles): record fewer frames with [output] every "
+                   f"(--set output.every=K, K > {every:,})")
+    return line, warning
+
+
+def size_words(size: float) -> str:
+    """'12 MB', '3.4 GB' (powers of 1000)."""
+    return f"{size / 1e9:.1f} GB" if size >= 1e9 else f"{size / 1e6:.3g} MB" if size >= 1e5 else f"{size / 1e3:.3g} kB"
 
 
 def movie_cadence(spec, dt: float, movie) -> dict:
@@ -181,9 +222,9 @@ def simulate(sim, plan, where: str, dump, movie, outs: list, quiet: bool, each_f
 
             def on_frame(step, frame, record, film):
                 if record and writer is not None:
-                    writer.add(step * sim.dt, sim.file_frame(frame))
+                    writer.add(sim.time_at(step), sim.file_frame(frame))
                 if film and movie is not None:
-                    movie.add(frame, t=step * sim.dt)
+                    movie.add(frame, t=sim.time_at(step))
                 if film and each_frame is not None:
                     each_frame(sim)
 

@@ -20,42 +20,17 @@ from .build import build, not_a_scene
 from .clock import Clock
 from .emitters.emitter import PoolOverflow
 from .frozen import Frozen
+from .memory import available_memory, check_fits  # noqa: F401  (check_fits: re-exported)
 from .model import Model
 from .parts import Making, Parts
 from .passes.periodic import PeriodicWrap
 from .plan import RunPlan, execute
-from .record import RECORD, bytes_per_slot, numpy_dtype
+from .record import numpy_dtype
 from .stability import stable_dt_for, substeps_for
 from .state import State
 from .system import WATCH_EVERY, ParticleSystem
 
 HINT = "try a smaller dt, more substeps, or a more stable integrator (symplectic_euler, verlet, rk4)"
-HOST_BYTES_PER_SLOT = 8 * 16  # the float64 initial values kept on the host for reset()
-
-
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (MemAvailable), or a large number if unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 2**62
-
-
-def check_fits(scene, real) -> None:
-    """Refuse, before allocating, a scene whose fields and initial arrays would not fit in memory."""
-    n = scene.particle_count
-    need = n * (bytes_per_slot(real, RECORD) + HOST_BYTES_PER_SLOT)
-    have = available_memory()
-    if need > have:
-        pools = [(e.capacity, k) for k, e in enumerate(scene.emitters)]
-        biggest = max(pools, default=(0, 0))
-        where = ("emitters", biggest[1], "capacity") if biggest[0] > n / 2 else ("particles",)
-        raise SceneError(where, f"{n:,} particle slots need about {need / 2**30:.1f} GiB "
-                                f"(fields and initial values); {have / 2**30:.1f} GiB are available")
 
 
 @dataclass
@@ -148,8 +123,14 @@ class Simulation:
 
     @property
     def time(self) -> float:
-        """Simulated time [s], from the integer step count (never accumulated)."""
-        return self.step_count * self.dt
+        """Simulated time [s] now (time_at the step count)."""
+        return self.time_at(self.step_count)
+
+    def time_at(self, step: int) -> float:
+        """Simulated time [s] at step count `step` (of the current dt): the time reached when dt
+        last changed (float64) plus the integer steps since then times dt, so a set_dt neither
+        rescales the time so far nor accumulates rounding step by step."""
+        return self._time_base + (step - self._base_step) * self.dt
 
     def set_dt(self, dt: float) -> None:
         """Change the time step [s] (a kernel argument: no recompile)."""
@@ -170,6 +151,7 @@ class Simulation:
                           f"({duration:g} s × ε = {eps * duration:.3g} s): particles may not move", stacklevel=2)
         if self.clock is not None:
             self.clock.rebase(self.system.dt / self.system.substeps)
+        self._time_base, self._base_step = self.time, self.step_count  # the time so far, at the old dt
         spec.dt = float(dt)
         self.system.dt = float(dt)
 
@@ -184,6 +166,7 @@ class Simulation:
         self.system.reset_watchdog()
         self.integrator.restart()
         self.step_count = 0
+        self._time_base, self._base_step = 0.0, 0  # time_at: the time and step count of the last dt change
         self._pools_full = set()
 
     def resolve_substeps(self, substeps) -> int:
@@ -263,10 +246,16 @@ class Simulation:
 
     # -- running ------------------------------------------------------------------
     def positions(self) -> np.ndarray:
-        return self.state.values("x")
+        return self._values("x")
 
     def velocities(self) -> np.ndarray:
-        return self.state.values("v")
+        return self._values("v")
+
+    def _values(self, name: str) -> np.ndarray:
+        """One recorded attribute's current values copied off the device ("x", "v", "alive", ...);
+        refused once closed (the fields are freed: reading them would crash the process)."""
+        self._usable()
+        return self.state.values(name)
 
     def step(self, count: int = 1, every: int = 0) -> list[tuple[int, dict]]:
         """Advance `count` steps; return the frames recorded at multiples of
@@ -320,17 +309,18 @@ class Simulation:
             step = tick // self.system.substeps
             spec = emitter.params
             if spec.overflow == "error":
-                err = PoolOverflow(step + 1, f"emitters.{k}", spec.capacity, (step + 1) * self.dt)
+                err = PoolOverflow(step + 1, f"emitters.{k}", spec.capacity, self.time_at(step + 1))
                 err.frames = [(s, f) for s, f in frames if s <= step]
                 raise err
             what = "births are dropped" if spec.overflow == "drop_new" else "the oldest particles are killed to make room"
             warnings.warn(SceneWarning(("emitters", k), f"the pool of {spec.capacity:,} slots is full at t = "
-                                                        f"{(step + 1) * self.dt:.4g} s: {what} (overflow = "
+                                                        f"{self.time_at(step + 1):.4g} s: {what} (overflow = "
                                                         f"\"{spec.overflow}\"; raise capacity to keep them)"),
                           stacklevel=3)
 
     def emitter_report(self) -> list[str]:
         """One line per emitter: particles born, dropped (or killed early) and alive now."""
+        self._usable()
         lines = []
         for k, emitter in enumerate(self.emitters):
             c = emitter.counts()
@@ -360,25 +350,28 @@ class Simulation:
 
     def record(self, path, steps: int | None = None, every: int | None = None) -> int:
         """Run `steps` (default: the scene's) and stream a frame every `every` steps (default
-        output.every; and the first and last) to a trajectory file, .h5 (written frame by
-        frame: memory stays flat) or .npz (kept until the end). Returns the frames written.
+        Scene.record_every(): [output] every, else one per video frame; and the first and last)
+        to a trajectory file, .h5 (written frame by frame: memory stays flat) or .npz (kept until
+        the end). Returns the frames written.
         On a watchdog stop or Ctrl-C the file is closed with the frames so far."""
         from ..io import check_output, open_writer
 
         self._usable()
         steps = self.scene.simulation.step_count() if steps is None else steps
-        every = self.scene.output.every if every is None else every
+        every = self.scene.record_every() if every is None else every
         plan = RunPlan(steps, record_every=every)
         check_output(path, "trajectory")
         with open_writer(path, self.header_static()) as writer:
-            execute(self, plan, on_frame=lambda k, frame, record, film: writer.add(k * self.dt, self.file_frame(frame)))
+            execute(self, plan,
+                    on_frame=lambda k, frame, record, film: writer.add(self.time_at(k), self.file_frame(frame)))
         return writer.frames
 
     def run(self, steps: int | None = None, every: int | None = None, on_frame=None,
             keep_every: int | None = None) -> Trajectory:
         """Run `steps` (default: the scene's) and return the frames in memory.
 
-        A frame is taken every `every` steps (default output.every) and after the last
+        A frame is taken every `every` steps (default Scene.record_every(): [output] every,
+        else one per video frame) and after the last
         step; each goes to `on_frame(step, frame)` and, when its step is a multiple of
         `keep_every` (default `every`; 0 keeps only frame 0) or is the last, into the
         returned Trajectory. A run whose kept frames would not fit in half the available
@@ -387,7 +380,7 @@ class Simulation:
         carries `.trajectory` with every good frame kept so far."""
         self._usable()
         steps = self.scene.simulation.step_count() if steps is None else steps
-        every = self.scene.output.every if every is None else every
+        every = self.scene.record_every() if every is None else every
         keep_every = every if keep_every is None else keep_every
         for name, value in (("steps", steps), ("every", every), ("keep_every", keep_every)):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < (1 if name == "every" else 0):
@@ -404,7 +397,7 @@ class Simulation:
 
         def take(k: int, frame: dict, record: bool, film: bool) -> None:
             if k == start or (keep_every and (k % keep_every == 0 or k == end)):
-                traj.add(k * self.dt, frame)
+                traj.add(self.time_at(k), frame)
             if on_frame is not None:
                 on_frame(k, frame)
 

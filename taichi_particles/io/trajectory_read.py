@@ -60,6 +60,10 @@ class TrajectoryData:
         k %= len(self)
         return {key: self._read(key, k) for key in self.frame_keys}
 
+    def frame_value(self, key: str, k: int) -> np.ndarray:
+        """One per-frame array of frame k, e.g. x (N, 3), without reading the frame's others."""
+        return self._read(key, k % len(self))
+
     def frames(self) -> Iterator[dict[str, np.ndarray]]:
         """The frames in order, each read when it is reached."""
         for k in range(len(self)):

@@ -21,7 +21,7 @@ from .probe import make_renderer
 
 
 def steps_per_frame(spec: RenderSpec, dt: float) -> int:
-    return spec.steps_per_frame or max(1, round(1.0 / (spec.fps * dt)))
+    return spec.frame_steps(dt)
 
 
 def video_words(frames: int, fps: float, speed: float) -> str:

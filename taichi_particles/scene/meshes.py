@@ -74,6 +74,11 @@ class MeshSpec(Strict):
         """The particle count, cheap for any size (exact here; see SoftBodySpec)."""
         return float(self.particle_count)
 
+    def link_estimate(self) -> float:
+        """About how many springs and strain-limited edges the build makes, cheap for any size
+        (the memory check, engine/memory.py, counts them before anything is built)."""
+        raise NotImplementedError
+
     def corners(self) -> np.ndarray:
         """(k, 3) points [m] whose bounding box holds every particle."""
         raise NotImplementedError
@@ -113,6 +118,12 @@ class ClothSpec(MeshSpec):
     size_key: ClassVar[str] = "resolution"
     """the key that sets the particle count (named by the too-many-particles error)"""
 
+    def link_estimate(self) -> float:
+        """Every family's pairs (grid_pairs makes all three) and the strain-limit edges: about 10 n."""
+        nx, ny = (float(r) for r in self.resolution)
+        structural, shear, bend = (nx - 1) * ny + nx * (ny - 1), 2 * (nx - 1) * (ny - 1), (nx - 2) * ny + nx * (ny - 2)
+        return 2 * (structural + shear) + bend
+
     def corners(self) -> np.ndarray:
         """(4, 3) corners [m]: the grid is affine, so its extremes are among them."""
         unit = cloth_mesh.grid_positions(2, 2, 1.0, (0.0, 0.0, 0.0), self.plane)  # corners of a unit square
@@ -151,6 +162,9 @@ class RopeSpec(MeshSpec):
         return self.segments + 1
 
     size_key: ClassVar[str] = "segments"
+
+    def link_estimate(self) -> float:
+        return 2.0 * self.segments - 1  # stretch and bend pairs (both made)
 
     def corners(self) -> np.ndarray:
         """Points [m] whose bounding box holds the rope (its ends and its arc's extremes)."""
@@ -233,6 +247,14 @@ class SoftBodySpec(MeshSpec):
     @property
     def size_key(self) -> str:
         return "spacing" if self.shape is not None else "max_volume"
+
+    def link_estimate(self) -> float:
+        """A lattice: at most 13 springs per point (the 26-neighbourhood); a mesh: its edges,
+        about points + tetrahedra (Euler), from the tetrahedralisation already made."""
+        if self.shape is not None:
+            return 13 * self.size_estimate()
+        points, tets = self._tets()
+        return float(len(points) + len(tets))
 
     def _tets(self):
         return obj.mesh_tets(self.mesh, self.center, self.scale, self.max_volume)

@@ -5,7 +5,8 @@ Each substep [t0, t1) (the device clock, clock.py):
 
 1. **Plan** (serial, one thread; cheap: it only picks slots). Rate emission is
    exact: the particles emitted by time t number ⌊rate·(t − start)⌋ (from the
-   last live change of rate: base_count + ⌊rate·(t − base_time)⌋), and the n-th
+   last live change of rate: base_count + ⌊rate·(t − base_time)⌋; the floor allows for the
+   few ulps the float64 times are off, TIME_SLACK), and the n-th
    is born at τ = start + n/rate, so births spread along the substep and a fast
    emitter leaves no gaps. Bursts fire at time + c·interval, c < cycles. The pool keeps its
    living particles packed at its low end: slots 0 … high − 1 (`high`, the high-water mark)
@@ -70,6 +71,9 @@ CURVES = {"color_over_life": 3, "size_over_life": 1, "opacity_over_life": 1, "co
 """over-life curves and the width of their values"""
 STRUCTURAL = ("effect", "capacity", "overflow", "blend", "seed", "on_collision")
 """keys that set what is compiled (set_param refuses them: build a new Simulation)"""
+TIME_SLACK = 8 * float(np.finfo(np.float64).eps)
+"""the rate count's floor is taken of rate·(t − begin) + rate·TIME_SLACK·(|t| + |begin|): the rounding of
+the float64 times (a few ulps each), so a count that is whole in exact arithmetic is not lost to it"""
 
 
 class PoolOverflow(SimulationBlowUp):
@@ -300,7 +304,11 @@ class Emitter(Part):
             begin = ti.max(self.val("start"), self.base_time[None])
             end = ti.min(t1, self.val("stop"))
             if end > begin:
-                target = self.base_count[None] + ti.cast(ti.floor(rate * (end - begin)), ti.i64)
+                # t1 and base_time are float64 sums of products (clock.py), each a few ulps off the
+                # exact time: a count that is a whole number in exact arithmetic may come out just
+                # below it (1000 × (0.6 − 0.5) = 999.99999999999977), so the floor gets that slack
+                slack = rate * TIME_SLACK * (ti.abs(end) + ti.abs(begin))
+                target = self.base_count[None] + ti.cast(ti.floor(rate * (end - begin) + slack), ti.i64)
                 first = self.emitted[None]
                 for q in range(self.room(target - first)):
                     nth = first + q - self.base_count[None] + 1  # the nth particle since base_time

@@ -50,15 +50,37 @@ def _tetrahedralised(path: str, mtime_ns: int, center: tuple, scale: float, max_
     return points, tets
 
 
+VOLUME_TRIES = 4
+"""TetGen runs for a max_volume: its refinement leaves a rare tetrahedron a few per cent above the
+bound, and then it runs again with the bound lowered by as much"""
+
+
 def tetrahedralize(vertices: np.ndarray, faces: np.ndarray, max_volume: float | None = None):
     """(points (n, 3), tets (T, 4)) filling the closed surface: TetGen with quality
-    refinement (radius-edge ratio ≤ 1.5) and, if given, no tetrahedron above max_volume [m³]."""
+    refinement (radius-edge ratio ≤ 1.5) and, if given, no tetrahedron above max_volume [m³]
+    (TetGen's switch a with its fixed-volume flag; without the flag the bound is ignored)."""
+    from .topology import signed_volumes
+
+    bound = None if max_volume is None else float(max_volume)
+    for _ in range(VOLUME_TRIES):
+        points, tets = _tetgen(vertices, faces, bound)
+        if max_volume is None:
+            break
+        worst = float(np.abs(signed_volumes(points, tets)).max())
+        if worst <= max_volume:
+            break
+        bound *= max_volume / worst
+    return points, tets
+
+
+def _tetgen(vertices: np.ndarray, faces: np.ndarray, max_volume: float | None):
     import tetgen
 
     try:
         generator = tetgen.TetGen(vertices, faces.astype(np.int32))
-        points, tets, *_ = generator.tetrahedralize(quality=True, minratio=1.5, quiet=True,
-                                                    maxvolume=-1.0 if max_volume is None else float(max_volume))
+        # with a bound, no smoothing after the refinement: moving points would grow tetrahedra past it
+        bounded = {} if max_volume is None else {"fixedvolume": True, "maxvolume": max_volume, "smooth_maxiter": 0}
+        points, tets, *_ = generator.tetrahedralize(quality=True, minratio=1.5, quiet=True, **bounded)
     except Exception as err:  # TetGen reports self-intersections and the like as RuntimeError
         raise ValueError(f"mesh: TetGen could not fill the surface ({type(err).__name__}: {err})") from None
     if len(tets) == 0:

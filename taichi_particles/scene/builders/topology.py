@@ -37,12 +37,50 @@ def row_keys(rows: np.ndarray) -> np.ndarray:
     return keys
 
 
+def unique_rows(rows: np.ndarray, return_index=False, return_inverse=False, return_counts=False):
+    """What np.unique(rows, axis=0, ...) returns besides the unique rows (first index, inverse,
+    counts, as asked), for rows of small non-negative integers, in the same (lexicographic) order,
+    but far faster: on one int64 key per row (row_keys) when it fits, else on a few int64 words
+    per row (a body of more than 2**21 particles: a face's key would not fit in one)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    base = int(rows.max()) + 1 if rows.size else 1
+    per = rows.shape[1]  # columns per int64 word: base**per < 2**63
+    while per > 1 and base ** per >= 2**63:
+        per -= 1
+    words = [row_keys(rows[:, c:c + per]) for c in range(0, rows.shape[1], per)]
+    return unique_words(words, return_index, return_inverse, return_counts)
+
+
+def unique_words(words: list, return_index=False, return_inverse=False, return_counts=False):
+    """unique_rows of the rows whose columns are the int64 arrays `words` (compared in order)."""
+    if len(words) == 1:
+        _, *out = np.unique(words[0], return_index=return_index, return_inverse=return_inverse,
+                            return_counts=return_counts)
+        return tuple(out)
+    order = np.lexsort(words[::-1])  # stable; the first word sorts first
+    new = np.zeros(len(order), dtype=bool)  # the first row of each run of equal rows
+    new[:1] = True
+    for w in words:
+        sorted_w = w[order]
+        new[1:] |= sorted_w[1:] != sorted_w[:-1]
+    out = []
+    if return_index:
+        out.append(order[new])
+    if return_inverse:
+        inverse = np.empty(len(order), dtype=np.int64)
+        inverse[order] = np.cumsum(new) - 1
+        out.append(inverse)
+    if return_counts:
+        out.append(np.diff(np.append(np.nonzero(new)[0], len(order))))
+    return tuple(out)
+
+
 def tet_edges(tets: np.ndarray) -> np.ndarray:
     """(E, 2) unique edges (a < b) of tetrahedra (T, 4), sorted."""
     edges = np.sort(tets[:, TET_EDGES].reshape(-1, 2), axis=1)
     if len(edges) == 0:
         return np.zeros((0, 2), np.int64)
-    _, first = np.unique(row_keys(edges), return_index=True)
+    first, = unique_rows(edges, return_index=True)
     return edges[first]
 
 
@@ -52,7 +90,7 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
     if len(tets) == 0:
         return np.zeros((0, 3), np.int64)
     faces = tets[:, TET_FACES].reshape(-1, 3)
-    _, inverse, counts = np.unique(row_keys(np.sort(faces, axis=1)), return_inverse=True, return_counts=True)
+    inverse, counts = unique_rows(np.sort(faces, axis=1), return_inverse=True, return_counts=True)
     return faces[counts[inverse] == 1]
 
 

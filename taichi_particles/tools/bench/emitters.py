@@ -111,6 +111,7 @@ def load_from(src: Simulation, dst: Simulation, shift: float = 0.0) -> None:
         for name in ("base", "ticks", "t0", "t1"):
             getattr(dst.clock, name).copy_from(getattr(src.clock, name))
     dst.step_count = src.step_count
+    dst._time_base, dst._base_step = src._time_base, src._base_step  # (Simulation.time_at)
 
 
 def emission_kernels(sim: Simulation) -> dict:
