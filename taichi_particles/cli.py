@@ -1,4 +1,4 @@
-"""Command line: taichi-particles run | render | demo | check | export | plot | grade | sweep | bench.
+"""Command line: taichi-particles COMMAND ... (`--help` lists every command: build_parser derives the list).
 
 Exit status: 0 success, 2 bad input (one line naming file, key and problem),
 3 the numerical watchdog stopped the run (the good frames are still written),
@@ -123,7 +123,7 @@ CAMERA_HELP = ('"follow" (run --out default: the bounds, smoothed), "orbit" (a t
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="taichi-particles", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="taichi-particles")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="simulate a scene file (TOML or JSON)")
@@ -201,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
     bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters", "export",
-                                          "sweep", "md", "nbody"])
+                                          "sweep", "md", "nbody", "flock"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
                        help="core: particle count (default 1,000,000); memory: (default 100,000); emitters: pool slots (default 1,000,000)")
@@ -214,6 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--dims", type=particle_counts, help="cloth: grid sizes (default 32,64,128,256); implicit: (default 16,32,64)")
     bench.add_argument("--out", default="bench_results", help="folder for the result files")
     bench.set_defaults(func=cmd_bench)
+    # every command, from the subparsers themselves (a command added above is listed without an edit here)
+    parser.description = "Command line: taichi-particles " + " | ".join(sub.choices) + "."
     return parser
 
 

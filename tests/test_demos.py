@@ -39,7 +39,9 @@ def test_every_demo_is_tested():
                               "rope_bridge", "smoke_crosswind", "soft_body_drop", "projectile_crosswind", "bounce_heights",
                               "spring_chain", "double_pendulum", "kepler_integrators",
                               # tests/test_md_demos.py:
-                              "lj_freezing", "coulomb_crystal", "rutherford", "plummer_cluster", "galaxy_collision"])
+                              "lj_freezing", "coulomb_crystal", "rutherford", "plummer_cluster", "galaxy_collision",
+                              # tests/test_flocks.py:
+                              "flock_pillars", "crowds_crossing", "fish_school"])
 
 
 def test_cloth_over_sphere_rests_on_the_sphere_not_inside_it(tmp_path):

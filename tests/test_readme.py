@@ -41,3 +41,12 @@ def test_emitter_example_is_a_valid_scene_that_emits_what_it_says(tmp_path):
     sim = Simulation(load_scene(path))
     sim.step(80)  # t = 0.8 s: the rate's ⌊1500 · 0.8⌋ and the bursts at 0.5 and 0.7 s
     assert sim.emitters[0].counts() == {"born": 1200 + 2 * 300, "dropped": 0, "first_full": -1}
+
+
+def test_flock_example_is_a_valid_scene(tmp_path):
+    path = tmp_path / "flock.toml"
+    path.write_text("[simulation]\ndt = 0.0333\nsteps = 1\n\n" + block("## Flocks and crowds", "toml"))
+    scene = load_scene(path)
+    (flock,) = scene.flock
+    assert scene.particle_count == flock.count == 10000
+    assert flock.separation.radius == 0.5 and flock.view_angle == 270 and flock.goal.point == (1e4, 5, 0)

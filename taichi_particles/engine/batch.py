@@ -55,6 +55,8 @@ def check_batchable(scene: Scene) -> None:
     sim = scene.simulation
     if scene.emitters:
         raise SceneError(("emitters",), "batched worlds do not support emitters (pools and draws are per slot)")
+    if scene.flock:
+        raise SceneError(("flock",), "batched worlds do not support flocks (agents steer by their neighbours)")
     for k, entry in enumerate(scene.forces):
         if FORCES[entry.type].kind != "unary":
             raise SceneError(("forces", k), f"batched worlds support unary forces and springs; {entry.type} "
@@ -141,6 +143,7 @@ class BatchedSimulation(Simulation):
     def set_springs(self, world: int | None = None, **values) -> None:
         """Change ks [N/m], kd [N·s/m] or rest [m] (keywords) of world w's springs: a scalar,
         or one value per spring (S,) in the scene's spring order; world=None: every world."""
+        self._usable()
         if self.springs is None:
             raise ParameterError(("springs",), "the scene has no springs")
         if world is None:
@@ -165,11 +168,11 @@ class BatchedSimulation(Simulation):
     # -- state, per world -----------------------------------------------------------
     def positions(self, world: int | None = None) -> np.ndarray:
         """World w's positions [m] (n, 3), or every world's (K, n, 3)."""
-        return self._per_world(self.state.values("x"), world)
+        return self._per_world(self._values("x"), world)
 
     def velocities(self, world: int | None = None) -> np.ndarray:
         """World w's velocities [m/s] (n, 3), or every world's (K, n, 3)."""
-        return self._per_world(self.state.values("v"), world)
+        return self._per_world(self._values("v"), world)
 
     def _per_world(self, values: np.ndarray, world):
         if world is None:

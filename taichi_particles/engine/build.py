@@ -15,7 +15,7 @@ expands its meshes once and derives everything a run needs as plain data:
                      springs, mesh surfaces, the colliders' shapes, the emitters' looks
 
 Global slots: the `[[particles]]` groups in file order, then every cloth, rope and soft
-body, then each emitter's pool.
+body, then every flock's agents, then each emitter's pool.
 """
 from __future__ import annotations
 
@@ -25,14 +25,17 @@ import os
 
 import numpy as np
 
+from .. import runtime
 from ..errors import SceneError
-from ..io.header import BoxShape, ColliderShape, EmitterLook, Header
-from . import emitters, forces, passes  # noqa: F401  (their modules register the scene's parts)
+from ..io.header import BoxShape, ColliderShape, EmitterLook, FlockLook, Header
+from . import emitters, flocks, forces, passes  # noqa: F401  (their modules register the scene's parts)
 from ..registry import SCENE_PARTS
 from ..scene.emitters import as_range, emitter_offsets
+from ..scene.flocks import flock_offsets, flock_state
 from ..scene.lattice import lattice_positions, thermal_velocities
 from ..scene.meshes import mesh_members, mesh_parts, mesh_surfaces
 from ..scene.schema import Scene
+from .memory import check_fits
 from .model import Model
 from .record import RECORD
 
@@ -42,6 +45,7 @@ def build(scene) -> Model:
     afterwards changes neither the Model nor a Simulation made from it."""
     if not isinstance(scene, Scene):
         raise not_a_scene("build", scene, "a Scene")
+    check_fits(scene, runtime.real_type(scene.simulation.precision))  # before a builder allocates
     scene = scene.copied(deep=True)
     meshes = mesh_parts(scene)
     initial = initial_values(scene, meshes)
@@ -99,6 +103,7 @@ def header_of(model: Model) -> "Header":
         species=initial["species"].astype(np.int8) if len(model.species_names) > 1 else None,
         emitters=[EmitterLook(offset=offset, capacity=spec.capacity, blend=spec.blend, streak=spec.streak)
                   for spec, offset in zip(scene.emitters, model.emitter_offsets)],
+        flocks=[FlockLook(offset=offset, count=spec.count) for spec, offset in zip(scene.flock, flock_offsets(scene))],
         box=None if scene.simulation.box is None else BoxShape(**scene.simulation.box.model_dump()),
         scene=scene.model_dump_json())
 
@@ -132,9 +137,9 @@ SPECIES_STREAM = 0x5EC1E5
 
 def species_names(scene) -> list[str]:
     """The scene's species, sorted: a particle's `species` attribute is its name's index here.
-    Cloths, ropes, soft bodies and emitters' particles are species "A", as groups that name none."""
+    Cloths, ropes, soft bodies, flocks and emitters' particles are species "A", as groups that name none."""
     names = {name for g in scene.particles for name in ([g.species] if isinstance(g.species, str) else g.species)}
-    if not scene.particles or scene.cloth or scene.rope or scene.soft_body or scene.emitters:
+    if not scene.particles or scene.cloth or scene.rope or scene.soft_body or scene.flock or scene.emitters:
         names.add("A")
     return sorted(names)
 
@@ -158,7 +163,7 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
     """Each record attribute's initial value per slot, float64 (alive as bool), from the
     scene's particle groups (listed positions, a box drawn from the seed, or a lattice;
     velocities as given or thermal at a temperature, scene/lattice.py) concatenated in file order, then its cloths, ropes and soft
-    bodies (`meshes`, built), then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
+    bodies (`meshes`, built), then the flocks' agents, then the emitters' pools (dead slots): x, v (n, 3), mass, inv_mass, lifespan (n,),
     death (n,: the lifespan, everything being born at t = 0), alive (n,), color (n, 3), radius (n,), and pinned (n,) bool."""
     rng = np.random.default_rng(scene.simulation.seed)
     parts = {k: [] for k in ("x", "v", "mass", "pinned", "lifespan", "alive", "color", "radius", "charge", "species")}
@@ -218,6 +223,19 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         parts["alive"].append(np.ones(n, dtype=bool))
         parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
         parts["radius"].append(np.full(n, mesh.radius))
+        parts["charge"].append(np.zeros(n))
+        parts["species"].append(np.full(n, default, dtype=np.float64))
+    for k, spec in enumerate(scene.flock):  # agents: random in their box, random headings (scene/flocks.py)
+        x, v = flock_state(spec, scene.simulation.seed, k)
+        n = spec.count
+        parts["x"].append(x)
+        parts["v"].append(v)
+        parts["mass"].append(np.full(n, spec.mass))
+        parts["pinned"].append(np.zeros(n, dtype=bool))
+        parts["lifespan"].append(np.full(n, math.inf))
+        parts["alive"].append(np.ones(n, dtype=bool))
+        parts["color"].append(np.broadcast_to(np.asarray(spec.color, dtype=np.float64), (n, 3)))
+        parts["radius"].append(np.full(n, spec.radius))
         parts["charge"].append(np.zeros(n))
         parts["species"].append(np.full(n, default, dtype=np.float64))
     for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass

@@ -31,6 +31,7 @@ import taichi as ti
 from ..errors import SceneError
 from ..registry import register_scene_part
 from .frozen import Frozen
+from .memory import available_memory
 from .parts import Part, PartSpec
 
 MAX_CELLS = 2**24
@@ -39,15 +40,24 @@ DEFAULT_SKIN = 0.12
 """skin as a fraction of the largest cutoff (LAMMPS's in.lj: 0.3 σ on 2.5 σ)"""
 LIST_MARGIN = 1.6
 """list capacity over the expected count at the initial density"""
+LIST_BYTES_PER_SLOT = 64
+"""the grid's fields per particle besides its list: positions at the build and in cell order, cell,
+slot and count indices (float64 at most)"""
 
 
-def spatial_entries(scene) -> list[tuple[int, float]]:
-    """(index in [[forces]], cutoff rc [m]) of each spatial force (NaryForce.cutoff is not None)."""
+def spatial_entries(scene) -> list[tuple[tuple, float]]:
+    """(the scene key of its cutoff, cutoff rc [m]) of each part that asks who is near whom: each
+    spatial force (NaryForce.cutoff is not None) and each flock (its largest rule radius)."""
     found = []
     for k, (cls, params) in enumerate(scene.typed_params("forces")):
         cutoff = cls.cutoff(params) if cls.kind == "nary" else None
         if cutoff is not None:
-            found.append((k, float(cutoff)))
+            found.append((("forces", k, "cutoff"), float(cutoff)))
+    for k, spec in enumerate(scene.flock):
+        if spec.reach > 0:
+            rule = max(("separation", "alignment", "cohesion"), key=lambda name: getattr(spec, name).radius
+                       if getattr(spec, name).weight > 0 else 0.0)
+            found.append((("flock", k, rule, "radius"), spec.reach))
     return found
 
 
@@ -65,9 +75,9 @@ class NeighbourGrid(Part):
         if not entries:
             return []
         settings, box = scene.simulation.neighbours, scene.simulation.box
-        for k, cutoff in entries:
+        for where, cutoff in entries:
             if not math.isfinite(cutoff) and box is not None and any(box.periodic):
-                raise SceneError(("forces", k, "method"), "sums over every pair, which a periodic box would need "
+                raise SceneError(where[:2] + ("method",), "sums over every pair, which a periodic box would need "
                                                           "infinitely many images for; use a cutoff form (coulomb: "
                                                           'method = "dsf") or an open box')
         finite = [(k, c) for k, c in entries if math.isfinite(c)]
@@ -75,17 +85,24 @@ class NeighbourGrid(Part):
             return [PartSpec(cls, settings, {"cutoff": math.inf, "skin": 0.0, "capacity": 1, "all_pairs": True,
                                              "box": None if box is None else (box.lo, box.hi, box.periodic)},
                              ("simulation", "neighbours"))]
-        k, cutoff = max(finite, key=lambda e: e[1])
+        where, cutoff = max(finite, key=lambda e: e[1])
         if box is not None:
             for c in range(3):
                 if box.periodic[c] and cutoff > box.size[c] / 2:
-                    raise SceneError(("forces", k, "cutoff"), f"{cutoff:g} m is more than half the periodic box along "
-                                                              f"{'xyz'[c]} ({box.size[c]:g} m): a particle would meet two "
-                                                              "images of another; use a larger box or a smaller cutoff")
+                    raise SceneError(where, f"{cutoff:g} m is more than half the periodic box along "
+                                            f"{'xyz'[c]} ({box.size[c]:g} m): a particle would meet two "
+                                            f"images of another; use a larger box or a smaller {where[-1]}")
         skin = settings.skin if settings.skin is not None else DEFAULT_SKIN * cutoff
         data = {"cutoff": cutoff, "skin": skin, "all_pairs": settings.method == "all_pairs", "sort": settings.sorted,
                 "box": None if box is None else (box.lo, box.hi, box.periodic)}
-        data["capacity"] = settings.max or list_capacity(model.initial["x"][model.initial["alive"]], cutoff + skin, box)
+        data["capacity"] = settings.max or max([list_capacity(model.initial["x"][model.initial["alive"]], cutoff + skin, box)]
+                                               + [packed_capacity(spec.separation.radius, cutoff + skin)
+                                                  for spec in scene.flock if spec.separation.weight > 0])
+        need = model.n * (4 * data["capacity"] + LIST_BYTES_PER_SLOT)
+        if need > available_memory():  # the lists are the grid's big part: n × capacity indices
+            raise SceneError(where, f"the neighbour lists of {model.n:,} particles × {data['capacity']} candidates need "
+                                    f"about {need / 2**30:.1f} GiB; {available_memory() / 2**30:.1f} GiB are available "
+                                    "(a smaller cutoff or [simulation] neighbours.max lowers it)")
         return [PartSpec(cls, settings, data, ("simulation", "neighbours"))]
 
     @classmethod
@@ -399,6 +416,14 @@ def stencil(split: int, width, reach: float, absolute, cells) -> list[tuple[int,
                 if gap < reach * reach:
                     found.append((dx, dy, dz))
     return found
+
+
+def packed_capacity(spacing: float, reach: float) -> int:
+    """Candidates to store per particle where particles keep `spacing` [m] apart (a flock's
+    separation radius) however they started: LIST_MARGIN × the count within `reach` of an fcc
+    packing of that nearest distance (density √2 / spacing³), at most 1024."""
+    expected = math.sqrt(2) / spacing**3 * 4.0 / 3.0 * math.pi * reach**3
+    return int(min(math.ceil(LIST_MARGIN * expected) + 8, 1024))
 
 
 def list_capacity(x: np.ndarray, reach: float, box) -> int:

@@ -41,6 +41,16 @@ class EmitterLook(Stored):
     """[s]: > 0 draws each particle as a streak from x − v·streak to x (sparks), else a disc / ball"""
 
 
+class FlockLook(Stored):
+    """How one flock's agents are drawn: an entry of a header's ``flocks`` (a JSON list, one per
+    flock in file order): each as a small cone along its velocity, as long as its radius × 4."""
+
+    offset: Count
+    """first global slot of the flock"""
+    count: Count
+    """slots offset … offset + count − 1"""
+
+
 class BoxShape(Stored):
     """The simulation box: the header's ``box`` (a JSON list of one table, or empty)."""
 
@@ -150,6 +160,8 @@ class Header:
     """each particle's species, an index into species_names, (N,) int8; None: one species"""
     emitters: list[EmitterLook] = field(default_factory=list)
     """how each emitter's slots are drawn"""
+    flocks: list[FlockLook] = field(default_factory=list)
+    """each flock's slots (drawn as cones along their velocity)"""
     box: BoxShape | None = None
     """the simulation box (drawn as a wireframe; spatial forces' nearest images), or None"""
     scene: str = ""
@@ -173,6 +185,8 @@ class Header:
         static["species_names"] = json.dumps(self.species_names)
         if self.emitters:
             static["emitters"] = json.dumps([e.model_dump(mode="json") for e in self.emitters])
+        if self.flocks:
+            static["flocks"] = json.dumps([f.model_dump(mode="json") for f in self.flocks])
         if self.box is not None:
             static["box"] = json.dumps([self.box.model_dump(mode="json")])
         if self.scene:
@@ -239,12 +253,13 @@ class Header:
                      ground=[float(h) for h in stored("ground", [])], colliders=table("colliders"),
                      collider_shapes=checked(ColliderShape, "collider_shapes"), forces=table("forces"),
                      mass=stored("mass"), charge=stored("charge"), species_names=names("species_names"),
-                     species=stored("species"), emitters=checked(EmitterLook, "emitters"), scene=str(static.get("scene", "")))
+                     species=stored("species"), emitters=checked(EmitterLook, "emitters"),
+                     flocks=checked(FlockLook, "flocks"), scene=str(static.get("scene", "")))
         header.check(where)
         return header
 
     def check(self, where: str = "") -> None:
-        """What a file can get wrong beyond layout.py's shapes: back colours, emitter slots."""
+        """What a file can get wrong beyond layout.py's shapes: back colours, emitter and flock slots."""
         back, count = self.back_color, 0 if self.triangles is None else len(self.triangles)
         if back is not None and (back.dtype.kind not in "fiu" or back.shape not in ((3,), (count, 3))
                                  or not np.isfinite(back).all()):
@@ -259,6 +274,10 @@ class Header:
             if end > self.n:
                 raise TrajectoryError(("emitters", k, "capacity"), f"slots {e.offset}..{end - 1} lie beyond the "
                                                                    f"{self.n} particles recorded", file=where)
+        for k, f in enumerate(self.flocks):
+            if f.offset + f.count > self.n:
+                raise TrajectoryError(("flocks", k, "count"), f"slots {f.offset}..{f.offset + f.count - 1} lie beyond "
+                                                              f"the {self.n} particles recorded", file=where)
         for name, count in (("spring_ks", len(self.springs)), ("spring_kd", len(self.springs)),
                             ("spring_rest", len(self.springs)), ("mass", self.n), ("charge", self.n)):
             values = getattr(self, name)

@@ -15,7 +15,7 @@ Stored once ("static"; the recording header, header.py):
   ground (K,) heights [m] of horizontal floors, and JSON strings: render (the scene's
   [render] table), colliders and forces (the scene's [[colliders]] and [[forces]] as lists
   of tables, each with its type), collider_shapes (what each collider looks like),
-  emitters (how each pool is drawn), box (the simulation box: lo, hi, periodic),
+  emitters (how each pool is drawn), flocks (each flock's slots, drawn as cones), box (the simulation box: lo, hi, periodic),
   species_names (the scene's species, sorted), scene (the whole validated scene); a file without
   one of the optional entries reads as having none.
 """

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .camera import Camera
+from .cones import SIDES, cone_mesh
 from .look import Look
 
 SPRING_COLOR = (0.75, 0.78, 0.85)
@@ -48,6 +49,7 @@ def draw_frame(renderer, look: Look, frame: dict, present: bool = False, overlay
         renderer.particles(x[shown], color[shown], radius[shown],
                            velocities=None if frame.get("v") is None else frame["v"][shown])
     draw_emitters(renderer, look, frame, alive, color, radius)
+    draw_flocks(renderer, look, frame, alive, color, radius)
     if overlays is None:
         return renderer.present() if present else renderer.end_frame()
     overlays.draw_scene(renderer, frame, alive, color, look.spec.background, t)
@@ -76,6 +78,16 @@ def draw_emitters(renderer, look: Look, frame: dict, alive: np.ndarray, color: n
             renderer.streaks(head - frame["v"][pick] * e.streak, head, col, rad, blend=e.blend, alpha=alpha)
         else:
             renderer.particles(head, col, rad, blend=e.blend, alpha=alpha)
+
+
+def draw_flocks(renderer, look: Look, frame: dict, alive: np.ndarray, color: np.ndarray,
+                radius: np.ndarray) -> None:
+    """Each flock's living agents as cones along their velocity (cones.py), lit like meshes."""
+    for f in look.flocks:
+        pick = np.flatnonzero(alive[f.offset:f.offset + f.count]) + f.offset
+        if len(pick):
+            vertices, triangles = cone_mesh(frame["x"][pick], frame["v"][pick], np.asarray(radius)[pick])
+            renderer.mesh(vertices, triangles, np.repeat(np.asarray(color)[pick], SIDES + 2, axis=0))
 
 
 def draw_mesh(renderer, look: Look, x: np.ndarray, alive: np.ndarray, color: np.ndarray) -> None:

@@ -42,6 +42,8 @@ class Look:
     """points [m] (P, 3) a moving camera frames in every frame (render TRAJ: every frame's bounds); None: the frame's"""
     emitters: list = field(default_factory=list)
     """EmitterLook per emitter (io/header.py): their slots are drawn by draw_emitters, not as plain balls"""
+    flocks: list = field(default_factory=list)
+    """FlockLook per flock (io/header.py): their agents are drawn as cones (draw_flocks), not as balls"""
     mass: np.ndarray | None = None
     """masses [kg] (N,) where known: force arrows ([render] vectors) need them"""
     shown: np.ndarray | None = field(init=False, default=None)
@@ -57,10 +59,12 @@ class Look:
             on_mesh[self.triangles.ravel()] = True
         if on_mesh.any() and not self.spec.mesh_particles:
             self.shown = ~on_mesh
-        if self.emitters:
+        if self.emitters or self.flocks:
             plain = np.ones(len(self.radius), bool) if self.shown is None else self.shown.copy()
             for e in self.emitters:
                 plain[e.offset:e.offset + e.capacity] = False
+            for f in self.flocks:
+                plain[f.offset:f.offset + f.count] = False
             self.shown = plain
         s = self.springs
         between_mesh = on_mesh[s[:, 0]] & on_mesh[s[:, 1]] if len(s) else np.zeros(0, bool)
@@ -118,7 +122,7 @@ def look_from_header(header: Header, spec: RenderSpec, points: np.ndarray, defau
     return Look(spec, camera_for(spec, points, header.ground, framing), color, radius, header.springs,
                 list(header.ground), colliders=surfaces(shapes, points), triangles=triangles, back_color=back,
                 members=header.mesh_members, camera_mode=camera_mode(spec, default_camera), framing=framing,
-                emitters=list(header.emitters), mass=header.mass, box=box)
+                emitters=list(header.emitters), flocks=list(header.flocks), mass=header.mass, box=box)
 
 
 def look_for_simulation(sim) -> Look:

@@ -12,7 +12,7 @@ stops `[[t, r, g, b], ...]` / `[[t, s], ...]` with t = age / lifespan in [0, 1],
 interpolated linearly and held at the ends.
 
 Global particle indices: the emitters' slots come after the `[[particles]]`
-groups and the meshes, each emitter's `capacity` slots in file order.
+groups, the meshes and the flocks, each emitter's `capacity` slots in file order.
 """
 from __future__ import annotations
 
@@ -202,6 +202,13 @@ class EmitterSpec(Strict):
             raise ValueError("color_over_temperature: give color_over_life or color_over_temperature, not both")
         if self.color_over_temperature is not None and self.temperature is None:
             raise ValueError("color_over_temperature: needs temperature")
+        first = {}
+        for r, rule in enumerate(self.on_collision):  # one rule per collider: a second would be dropped
+            if rule.collider in first:
+                which = "every collider (no collider key)" if rule.collider is None else f"collider {rule.collider}"
+                raise ValueError(f"on_collision: rules {first[rule.collider]} and {r} are both for {which}; "
+                                 "give one rule per collider")
+            first[rule.collider] = r
         if self.blend == "opaque" and (self.opacity < 1 or self.opacity_over_life is not None):
             raise ValueError('blend: opacity needs blend = "alpha" or "additive" (opaque particles are solid)')
         return self
@@ -212,10 +219,10 @@ class EmitterSpec(Strict):
 
 
 def emitter_offsets(scene) -> list[int]:
-    """The global index of each emitter's first slot (after the groups and the meshes)."""
-    from .meshes import mesh_specs
+    """The global index of each emitter's first slot (after the groups, the meshes and the flocks)."""
+    from .flocks import flock_offsets
 
-    first = sum(g.size for g in scene.particles) + sum(spec.particle_count for _, _, spec in mesh_specs(scene))
+    first = flock_offsets(scene)[-1]
     offsets = []
     for spec in scene.emitters:
         offsets.append(first)

@@ -32,6 +32,7 @@ from ..types import (
     norm,
 )
 from .emitters import EmitterSpec
+from .flocks import FlockSpec
 from .particle_file import particle_state
 from .meshes import ClothSpec, RopeSpec, SoftBodySpec, mesh_specs
 from .strict import Strict
@@ -350,7 +351,8 @@ class SpringSet(Strict):
 
 class OutputSpec(Strict):
     trajectory: str | None = Field(default=None, description="path of the .npz trajectory to write")
-    every: Int = Field(default=1, ge=1, le=I32_MAX, description="record every k steps")
+    every: Int | None = Field(default=None, ge=1, le=I32_MAX, description="record every k steps; default one frame "
+                                                                       "per video frame ([render] fps, steps_per_frame)")
     video: str | None = Field(default=None, description="path of a .mp4 or .gif to render")
     frames: str | None = Field(default=None, description="folder for PNG frames")
     unwrapped: bool = Field(default=False, description="the trajectory also records `unwrapped` = x + image · L "
@@ -416,6 +418,10 @@ class RenderSpec(Strict):
     hud: bool = Field(default=False, description="draw the simulated time and a scale bar onto the frames")
     vectors: VectorsSpec | None = Field(default=None, description="velocity or force arrows on a few particles")
 
+    def frame_steps(self, dt: float) -> int:
+        """Steps per video frame at step dt [s]: steps_per_frame, else round(1 / (fps · dt)), at least 1."""
+        return self.steps_per_frame or max(1, round(1.0 / (self.fps * dt)))
+
     @field_validator("colormap")
     @classmethod
     def _known_colormap(cls, name: str) -> str:
@@ -458,6 +464,7 @@ class Scene(Strict):
     cloth: list[ClothSpec] = Field(default_factory=list)
     rope: list[RopeSpec] = Field(default_factory=list)
     soft_body: list[SoftBodySpec] = Field(default_factory=list)
+    flock: list[FlockSpec] = Field(default_factory=list)
     emitters: list[EmitterSpec] = Field(default_factory=list)
     thermostats: list[ThermostatSpec] = Field(default_factory=list)
     output: OutputSpec = Field(default_factory=OutputSpec)
@@ -492,6 +499,10 @@ class Scene(Strict):
         """A `[[soft_body]]` entry: shape = "box" | "sphere" (a lattice) or mesh = "file.obj", stiffness, ..."""
         return self._append("soft_body", spec)
 
+    def add_flock(self, **spec) -> "Scene":
+        """A `[[flock]]` entry: count, box, speed, separation / alignment / cohesion = {weight, radius}, ..."""
+        return self._append("flock", spec)
+
     def add_emitter(self, **spec) -> "Scene":
         """An `[[emitters]]` entry: capacity, rate, bursts, position, direction, shape, lifespan, speed, ..."""
         return self._append("emitters", spec)
@@ -513,11 +524,18 @@ class Scene(Strict):
         return new
 
     # -- derived facts --------------------------------------------------------
+    def record_every(self) -> int:
+        """Steps between recorded frames: [output] every, else one frame per video frame (RenderSpec.frame_steps)."""
+        if self.output.every is not None:
+            return self.output.every
+        return self.render.frame_steps(self.simulation.dt)
+
     @property
     def particle_count(self) -> int:
-        """Particle slots: the groups, then every cloth, rope and soft body, then every emitter's pool (that order)."""
+        """Particle slots: the groups, then every cloth, rope and soft body, then every flock, then every
+        emitter's pool (that order)."""
         return (sum(g.size for g in self.particles) + sum(spec.particle_count for _, _, spec in mesh_specs(self))
-                + sum(e.capacity for e in self.emitters))
+                + sum(f.count for f in self.flock) + sum(e.capacity for e in self.emitters))
 
     def typed_params(self, key: str):
         """(class, validated Params) for each force ("forces") or collider ("colliders") entry,
@@ -540,6 +558,7 @@ class Scene(Strict):
         self._check_positions()
         self._check_lattices()
         self._check_emitters()
+        self._check_flocks()
         if self.output.unwrapped and (self.simulation.box is None or not any(self.simulation.box.periodic)):
             raise SceneError(("output", "unwrapped"), "needs a periodic [simulation] box (only there do "
                                                       "positions wrap)")
@@ -577,6 +596,11 @@ class Scene(Strict):
                 key = "count" if group.count is not None else "position"
                 raise SceneError(("particles", g, key), f"{total} particles in all, more than 2**31 - 1 = {I32_MAX} "
                                                        "(particle indices are 32-bit integers)")
+        for k, spec in enumerate(self.flock):
+            total += spec.count
+            if total > I32_MAX:
+                raise SceneError(("flock", k, "count"), f"{total} particles in all, more than 2**31 - 1 = {I32_MAX} "
+                                                       "(particle indices are 32-bit integers)")
         for key, k, spec in mesh_specs(self):
             estimate = spec.size_estimate()  # counting a huge lattice would take as long as building it
             total += spec.particle_count if estimate <= 2 * I32_MAX else estimate
@@ -597,6 +621,16 @@ class Scene(Strict):
             if np.abs(np.asarray(points, dtype=np.float64)).max() > limit:
                 key = "keyframes" if spec.keyframes else "position"
                 raise SceneError(("emitters", k, key), f"beyond simulation.position_limit = {limit:g} m")
+
+    def _check_flocks(self) -> None:
+        """Flocks start within position_limit; a leader is an existing slot."""
+        limit, n = self.simulation.position_limit, self.particle_count
+        for k, spec in enumerate(self.flock):
+            if np.abs(np.asarray(spec.box, dtype=np.float64)).max() > limit:
+                raise SceneError(("flock", k, "box"), f"beyond simulation.position_limit = {limit:g} m")
+            if spec.follow is not None and spec.follow.particle >= n:
+                raise SceneError(("flock", k, "follow", "particle"),
+                                 f"no particle {spec.follow.particle} (the scene has {n})")
 
     def lattice_origin(self, group) -> tuple:
         """Where a group's lattice starts: its origin, else the box's lo corner, else 0."""

@@ -69,6 +69,7 @@ def run_benchmark(what: str, args) -> int:
         core,
         emitters,
         export,
+        flock,
         implicit,
         md,
         memory,
@@ -81,7 +82,7 @@ def run_benchmark(what: str, args) -> int:
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
                "export": export.main, "sweep": sweep.main, "md": md.main,
-               "nbody": nbody.main}
+               "nbody": nbody.main, "flock": flock.main}
     writable_folder(args.out, "benchmark")  # before minutes of measuring, not after
     try:
         return runners[what](args)
