@@ -25,7 +25,7 @@ def build(small: bool = False) -> Scene:
                     avoid={"weight": 4.0, "distance": 1.5},
                     walls={"lo": [-1e3, 1.0, -12], "hi": [1e3, 9, 12], "margin": 1.5, "weight": 1.0},
                     radius=0.06, color=[0.95, 0.9, 0.8])
-    for x, z in PILLARS:
+    for x, z in PILLARS[:1] if small else PILLARS:  # small: the one in their way (each box compiles for ~10 s)
         scene.add_collider("box", center=[x, 5, z], half_extents=[0.5, 5, 0.5])
     scene.add_collider("plane", point=[0, 0, 0], normal=[0, 1, 0])
     spec = scene.render

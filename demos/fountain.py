@@ -33,6 +33,8 @@ def build(small: bool = False) -> Scene:
     scene.add_collider("box", **PEDESTAL, restitution=0.2)
     scene.render.background = (0.05, 0.06, 0.09)
     scene.render.camera = {"position": [0.0, 0.5, 3.4], "lookat": [0.0, 1.0, 0.0], "fov": 45.0}
+    if small:  # --dump records every step: tests/test_demos.py follows each bounce step by step
+        scene.output.every = 1
     return scene
 
 

@@ -28,6 +28,8 @@ def build(small: bool = False) -> Scene:
                       on_collision=[{"collider": 0, "kill_after": KILL_AFTER, "life_loss": 0.3}])
     scene.render.background = (0.02, 0.02, 0.03)
     scene.render.camera = {"position": [0.75, 1.35, 3.1], "lookat": [0.75, 0.25, 0.0], "fov": 42.0}
+    if small:  # --dump records every step: tests/test_demos.py follows each bounce step by step
+        scene.output.every = 1
     return scene
 
 

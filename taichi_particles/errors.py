@@ -23,6 +23,8 @@ class _AtKeyPath:
     """A message about the scene key at `path`, e.g. ("forces", 1, "kd"), in `file` if known."""
 
     def __init__(self, path: tuple | list = (), message: str = "", file: str | None = None):
+        if isinstance(path, str) and not message:  # rebuilt from its text alone (pickling, pytest-xdist)
+            path, message = (), path
         super().__init__(message)
         self.path = tuple(path)
         self.message = message

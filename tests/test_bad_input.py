@@ -121,3 +121,15 @@ def test_api_validates_like_files():
     with pytest.raises(SceneError, match=r"simulation\.dt"):
         Scene.create(dt=-1.0)
     assert json.loads(scene.model_dump_json())["particles"] == []  # failed calls left the scene unchanged
+
+
+def test_a_warning_rebuilt_from_its_text_keeps_the_text():
+    """pytest-xdist and pickling remake a warning from its message alone (it was read as a key path
+    and printed letter by letter: "t.h.e. .p.o.o.l")."""
+    import pickle
+
+    from taichi_particles.errors import SceneError, SceneWarning
+
+    warning = SceneWarning(("emitters", 0), "the pool is full")
+    assert str(SceneWarning(str(warning))) == "emitters.0: the pool is full"
+    assert str(pickle.loads(pickle.dumps(SceneError(("forces", 1, "kd"), "must be >= 0")))) == "forces.1.kd: must be >= 0"

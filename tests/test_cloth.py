@@ -93,3 +93,20 @@ def test_no_springs_gives_zero():
     scene = Scene.create(dt=1e-3, steps=1)
     scene.add_particles(position=[[0, 0, 0]])
     assert omega_max(scene) == (0.0, 0.0)
+
+
+def test_pins_by_grid_cell_are_the_flat_indices():
+    """pinned = [[i, j], ...] (grid cells) pins the same particles as the indices j·nx + i; a cell
+    outside the grid is one line naming it."""
+    from taichi_particles import Scene, build
+    from taichi_particles.errors import SceneError
+
+    def pins(pinned):
+        scene = Scene.create(dt=1e-3, steps=1)
+        scene.add_cloth(resolution=[5, 4], spacing=0.1, plane="xz", pinned=pinned)
+        return np.flatnonzero(build(scene).initial["pinned"])
+
+    assert list(pins([[0, 0], [4, 0], [2, 3]])) == [0, 4, 17] == list(pins([0, 4, 17]))
+    assert list(pins("top_corners")) == [0, 4]
+    with pytest.raises(SceneError, match=r"cloth.0.pinned.*cell \[5, 0\] is outside the 5 × 4 grid"):
+        pins([[5, 0]])

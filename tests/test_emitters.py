@@ -98,6 +98,7 @@ def assert_same(a: dict, b: dict):
         assert np.array_equal(a[key], b[key]), key
 
 
+@pytest.mark.filterwarnings(r"ignore:.*the pool of .* slots is full")  # fills its pool on purpose
 def test_same_seed_same_bits_whatever_the_path_or_the_split(monkeypatch):
     one = Simulation(determinism_scene())
     one.step(60)
@@ -117,6 +118,7 @@ def test_same_seed_same_bits_whatever_the_path_or_the_split(monkeypatch):
     assert not np.array_equal(reference["x"], final_state(other)["x"])
 
 
+@pytest.mark.filterwarnings(r"ignore:.*the pool of .* slots is full")  # fills its pool on purpose
 def test_one_thread_gives_the_same_bits_as_two(tmp_path):
     here = Simulation(determinism_scene())
     script = textwrap.dedent(f"""
@@ -375,6 +377,7 @@ def test_the_run_command_reports_what_each_pool_did(tmp_path, capsys):
     assert "emitters.0: the pool of 50 slots was full at t = 0.51 s" in capsys.readouterr().err
 
 
+@pytest.mark.filterwarnings(r"ignore:.*the pool of .* slots is full")  # fills its pool on purpose
 def test_looks_are_taken_with_the_frames_and_change_no_physics(monkeypatch):
     """Colour and opacity over life are computed when a frame is taken: recording every step
     or every 10th gives the same physics and the same frames at the common steps."""
@@ -407,6 +410,7 @@ def test_inherit_velocity_adds_the_emitters_own_velocity():
     assert len(v) == 30 and np.allclose(v, [5.0, 2.0, 0.0], atol=1e-12)
 
 
+@pytest.mark.filterwarnings(r"ignore:.*the pool of .* slots is full")  # fills its pool on purpose
 def test_a_rule_for_one_collider_leaves_the_others_bouncing():
     scene = emitter_scene(steps=200, capacity=200, rate=400, lifespan=10.0, speed=3.0, spread=60, size=0.01,
                           direction=[1, 1, 0], position=[0, 0.5, 0])
@@ -498,6 +502,7 @@ def test_the_living_stay_packed_below_the_high_water_mark():
     assert high == 0 and not alive.any() and not free.any()
 
 
+@pytest.mark.filterwarnings(r"ignore:.*the pool of .* slots is full")  # fills its pool on purpose
 def test_kill_oldest_and_collision_deaths_keep_the_pool_packed():
     sim = Simulation(determinism_scene(steps=80))
     for _ in range(8):

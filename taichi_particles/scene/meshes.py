@@ -55,6 +55,17 @@ def _pins(names: type):
                      Discriminator(lambda v: "name" if isinstance(v, str) else "indices")]
 
 
+def _cloth_pins(names: type):
+    """A cloth's `pinned`: a name, a list of flat indices j·nx + i, or a list of grid cells [i, j]."""
+    def branch(v):
+        if isinstance(v, str):
+            return "name"
+        return "cells" if isinstance(v, (list, tuple)) and v and isinstance(v[0], (list, tuple)) else "indices"
+
+    return Annotated[Union[Annotated[names, Tag("name")], Annotated[list[Int], Tag("indices")],
+                           Annotated[list[tuple[Int, Int]], Tag("cells")]], Discriminator(branch)]
+
+
 def _check_pins(pinned, n: int) -> None:
     if isinstance(pinned, str):
         return
@@ -93,8 +104,9 @@ class ClothSpec(MeshSpec):
     stretch: SpringFamily | None = Field(default=None, description="structural springs (i, j)–(i±1, j), (i, j±1)")
     shear: SpringFamily | None = Field(default=None, description="springs along both diagonals of each cell")
     bend: SpringFamily | None = Field(default=None, description="springs (i, j)–(i±2, j), (i, j±2)")
-    pinned: _pins(Literal["top_corners", "top_edge", "corners", "none"]) = Field(
-        default="none", description="top_corners | top_edge | corners | none, or indices j·nx + i")
+    pinned: _cloth_pins(Literal["top_corners", "top_edge", "corners", "none"]) = Field(
+        default="none", description="top_corners | top_edge | corners | none (\"top\": row j = 0, the highest "
+                                    "in xy, at origin z in xz), grid cells [[i, j], ...], or indices j·nx + i")
     color: Color = (0.85, 0.3, 0.25)
     back_color: Color | None = Field(default=None, description="colour of the back side; default 0.6 × color")
     radius: Real = Field(default=0.01, gt=0, description="drawing radius [m]")
@@ -107,7 +119,11 @@ class ClothSpec(MeshSpec):
         nx, ny = self.resolution
         if nx < 2 or ny < 2:
             raise ValueError(f"resolution: each of nx, ny must be at least 2, got {list(self.resolution)}")
-        if nx * ny <= I32_MAX:  # larger: the scene's size check names it
+        if isinstance(self.pinned, list) and self.pinned and isinstance(self.pinned[0], tuple):
+            for i, j in self.pinned:
+                if not (0 <= i < nx and 0 <= j < ny):
+                    raise ValueError(f"pinned: cell [{i}, {j}] is outside the {nx} × {ny} grid (i < {nx}, j < {ny})")
+        elif nx * ny <= I32_MAX:  # larger: the scene's size check names it
             _check_pins(self.pinned, self.particle_count)
         return self
 

@@ -32,7 +32,7 @@ def _pin_indices(pinned, nx: int, ny: int) -> list[int]:
         if pinned not in corners:
             raise ValueError(f"pinned: unknown preset {pinned!r} (top_corners, top_edge, corners, none, or indices)")
         return sorted(set(corners[pinned]))
-    return sorted({int(k) for k in pinned})
+    return sorted({int(k[1]) * nx + int(k[0]) if isinstance(k, (tuple, list)) else int(k) for k in pinned})
 
 
 def grid_positions(nx: int, ny: int, spacing: float, origin=(0.0, 0.0, 0.0), plane: str = "xy") -> np.ndarray:
