@@ -215,42 +215,15 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         a, n = mesh.arrays, mesh.particle_count
         v = np.broadcast_to(np.asarray(mesh.spec.velocity, dtype=np.float64), (n, 3)).copy()
         v[a["pinned"]] = 0.0
-        parts["x"].append(a["positions"])
-        parts["v"].append(v)
-        parts["mass"].append(a["mass"])
-        parts["pinned"].append(a["pinned"])
-        parts["lifespan"].append(np.full(n, math.inf))
-        parts["alive"].append(np.ones(n, dtype=bool))
-        parts["color"].append(np.broadcast_to(np.asarray(mesh.spec.color, dtype=np.float64), (n, 3)))
-        parts["radius"].append(np.full(n, mesh.radius))
-        parts["charge"].append(np.zeros(n))
-        parts["species"].append(np.full(n, default, dtype=np.float64))
+        plain_slots(parts, a["positions"], v, a["mass"], mesh.spec.color, mesh.radius, default, pinned=a["pinned"])
     for k, spec in enumerate(scene.flock):  # agents: random in their box, random headings (scene/flocks.py)
         x, v = flock_state(spec, scene.simulation.seed, k)
-        n = spec.count
-        parts["x"].append(x)
-        parts["v"].append(v)
-        parts["mass"].append(np.full(n, spec.mass))
-        parts["pinned"].append(np.zeros(n, dtype=bool))
-        parts["lifespan"].append(np.full(n, math.inf))
-        parts["alive"].append(np.ones(n, dtype=bool))
-        parts["color"].append(np.broadcast_to(np.asarray(spec.color, dtype=np.float64), (n, 3)))
-        parts["radius"].append(np.full(n, spec.radius))
-        parts["charge"].append(np.zeros(n))
-        parts["species"].append(np.full(n, default, dtype=np.float64))
+        plain_slots(parts, x, v, spec.mass, spec.color, spec.radius, default)
     for spec in scene.emitters:  # the pools: dead slots, born by the emitters' pass
         n = spec.capacity
         lo = lambda value: as_range(value)[0]  # noqa: E731
-        parts["x"].append(np.broadcast_to(np.asarray(spec.position, dtype=np.float64), (n, 3)))
-        parts["v"].append(np.zeros((n, 3)))
-        parts["mass"].append(np.full(n, lo(spec.mass)))
-        parts["pinned"].append(np.zeros(n, dtype=bool))
-        parts["lifespan"].append(np.full(n, math.inf))
-        parts["alive"].append(np.zeros(n, dtype=bool))
-        parts["color"].append(np.broadcast_to(np.asarray(lo(spec.color), dtype=np.float64), (n, 3)))
-        parts["radius"].append(np.full(n, lo(spec.size)))
-        parts["charge"].append(np.zeros(n))
-        parts["species"].append(np.full(n, default, dtype=np.float64))
+        plain_slots(parts, np.broadcast_to(np.asarray(spec.position, dtype=np.float64), (n, 3)), np.zeros((n, 3)),
+                    lo(spec.mass), lo(spec.color), lo(spec.size), default, alive=False)
     out = {}
     for key, chunks in parts.items():
         width = RECORD[key].width if key in RECORD else 1
@@ -269,6 +242,23 @@ def initial_values(scene, meshes: list) -> dict[str, np.ndarray]:
         out["x"] = out["x"] - k * np.array(box.size)
         out["image"] = k
     return out
+
+
+def plain_slots(parts: dict, x, v, mass, color, radius: float, species: int, pinned=None, alive: bool = True) -> None:
+    """Append the initial values of a run of slots that share their colour, radius and species, with
+    no charge and no lifespan (a mesh, a flock, an emitter's pool) to `parts` (a list per attribute):
+    x, v (n, 3); mass scalar or (n,); pinned (n,) bool or None (none pinned)."""
+    n = len(x)
+    parts["x"].append(x)
+    parts["v"].append(v)
+    parts["mass"].append(np.broadcast_to(np.asarray(mass, dtype=np.float64), (n,)))
+    parts["pinned"].append(np.zeros(n, dtype=bool) if pinned is None else pinned)
+    parts["lifespan"].append(np.full(n, math.inf))
+    parts["alive"].append(np.full(n, alive, dtype=bool))
+    parts["color"].append(np.broadcast_to(np.asarray(color, dtype=np.float64), (n, 3)))
+    parts["radius"].append(np.full(n, radius))
+    parts["charge"].append(np.zeros(n))
+    parts["species"].append(np.full(n, species, dtype=np.float64))
 
 
 def spring_arrays(scene, meshes: list, x: np.ndarray) -> dict[str, np.ndarray]:

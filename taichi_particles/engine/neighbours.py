@@ -54,10 +54,8 @@ def spatial_entries(scene) -> list[tuple[tuple, float]]:
         if cutoff is not None:
             found.append((("forces", k, "cutoff"), float(cutoff)))
     for k, spec in enumerate(scene.flock):
-        if spec.reach > 0:
-            rule = max(("separation", "alignment", "cohesion"), key=lambda name: getattr(spec, name).radius
-                       if getattr(spec, name).weight > 0 else 0.0)
-            found.append((("flock", k, rule, "radius"), spec.reach))
+        if spec.widest_rule is not None:
+            found.append((("flock", k, spec.widest_rule, "radius"), spec.reach))
     return found
 
 

@@ -20,7 +20,7 @@ from .build import build, not_a_scene
 from .clock import Clock
 from .emitters.emitter import PoolOverflow
 from .frozen import Frozen
-from .memory import available_memory, check_fits  # noqa: F401  (check_fits: re-exported)
+from .memory import available_memory, check_fits
 from .model import Model
 from .parts import Making, Parts
 from .passes.periodic import PeriodicWrap
@@ -60,8 +60,9 @@ class Simulation:
             raise not_a_scene("Simulation", model, "a Scene or a Model")
         scene = model.scene if isinstance(model, Model) else model
         real = runtime.real_type(scene.simulation.precision)
-        check_fits(scene, real)  # before expanding meshes or allocating anything
-        self.model = model = model if isinstance(model, Model) else build(scene)
+        if isinstance(model, Model):  # built earlier (build checked then): do its fields fit now?
+            check_fits(scene, real)
+        self.model = model = model if isinstance(model, Model) else build(scene)  # build checks before it builds
         """what the simulation was made from (build.py), shared with every other made from it"""
         self.scene = model.scene.copied(update={"simulation": model.scene.simulation.model_copy()})
         """the model's scene, with a [simulation] table of its own (set_dt changes its dt)"""

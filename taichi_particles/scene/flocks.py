@@ -106,10 +106,16 @@ class FlockSpec(Strict):
         return self
 
     @property
+    def widest_rule(self) -> str | None:
+        """The name of the rule that is on with the largest radius (None: every rule is off)."""
+        on = [name for name in ("separation", "alignment", "cohesion") if getattr(self, name).weight > 0]
+        return max(on, key=lambda name: getattr(self, name).radius, default=None)
+
+    @property
     def reach(self) -> float:
-        """[m] the largest radius of a rule that is on: the neighbour search's reach for this flock."""
-        radii = [rule.radius for rule in (self.separation, self.alignment, self.cohesion) if rule.weight > 0]
-        return max(radii, default=0.0)
+        """[m] the largest radius of a rule that is on: the neighbour search's reach for this flock (0: none)."""
+        rule = self.widest_rule
+        return 0.0 if rule is None else getattr(self, rule).radius
 
 
 def flock_offsets(scene) -> list[int]:

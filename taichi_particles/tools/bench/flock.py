@@ -39,10 +39,17 @@ def scene_text(n: int, steps: int) -> str:
             "max_speed = 2.0\nmin_speed = 0.5\n")
 
 
+def scene_file(tmp: Path, n: int, steps: int) -> Path:
+    """The benchmark's scene for n agents and `steps` steps, written into the folder tmp."""
+    path = tmp / f"flock_{n}_{steps}.toml"
+    if not path.exists():
+        path.write_text(scene_text(n, steps))
+    return path
+
+
 def whole_command(tmp: Path, n: int, steps: int) -> tuple[float, str]:
     """Wall [s] of `taichi-particles run` on the scene, and its neighbour line."""
-    path = tmp / f"flock_{n}_{steps}.toml"
-    path.write_text(scene_text(n, steps))
+    path = scene_file(tmp, n, steps)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "taichi_particles", "run", str(path)], capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -57,7 +64,7 @@ def in_process(tmp: Path, n: int, extra: int) -> float:
     from ...engine.simulation import Simulation
     from ...scene.loader import load_scene
 
-    sim = Simulation(load_scene(tmp / f"flock_{n}_{SHORT + extra}.toml"), tunable=False)
+    sim = Simulation(load_scene(scene_file(tmp, n, SHORT + extra)), tunable=False)
     sim.step(SHORT)
     t0 = time.perf_counter()
     sim.step(extra)

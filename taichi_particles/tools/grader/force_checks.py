@@ -141,15 +141,16 @@ def check_force(force, params: dict | None = None) -> Report:
     else:
         report.notes.append("momentum: not applicable (a unary force acts from outside the particles)")
 
-    potential, declared = has_potential(cls), declared_conservative(cls)
+    made = [part for part in (*sim.parts.unary, *sim.parts.nary) if isinstance(part, cls)]  # the probe's own
+    potential = any(part.offers("potential") for part in made)  # the class overrides the bases' placeholder
+    declared = declared_conservative(cls)
     if potential and declared is False:
         report.notes.append("gradient: not checked (the class defines potential, but declares conservative = False: "
                             "it opts out of the check, and the energy plots leave its U out)")
     elif potential or cls.conservative:
         if not cls.conservative:  # a potential without the flag: checked all the same
-            for force in [*sim.parts.unary, *sim.parts.nary]:
-                if isinstance(force, cls):
-                    force.conservative = True  # this probe's own instance: its EnergyMeter then sums the U
+            for part in made:
+                part.conservative = True  # this probe's own instance: its EnergyMeter then sums the U
             report.notes.append("gradient: checked because the class defines potential; it does not declare "
                                 "conservative = True, so the engine's energy plots leave its U out (add "
                                 "conservative = True, or conservative = False to opt out of this check)")
@@ -162,11 +163,6 @@ def check_force(force, params: dict | None = None) -> Report:
 def _defined_by(cls, name: str):
     """The class in cls's MRO whose own body defines `name` (None: none does)."""
     return next((klass for klass in cls.__mro__ if name in vars(klass)), None)
-
-
-def has_potential(cls) -> bool:
-    """Whether the force defines its own `potential` (not the base classes' placeholder)."""
-    return _defined_by(cls, "potential") not in (None, UnaryForce, NaryForce)
 
 
 def declared_conservative(cls) -> bool | None:
