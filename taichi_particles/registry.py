@@ -1,4 +1,4 @@
-"""Name → class tables of the parts a scene names: forces, colliders, integrators.
+"""Name → class tables of the parts a scene names: forces, colliders, integrators, emitter shapes.
 
 The tables live here, below every layer, so the scene schema can check a name
 (`[[forces]] type = "drag"`) without importing the engine that fills them: each
@@ -28,6 +28,9 @@ COLLIDERS, register_collider = registry("type_name")
 """Collider types usable in `[[colliders]]` entries; `@register_collider("name")` adds one."""
 INTEGRATORS, register_integrator = registry("name")
 """Integrators usable as `integrator = "<name>"`; `@register_integrator("name")` adds one."""
+EMITTER_SHAPES, register_emitter_shape = registry("type_name")
+"""Emitter shapes usable as `[[emitters]] shape = { type = "<name>", ... }`; `@register_emitter_shape("name")`
+adds one (engine/emitters/shapes/)."""
 SCENE_PARTS: dict[type, int] = {}
 """Part classes whose parts the scene's structure implies rather than an entry naming their
 type (springs, strain limits, aging, emitters), each with its place in the step's order:

@@ -585,3 +585,19 @@ def test_a_frozen_emitter_of_one_mass_leaves_mass_a_constant():
     assert np.all(tunable.state.values("mass") == 1.0)
     ranged = Simulation(determinism_scene(steps=5), tunable=False)  # a range of masses: drawn at birth
     assert not ranged.emitters[0].fixed_mass and ranged.state.is_field("mass")
+
+
+@pytest.mark.parametrize("shape, message", [
+    ('{ type = "disk", radius = -1 }', "emitters.0.shape.radius: Input should be greater than 0"),
+    ('{ type = "disk", rad = 1 }', "emitters.0.shape: unknown key 'rad' for a disk (valid keys: radius, type)"),
+    ('{ radius = 1 }', "emitters.0.shape: unknown key 'radius' for a point (valid keys: type)"),
+    ('{ type = "ring" }', "emitters.0.shape.type: unknown emitter shape 'ring' (known: box, cone, disk, point, sphere"),
+    ('"disk"', 'emitters.0.shape: must be a table { type = "NAME", ... }'),
+])
+def test_a_bad_shape_is_one_line_naming_the_shape_key(tmp_path, shape, message):
+    """Shapes are registered parts (engine/emitters/shapes/): the key and the valid ones are the shape's own."""
+    path = tmp_path / "bad.toml"
+    path.write_text(f"[simulation]\ndt = 0.01\nsteps = 2\n\n[[emitters]]\ncapacity = 10\nrate = 10\nshape = {shape}\n")
+    with pytest.raises(SceneError) as caught:
+        load_scene(path)
+    assert message in str(caught.value) and "\n" not in str(caught.value)

@@ -258,7 +258,7 @@ def test_readme_example_is_a_valid_scene(tmp_path):
 
     from taichi_particles import load_scene
 
-    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    readme = (Path(__file__).parent.parent / "docs" / "guide" / "scene-files.md").read_text()  # moved from the README
     section = readme.split("**Wind fields and thermal forces**", 1)[1]
     forces = section.split("```toml\n", 1)[1].split("```", 1)[0]
     path = tmp_path / "fields.toml"

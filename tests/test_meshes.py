@@ -434,10 +434,10 @@ def test_rope_only_trajectory_has_no_triangles():
     assert static["springs"].tolist() == [[0, 1], [1, 2]]
 
 
-# -- the README's section --------------------------------------------------------------------
+# -- the guide's page (docs/guide/cloth.md, moved from the README) ---------------------------
 def test_readme_mesh_examples_load(tmp_path):
-    readme = (REPO / "README.md").read_text()
-    section = readme.split("## Cloth, ropes and soft bodies", 1)[1].split("\n## ", 1)[0]
+    readme = (REPO / "docs" / "guide" / "cloth.md").read_text()
+    section = readme.split("# Cloth, ropes and soft bodies", 1)[1].split("\n## ", 1)[0]
     toml = re.search(r"```toml\n(.*?)```", section, re.S).group(1)
     path = tmp_path / "meshes.toml"
     path.write_text(toml)

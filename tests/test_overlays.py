@@ -240,8 +240,8 @@ def test_the_readme_example_is_a_valid_render_table():
 
     import tomllib
 
-    readme = (Path(__file__).parent.parent / "README.md").read_text()
-    section = readme.split("### Showing the physics", 1)[1]
+    readme = (Path(__file__).parent.parent / "docs" / "guide" / "rendering.md").read_text()  # moved from the README
+    section = readme.split("## Showing the physics", 1)[1]
     table = tomllib.loads(section.split("```toml\n", 1)[1].split("```", 1)[0])["render"]
     spec = validated(RenderSpec, table)
     assert (spec.trails, spec.color_by, spec.color_range, spec.hud) == (30, "speed", (0.0, 12.0), True)

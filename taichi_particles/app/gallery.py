@@ -1,4 +1,4 @@
-"""The README's gallery: one still per demo, `taichi-particles demo --stills docs/gallery`.
+"""The gallery (docs/gallery.md, the README's stills): one still per demo, `taichi-particles demo --stills docs/gallery`.
 
 Each demo runs at its full size into a temporary folder of PNG frames (the same pictures
 as its video); the frame a fraction STILL through the run (a module constant of the

@@ -21,6 +21,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import AfterValidator, BeforeValidator, Discriminator, Field, Tag, model_validator
 
+from ..registry import EMITTER_SHAPES
 from ..types import I32_MAX, Color, Int, NonNegative, Real, Vec3, check_number, norm
 from .effects import PRESETS
 from .strict import Strict
@@ -77,39 +78,33 @@ MAX_RATE = 1e9
 """particles per second; more is surely a typo (and rate·t must stay far inside a 64-bit count)"""
 
 
-class PointShape(Strict):
-    type: Literal["point"] = "point"
+class ShapeParams(Strict):
+    """An emitter's `shape = { type = "NAME", ... }`: the keys of the registered shape NAME
+    (registry.EMITTER_SHAPES, filled by engine/emitters/shapes/, one file per shape). Validating
+    this base picks the registered shape's own `Params` model by `type` (default "point")."""
+
+    type: str = Field(default="point", description="the shape's name: point | sphere | disk | box | cone, or a registered one")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _registered_shape(cls, data, handler):
+        if cls is not ShapeParams or isinstance(data, ShapeParams):
+            return handler(data)
+        if not isinstance(data, dict):
+            raise ValueError(f"must be a table {{ type = \"NAME\", ... }}, got {data!r}")
+        kind = data.get("type", "point")
+        shape = EMITTER_SHAPES.get(kind) if isinstance(kind, str) else None
+        if shape is None:
+            raise ValueError(f"type: unknown emitter shape {kind!r} (known: {', '.join(sorted(EMITTER_SHAPES))})")
+        keys = shape.Params.model_fields
+        unknown = [key for key in data if key not in keys]
+        if unknown:  # named here: the error's location alone would list the base's keys
+            raise ValueError(f"unknown key {unknown[0]!r} for a {kind} (valid keys: {', '.join(sorted(keys))})")
+        return shape.Params.model_validate(data)
 
 
-class SphereShape(Strict):
-    type: Literal["sphere"]
-    radius: Real = Field(default=0.1, gt=0, description="[m]")
-    surface: bool = Field(default=False, description="emit from the surface instead of the volume")
-
-
-class DiskShape(Strict):
-    type: Literal["disk"]
-    radius: Real = Field(default=0.1, gt=0, description="[m]; the disk is perpendicular to direction")
-
-
-class BoxShape(Strict):
-    type: Literal["box"]
-    half_extents: Vec3 = Field(default=(0.1, 0.1, 0.1), description="[m], along the world axes")
-
-    @model_validator(mode="after")
-    def _non_negative(self):
-        if min(self.half_extents) < 0:
-            raise ValueError(f"half_extents: must be >= 0, got {list(self.half_extents)}")
-        return self
-
-
-class ConeShape(Strict):
-    type: Literal["cone"]
-    angle: Real = Field(default=25.0, gt=0, le=90, description="half-angle [degrees] of the cone about direction")
-    radius: Real = Field(default=0.0, ge=0, description="[m] of the base disk; 0: a point")
-
-
-Shape = Annotated[Union[PointShape, SphereShape, DiskShape, BoxShape, ConeShape], Field(discriminator="type")]
+def _point() -> ShapeParams:
+    return ShapeParams.model_validate({"type": "point"})
 
 
 class Burst(Strict):
@@ -126,26 +121,29 @@ class CollisionRule(Strict):
 
 
 class EmitterSpec(Strict):
-    """One `[[emitters]]` entry (see the module docstring and the README)."""
+    """One `[[emitters]]` entry (see the module docstring and docs/guide/emitters.md)."""
 
     effect: Literal["fire", "smoke", "sparks"] | None = Field(default=None, description="a preset: defaults for keys not given")
     capacity: Int = Field(ge=1, le=I32_MAX, description="slots in the pool")
-    overflow: Literal["drop_new", "kill_oldest", "error"] = "drop_new"
+    overflow: Literal["drop_new", "kill_oldest", "error"] = Field(
+        default="drop_new", description="a full pool drops the birth, kills the particle at the kill cursor, or stops the run")
     rate: NonNegative = Field(default=0.0, le=MAX_RATE, description="[particles/s], at most 1e9")
-    bursts: list[Burst] = Field(default_factory=list)
+    bursts: list[Burst] = Field(default_factory=list, description="bursts of `count` particles at given times")
     start: NonNegative = Field(default=0.0, description="[s] emission (rate) begins")
     stop: Real | None = Field(default=None, description="[s] emission (rate) ends; default never")
-    position: Vec3 = (0.0, 0.0, 0.0)
-    direction: Vec3 = (0.0, 1.0, 0.0)
+    position: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[m] the emitter at t = 0")
+    direction: Vec3 = Field(default=(0.0, 1.0, 0.0), description="orientation of the shape and centre of the spread cone")
     velocity: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[m/s] the emitter moves: position + velocity·t")
     keyframes: list[Annotated[list, BeforeValidator(_stops(3, "x, y, z"))]] = Field(
         default_factory=list, description="[[t, x, y, z], ...]: the path of the emitter (instead of velocity)")
-    shape: Shape = Field(default_factory=PointShape)
+    shape: ShapeParams = Field(default_factory=_point,
+                         description="where particles start: { type = point | sphere | disk | box | cone, ... }")
     lifespan: PositiveRange = Field(default=1.0, description="[s]")
     speed: NonNegativeRange = Field(default=1.0, description="[m/s]")
     spread: AngleRange = Field(default=0.0, description="cone half-angle about direction [degrees]")
     size: PositiveRange = Field(default=0.02, description="radius [m]")
-    color: ColorRange = (1.0, 1.0, 1.0)
+    color: ColorRange = Field(default=(1.0, 1.0, 1.0),
+                              description="RGB in [0, 1], or a range [[r, g, b], [r, g, b]] mixed by one random number")
     mass: PositiveRange = Field(default=1.0, description="[kg]")
     fluid: Int | None = Field(default=None, ge=0, description="the [[fluid]] (its index) whose particles it emits: "
                                                              "they take the fluid's mass and radius (mass and size "
@@ -153,15 +151,19 @@ class EmitterSpec(Strict):
     inherit_velocity: Real = Field(default=0.0, description="share of the emitter's velocity the particles get")
     temperature: NonNegativeRange | None = Field(default=None, description="[K] at birth (fire, smoke); buoyancy reads it")
     cooling: NonNegative = Field(default=0.0, description="[1/s]: T(age) = T0 exp(−cooling · age)")
-    color_over_life: list[Annotated[list, BeforeValidator(_stops(3, "r, g, b"))]] | None = None
-    size_over_life: list[Annotated[list, BeforeValidator(_stops(1, "scale"))]] | None = None
-    opacity_over_life: list[Annotated[list, BeforeValidator(_stops(1, "opacity"))]] | None = None
+    color_over_life: list[Annotated[list, BeforeValidator(_stops(3, "r, g, b"))]] | None = Field(
+        default=None, description="[[t, r, g, b], ...], t = age / lifespan: colour over life (piecewise linear)")
+    size_over_life: list[Annotated[list, BeforeValidator(_stops(1, "scale"))]] | None = Field(
+        default=None, description="[[t, scale], ...]: radius = size × scale over life")
+    opacity_over_life: list[Annotated[list, BeforeValidator(_stops(1, "opacity"))]] | None = Field(
+        default=None, description="[[t, a], ...]: opacity × a over life")
     color_over_temperature: list[Annotated[list, BeforeValidator(_stops(3, "r, g, b"))]] | None = Field(
         default=None, description="[[T, r, g, b], ...]: colour from temperature [K] (fire's blackbody ramp)")
     opacity: Real = Field(default=1.0, ge=0, le=1, description="start opacity (alpha) or intensity (additive)")
-    blend: Literal["opaque", "alpha", "additive"] = "opaque"
+    blend: Literal["opaque", "alpha", "additive"] = Field(
+        default="opaque", description="drawn as lit balls, alpha-composited (smoke) or added (fire, sparks)")
     streak: NonNegative = Field(default=0.0, description="[s]: draw each particle as a streak from x − v·streak to x")
-    on_collision: list[CollisionRule] = Field(default_factory=list)
+    on_collision: list[CollisionRule] = Field(default_factory=list, description="what a hit does: count, shorten the life, kill")
     seed: Int = Field(default=0, ge=0, le=2**32 - 1, description="added to simulation.seed for this emitter's draws")
 
     @model_validator(mode="before")

@@ -86,7 +86,7 @@ class FlockSpec(Strict):
     mass: Real = Field(default=1.0, gt=0, description="[kg] per agent")
     radius: Real = Field(default=0.05, gt=0, description="[m] drawn size (a cone this long), and colliders keep "
                                                          "the centre this far from their surface")
-    color: Color = (0.95, 0.85, 0.55)
+    color: Color = Field(default=(0.95, 0.85, 0.55), description="RGB in [0, 1]")
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -59,7 +59,7 @@ class FluidSpec(Strict):
     max_iterations: Int = Field(default=100, ge=1, le=10_000, description="dfsph: pressure iterations per step "
                                                                           "at most")
     velocity: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[m/s] initial velocity")
-    color: Color = (0.25, 0.5, 0.9)
+    color: Color = Field(default=(0.25, 0.5, 0.9), description="RGB in [0, 1] (the surface's tint)")
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -107,7 +107,7 @@ class ClothSpec(MeshSpec):
     pinned: _cloth_pins(Literal["top_corners", "top_edge", "corners", "none"]) = Field(
         default="none", description="top_corners | top_edge | corners | none (\"top\": row j = 0, the highest "
                                     "in xy, at origin z in xz), grid cells [[i, j], ...], or indices j·nx + i")
-    color: Color = (0.85, 0.3, 0.25)
+    color: Color = Field(default=(0.85, 0.3, 0.25), description="RGB in [0, 1] of the front side")
     back_color: Color | None = Field(default=None, description="colour of the back side; default 0.6 × color")
     radius: Real = Field(default=0.01, gt=0, description="drawing radius [m]")
     velocity: Vec3 = Field(default=(0.0, 0.0, 0.0), description="initial velocity [m/s]")
@@ -162,8 +162,8 @@ class RopeSpec(MeshSpec):
     mass: Real = Field(default=1.0, gt=0, description="[kg] per particle")
     stretch: SpringFamily | None = Field(default=None, description="springs (i, i+1), rest length / segments")
     bend: SpringFamily | None = Field(default=None, description="springs (i, i+2), rest 2 × length / segments")
-    pinned: Literal["start", "end", "both", "none"] = "start"
-    color: Color = (0.75, 0.6, 0.4)
+    pinned: Literal["start", "end", "both", "none"] = Field(default="start", description="which ends never move")
+    color: Color = Field(default=(0.75, 0.6, 0.4), description="RGB in [0, 1]")
     radius: Real = Field(default=0.01, gt=0, description="drawing radius [m]")
     velocity: Vec3 = Field(default=(0.0, 0.0, 0.0), description="initial velocity [m/s]")
 
@@ -206,7 +206,7 @@ class SoftBodySpec(MeshSpec):
     mass: Real | None = Field(default=None, gt=0, description="[kg] per particle (default 1)")
     total_mass: Real | None = Field(default=None, gt=0, description="[kg] for the whole body, lumped by volume")
     pinned: _pins(Literal["none", "top"]) = Field(default="none", description='"top": the highest particles; or indices')
-    color: Color = (0.35, 0.7, 0.45)
+    color: Color = Field(default=(0.35, 0.7, 0.45), description="RGB in [0, 1] outside (back_color inside)")
     back_color: Color | None = Field(default=None, description="colour of the inside; default 0.6 × color")
     particle_radius: Real = Field(default=0.01, gt=0, description="drawing radius of each particle [m]")
     velocity: Vec3 = Field(default=(0.0, 0.0, 0.0), description="initial velocity [m/s]")

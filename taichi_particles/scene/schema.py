@@ -84,11 +84,13 @@ class SimulationSpec(Strict):
     dt: Real = Field(gt=0, description="time step [s]")
     steps: Int | None = Field(default=None, ge=0, description="number of steps, at most 2**40")
     duration: Real | None = Field(default=None, ge=0, description="simulated time [s]; steps = round(duration/dt)")
-    integrator: str = "symplectic_euler"
+    integrator: str = Field(default="symplectic_euler", description="a registered integrator: explicit_euler, "
+                            "symplectic_euler, midpoint, rk4, verlet, implicit_euler, or your own")
     substeps: Int | Literal["auto"] = Field(default=1, description='integrator steps per dt; "auto" picks enough for stability')
-    precision: Literal["f32", "f64"] = "f32"
+    precision: Literal["f32", "f64"] = Field(default="f32", description="float32 or float64 fields")
     seed: Int = Field(default=0, ge=0, le=MAX_SEED, description="random seed for box-drawn positions")
-    arch: Literal["cpu", "gpu", "cuda", "vulkan"] = "cpu"
+    arch: Literal["cpu", "gpu", "cuda", "vulkan"] = Field(
+        default="cpu", description="Taichi backend; an unavailable one falls back to the CPU")
     position_limit: Real = Field(default=1e5, gt=0, description="watchdog bound on each |x_c| [m]")
     cg_tolerance: Real = Field(default=1e-6, gt=0, lt=1, description="implicit_euler: CG stops at this relative residual")
     cg_max_iterations: Int = Field(default=200, ge=1, le=100_000, description="implicit_euler: CG iteration cap per step")
@@ -164,7 +166,7 @@ def _float_name(precision: str) -> str:
 class LatticeSpec(Strict):
     """A crystal: `cells` unit cells of `type`, edge `spacing` or from `density` (scene/lattice.py)."""
 
-    type: Literal["sc", "bcc", "fcc"] = "fcc"
+    type: Literal["sc", "bcc", "fcc"] = Field(default="fcc", description="simple, body-centred or face-centred cubic")
     cells: tuple[Int, Int, Int] = Field(description="unit cells along x, y, z")
     density: Real | None = Field(default=None, gt=0, description="atoms per unit volume [1/m³] (sets the spacing)")
     spacing: Real | None = Field(default=None, gt=0, description="unit cell edge a [m]")
@@ -332,7 +334,7 @@ class TypedSpec(Strict):
     """A force or collider entry: `type` plus the parameters its class declares."""
 
     model_config = ConfigDict(extra="allow", allow_inf_nan=False)
-    type: str
+    type: str = Field(description="a registered force or collider type; its parameters follow")
 
 
 class SpringSet(Strict):
@@ -362,8 +364,8 @@ class OutputSpec(Strict):
 
 class CameraSpec(Strict):
     position: Vec3 = Field(description="eye [m]")
-    lookat: Vec3 = (0.0, 0.0, 0.0)
-    up: Vec3 = (0.0, 1.0, 0.0)
+    lookat: Vec3 = Field(default=(0.0, 0.0, 0.0), description="the point looked at [m]")
+    up: Vec3 = Field(default=(0.0, 1.0, 0.0), description="up direction of the picture")
     fov: Real = Field(default=45.0, gt=0, lt=180, description="vertical field of view [degrees]")
 
     @model_validator(mode="after")
@@ -379,7 +381,7 @@ class CameraSpec(Strict):
 
 class VectorsSpec(Strict):
     particles: list[Int] = Field(min_length=1, max_length=1000, description="particle indices (slots) to draw arrows on")
-    quantity: Literal["velocity", "force"] = "velocity"
+    quantity: Literal["velocity", "force"] = Field(default="velocity", description="v [m/s], or the net force m·Δv/Δt [N]")
     scale: Real = Field(default=0.1, gt=0, description="arrow length per unit: [s] for velocity (m per m/s), [m/N] for force")
 
     @field_validator("particles")
@@ -398,8 +400,9 @@ class RenderSpec(Strict):
     camera: CameraSpec | Literal["follow", "orbit"] | None = Field(
         default=None, description="a table (fixed), \"follow\" (the bounds, smoothed), \"orbit\" (a turntable); "
                                   "default: follow in run --out, every frame's bounds in render TRAJ")
-    background: Color = (0.08, 0.09, 0.11)
-    renderer: Literal["auto", "ggui", "software"] = "auto"
+    background: Color = Field(default=(0.08, 0.09, 0.11), description="RGB in [0, 1]")
+    renderer: Literal["auto", "ggui", "software"] = Field(
+        default="auto", description="auto: GGUI on a hardware Vulkan device, else the software renderer")
     ground: bool = Field(default=True, description="draw horizontal plane colliders as a checkered floor")
     springs: bool = Field(default=True, description="draw springs as lines")
     mesh_particles: bool = Field(default=False, description="also draw mesh vertices (cloth, soft bodies) as balls")
@@ -460,20 +463,20 @@ class Scene(Strict):
     against the registered class (see `forces.FORCES`, `collisions.COLLIDERS`).
     """
 
-    simulation: SimulationSpec
-    particles: list[ParticleGroup] = Field(default_factory=list)
-    forces: list[TypedSpec] = Field(default_factory=list)
-    springs: list[SpringSet] = Field(default_factory=list)
-    colliders: list[TypedSpec] = Field(default_factory=list)
-    cloth: list[ClothSpec] = Field(default_factory=list)
-    rope: list[RopeSpec] = Field(default_factory=list)
-    soft_body: list[SoftBodySpec] = Field(default_factory=list)
-    fluid: list[FluidSpec] = Field(default_factory=list)
-    flock: list[FlockSpec] = Field(default_factory=list)
-    emitters: list[EmitterSpec] = Field(default_factory=list)
-    thermostats: list[ThermostatSpec] = Field(default_factory=list)
-    output: OutputSpec = Field(default_factory=OutputSpec)
-    render: RenderSpec = Field(default_factory=RenderSpec)
+    simulation: SimulationSpec = Field(description="time step, duration, integrator, precision")
+    particles: list[ParticleGroup] = Field(default_factory=list, description="groups of particles")
+    forces: list[TypedSpec] = Field(default_factory=list, description="unary, n-ary and spatial forces, by type")
+    springs: list[SpringSet] = Field(default_factory=list, description="damped springs between particles")
+    colliders: list[TypedSpec] = Field(default_factory=list, description="planes, spheres, boxes, by type")
+    cloth: list[ClothSpec] = Field(default_factory=list, description="rectangular cloths")
+    rope: list[RopeSpec] = Field(default_factory=list, description="ropes")
+    soft_body: list[SoftBodySpec] = Field(default_factory=list, description="lattice or tetrahedralised soft bodies")
+    fluid: list[FluidSpec] = Field(default_factory=list, description="water (PBF or DFSPH)")
+    flock: list[FlockSpec] = Field(default_factory=list, description="boids and crowds")
+    emitters: list[EmitterSpec] = Field(default_factory=list, description="particle sources with pools")
+    thermostats: list[ThermostatSpec] = Field(default_factory=list, description="temperature control after each step")
+    output: OutputSpec = Field(default_factory=OutputSpec, description="trajectory, video, frames")
+    render: RenderSpec = Field(default_factory=RenderSpec, description="how frames are drawn")
 
     # -- builder API: each call validates its entry, then the whole scene ----
     @classmethod

@@ -47,7 +47,6 @@ changes it without recompiling; the layout (which numbers, how many stops) is
 compiled in.
 """
 
-import math
 
 import numpy as np
 import taichi as ti
@@ -60,7 +59,7 @@ from ..passes.aging import age_now
 from ..record import declare
 from .curves import curve
 from ..counter_rng import birth_hash, emitter_key, uniform
-from .shapes import basis, in_cone, sample
+from .shapes import EMITTER_SHAPES, ShapeValues, basis, in_cone
 
 declare("hits", 1, "i8", 0, "never", "collisions counted by an emitter's on_collision rules")
 
@@ -107,10 +106,8 @@ def flatten(spec: EmitterSpec) -> tuple[dict, np.ndarray]:
     add("temperature", as_range(spec.temperature) if spec.temperature is not None else (0.0, 0.0))
     add("cooling", spec.cooling)
     add("opacity", spec.opacity)
-    shape = spec.shape
-    add("radius", getattr(shape, "radius", 0.0))
-    add("half_extents", getattr(shape, "half_extents", (0.0, 0.0, 0.0)))
-    add("angle", math.radians(getattr(shape, "angle", 0.0)))
+    for name, value in spec.shape.model_dump(exclude={"type"}).items():  # the shape's own keys, "shape.NAME"
+        add("shape." + name, value)
     add("bursts", [[b.time, b.count, b.cycles, b.interval] for b in spec.bursts] or [0.0])
     add("keyframes", spec.keyframes or [0.0])
     for name in CURVES:
@@ -126,7 +123,7 @@ def flatten(spec: EmitterSpec) -> tuple[dict, np.ndarray]:
 
 def structure(spec: EmitterSpec) -> tuple:
     """What the compiled passes depend on besides the numbers."""
-    return (spec.capacity, spec.overflow, spec.blend, spec.seed, spec.shape.type, getattr(spec.shape, "surface", None),
+    return (spec.capacity, spec.overflow, spec.blend, spec.seed, spec.shape.type,
             len(spec.bursts), len(spec.keyframes), spec.temperature is not None,
             tuple(None if getattr(spec, c) is None else len(getattr(spec, c)) for c in CURVES),
             tuple(r.collider for r in spec.on_collision))
@@ -172,7 +169,10 @@ class Emitter(Part):
         self.values = arena.scalar(ti.f64, len(values))
         self.key = emitter_key(scene_seed, spec.seed, index)
         self.overflow = OVERFLOW[spec.overflow]
-        self.shape, self.surface = spec.shape.type, bool(getattr(spec.shape, "surface", False))
+        self.shape = EMITTER_SHAPES[spec.shape.type]()
+        """the shape's sampler (engine/emitters/shapes/); its numbers are in `values` as shape.NAME"""
+        self.shape_f32, self.shape_f64 = (ShapeValues(self.values, self.layout, real) for real in (ti.f32, ti.f64))
+        """the shape's numbers as its sampler reads them, in an f32 or an f64 scene"""
         self.bursts, self.keyframes = len(spec.bursts), len(spec.keyframes)
         self.stops = {name: len(getattr(spec, name) or ()) for name in CURVES}
         self.hot = spec.temperature is not None
@@ -459,9 +459,12 @@ class Emitter(Part):
         cosines buy it nothing; in f32 the bench's birth pass took 0.32 ms instead of 0.42)."""
         a = ti.cast(self.vec("direction", 0), real)
         e1, e2 = basis(a, real)
-        offset, ray = sample(self.shape, self.surface, real, ti.cast(self.val("radius"), real),
-                             ti.cast(self.vec("half_extents", 0), real), ti.cast(self.val("angle"), real),
-                             a, e1, e2, uniform(birth, 0, real), uniform(birth, 1, real), uniform(birth, 2, real))
+        u1, u2, u3 = uniform(birth, 0, real), uniform(birth, 1, real), uniform(birth, 2, real)
+        offset, ray = ti.Vector.zero(real, 3), a
+        if ti.static(real == ti.f32):
+            offset, ray = self.shape.sample(self.shape_f32, real, a, e1, e2, u1, u2, u3)
+        else:
+            offset, ray = self.shape.sample(self.shape_f64, real, a, e1, e2, u1, u2, u3)
         r1, r2 = basis(ray, real)
         spread = ti.cast(self.lerp("spread", uniform(birth, 3, ti.f64)), real)
         direction = in_cone(ray, r1, r2, spread, uniform(birth, 4, real), uniform(birth, 5, real))

@@ -15,7 +15,7 @@ reduced units):
       U(r) = k q_i q_j [erfc(αr)/r − erfc(αRc)/Rc + (erfc(αRc)/Rc² + (2α/√π) e^{−α²Rc²}/Rc)(r − Rc)]
 
   plus each particle's self term −k q_i² (erfc(αRc)/(2Rc) + α/√π) in the energy. On the NaCl
-  crystal it gives the Madelung constant 1.747565 to the accuracy the README states.
+  crystal it gives the Madelung constant 1.747565 to the accuracy docs/guide/spatial-forces.md states.
 
 erfc is the Chebyshev fit of Numerical Recipes (`erfcc`), fractional error below 1.2e-7, with
 float32 coefficients: a float64 run's DSF forces are good to about 1e-7 relative, not to round-off.

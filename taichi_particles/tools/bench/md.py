@@ -28,7 +28,7 @@ to 1e-4; the velocities are drawn differently, so at step 100 only loosely: T wi
 1e-3. At in.lj's size these are enforced (exit status 1); without LAMMPS, against REFERENCE.
 
 Rebuilds differ on purpose: in.lj rebuilds every 20 steps unconditionally (`neigh_modify delay 0
-every 20 check no`); ours when an atom has moved skin/2 (README "Spatial forces").
+every 20 check no`); ours when an atom has moved skin/2 (docs/guide/spatial-forces.md).
 """
 import json
 import math
