@@ -1,4 +1,6 @@
-"""`taichi-particles plot TRAJ energy | position | speed | temperature | pressure | rdf | msd`: a figure
+"""`taichi_particles.plot(traj, "energy")`: the same as a matplotlib Figure, for Python and notebooks.
+
+`taichi-particles plot TRAJ energy | position | speed | temperature | pressure | rdf | msd`: a figure
 (matplotlib, Agg) and its data as CSV beside it (fig.png → fig.csv, one row per recorded frame;
 rdf: one row per distance).
 
@@ -149,10 +151,7 @@ UNITS = {"energy": "energy [J]", "speed": "speed [m/s]", "temperature": "T [K]",
 
 
 def figure(kind: str, names: list[str], rows: np.ndarray, notes: list[str], title: str):
-    """A matplotlib Figure of the table (Agg: no display needed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """A matplotlib Figure of the table (no pyplot: it needs no display, and no backend is chosen)."""
     from matplotlib.figure import Figure
 
     t = rows[:, 0]
@@ -194,6 +193,9 @@ def plot_trajectory(path, kind: str, out, particles: str | None = None, quiet: b
         chosen = chosen_particles(particles, data.n, where) if kind in PER_PARTICLE else []
         names, rows, notes = table(data, kind, chosen, where)
     csv = out.with_suffix(".csv")
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command line draws headless
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         np.savetxt(csv, rows, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
@@ -206,3 +208,55 @@ def plot_trajectory(path, kind: str, out, particles: str | None = None, quiet: b
     if not quiet:
         print(f"wrote {out} and {csv} ({len(rows)} {'distances' if kind == 'rdf' else 'frames'})")
     return 0
+
+
+def particle_list(particles, n: int) -> list[int]:
+    """plot()'s `particles`: None (the first DEFAULT_PARTICLES), an index, indices, or "0,5"; each in [0, n)."""
+    if particles is None or isinstance(particles, str):
+        return chosen_particles(particles, n, "plot")
+    if isinstance(particles, (int, np.integer)) and not isinstance(particles, bool):
+        particles = [particles]
+    try:
+        chosen = [int(i) for i in particles if isinstance(i, (int, np.integer)) and not isinstance(i, bool)]
+    except TypeError:
+        chosen = None
+    if chosen is None or len(chosen) != len(list(particles)):
+        raise TypeError(f"plot: particles is an index, a list of indices or \"0,5\", got {particles!r}")
+    bad = [i for i in chosen if not 0 <= i < n]
+    if bad:
+        raise OptionError(("particles",), f"no particle {bad[0]}: the trajectory has {n} (0 to {n - 1})", file="plot")
+    return chosen
+
+
+def plot(traj, kind: str = "energy", particles=None):
+    """A matplotlib Figure of one plot (KINDS, as `taichi-particles plot`) of a Trajectory
+    (Simulation.run), an open TrajectoryData or a trajectory file (.npz, .h5); in a notebook a
+    cell ending in it shows it. `particles` (position, speed): indices, default the first few.
+    `fig.data` holds the plotted numbers: (column names, rows (F, C)), the command's CSV."""
+    from pathlib import Path as _Path
+
+    from ..io import Trajectory, read_trajectory
+    from ..io.trajectory_read import TrajectoryData
+    from .notebook import trajectory_data
+
+    if kind not in KINDS:
+        raise OptionError((), f"unknown plot {kind!r} (choose from: {', '.join(KINDS)})", file="plot")
+    if isinstance(traj, (str, _Path)):
+        with read_trajectory(traj) as data:
+            return _plot_data(data, kind, particles, _Path(traj).name)
+    if not isinstance(traj, (Trajectory, TrajectoryData)):
+        raise TypeError(f"plot: expected a Trajectory (Simulation.run), a trajectory file's path or "
+                        f"read_trajectory's data, got {type(traj).__name__}")
+    if not len(traj):
+        raise TrajectoryError((), "the trajectory has no frames: nothing to plot", file="plot")
+    return _plot_data(trajectory_data(traj), kind, particles, "trajectory")
+
+
+def _plot_data(data, kind: str, particles, name: str):
+    if not len(data):
+        raise TrajectoryError((), "the trajectory has no frames: nothing to plot", file=name)
+    chosen = particle_list(particles, data.n) if kind in PER_PARTICLE else []
+    names, rows, notes = table(data, kind, chosen, name)
+    fig = figure(kind, names, rows, notes, f"{name}: {kind}")
+    fig.data = (names, rows)  # the plotted numbers: column names, rows (F, C)
+    return fig

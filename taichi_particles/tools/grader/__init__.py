@@ -11,10 +11,16 @@ or from Python:
     report = check_force("gravity")          # Report: .passed, .numbers, .checks, .text()
     report = check_integrator("verlet")
 
+In a notebook (docs/assignments/*/*.ipynb), code defined in a cell (cells.py):
+
+    report = check_cell(StiffeningChain)     # prints the checks and PASSED / NOT DONE YET
+    report = check_cell(scene_toml)          # the cloth assignment's scene, as TOML text
+
 `python -m taichi_particles.tools.grader scene.toml` grades the cloth assignment instead (cloth_goal.py).
 
 What is checked, and why each number: force_checks.py and integrator_checks.py.
 """
+from .cells import check_cell, check_classes, check_toml, verdict
 from .force_checks import check_force
 from .integrator_checks import check_integrator
 from .load import LoadError, load_file
@@ -45,4 +51,4 @@ def check_loaded(path, forces: dict, integrators: dict) -> FileReport:
 
 
 __all__ = ["check_file", "check_force", "check_integrator", "load_file", "LoadError", "Check", "Report",
-           "FileReport"]
+           "FileReport", "check_cell", "check_classes", "check_toml", "verdict"]
