@@ -198,10 +198,13 @@ def build_parser() -> argparse.ArgumentParser:
     from .tools.sweep.command import add_parser as add_sweep
 
     add_sweep(sub, whole_number, add_common, MAX_STEPS, I32_MAX)  # taichi-particles sweep (sweep/command.py)
+    from .tools.tune.command import add_parser as add_tune
+
+    add_tune(sub, whole_number, add_common, MAX_STEPS, I32_MAX)  # taichi-particles tune (tune/command.py)
 
     bench = sub.add_parser("bench", help="benchmarks (results as Markdown tables)")
     bench.add_argument("what", choices=["core", "render", "accuracy", "stability", "memory", "cloth", "implicit", "emitters", "export",
-                                          "sweep", "md", "nbody", "flock", "water"])
+                                          "sweep", "md", "nbody", "flock", "water", "tune"])
     bench.add_argument("--quick", action="store_true", help="accuracy, stability, implicit: a reduced sweep")
     bench.add_argument("--particles", type=whole_number(1, I32_MAX),
                        help="core: particle count (default 1,000,000); memory: (default 100,000); emitters: pool slots (default 1,000,000)")

@@ -77,13 +77,14 @@ def run_benchmark(what: str, args) -> int:
         render,
         stability,
         sweep,
+        tune,
         water,
     )
 
     runners = {"core": core.main, "render": render.main, "accuracy": accuracy.main, "stability": stability.main,
                "memory": memory.main, "cloth": cloth.main, "implicit": implicit.main, "emitters": emitters.main,
                "export": export.main, "sweep": sweep.main, "md": md.main,
-               "nbody": nbody.main, "flock": flock.main, "water": water.main}
+               "nbody": nbody.main, "flock": flock.main, "water": water.main, "tune": tune.main}
     writable_folder(args.out, "benchmark")  # before minutes of measuring, not after
     try:
         return runners[what](args)

@@ -15,30 +15,20 @@ import math
 
 import numpy as np
 
-from ...engine.passes.strain_limit import StrainLimit
 from ...errors import SimulationBlowUp
+from ..sweep.metrics import CLOTH_FPS as FPS, spring_evaluations_per_frame
 from .report import Report
 
 LINE = -0.15
 """[m]: the lowest point of the cloth must stay above y = LINE"""
 BUDGET = 8_000
 """spring-term evaluations per frame the reference solution stays under"""
-FPS = 30
 
 
 def cloth_cost(sim, steps: int) -> float:
-    """Spring-term evaluations per frame of 1/FPS s over a run of `steps` steps (see the module)."""
-    springs = sim.springs.count if sim.springs is not None else 0
-    substeps = sim.system.substeps
-    per_frame = 1.0 / (FPS * sim.dt)  # steps per frame
-    if sim.integrator.iterative:  # implicit Euler: counted CG iterations
-        per_step = (3 * sim.integrator.solves + sim.integrator.iterations) * springs / max(steps, 1)
-    else:
-        per_step = substeps * sim.integrator.stages * springs
-    for part in sim.parts.post_step:
-        if isinstance(part, StrainLimit):  # its Jacobi iterations over the limited edges
-            per_step += substeps * part.iterations * len(part.pairs)
-    return per_frame * per_step
+    """Spring-term evaluations per frame of 1/FPS s over a run of `steps` steps (see the module; the
+    sweep's and tune's `cloth_cost` metric is the same count)."""
+    return spring_evaluations_per_frame(sim, steps)
 
 
 def check_cloth(path, line: float = LINE, budget: float = BUDGET) -> Report:

@@ -22,7 +22,7 @@ def tile_size(text: str) -> tuple[int, int]:
 
 def add_parser(sub, whole_number, add_common, max_steps: int, i32_max: int):
     """The `sweep` subcommand (cli.py calls this)."""
-    from .metrics import METRICS
+    from .metrics import METRICS, ON_REQUEST
 
     sweep = sub.add_parser("sweep", help=SWEEP_HELP)
     sweep.add_argument("scene")
@@ -32,7 +32,7 @@ def add_parser(sub, whole_number, add_common, max_steps: int, i32_max: int):
     sweep.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="a fixed override, as in run")
     sweep.add_argument("--metric", action="append", metavar="NAME",
                        help=f"measured and written to the manifest (repeat or comma-separate; default all: "
-                            f"{', '.join(METRICS)}); the plot shows the first given, by default one that differs "
+                            f"{', '.join(METRICS)}; also {', '.join(ON_REQUEST)}); the plot shows the first given, by default one that differs "
                             f"between the runs, chosen for the scene: final_alive with emitters, max_height "
                             f"under gravity, else final_energy")
     sweep.add_argument("--out", default="sweep", metavar="DIR", help="folder for sweep.csv, sheet.mp4 and the plot")

@@ -108,9 +108,10 @@ def expand(axes: list[Axis]) -> list[Combination]:
     return combos
 
 
-def validate(scene_path: str | Path, combos: list[Combination], base_overrides=()) -> list:
+def validate(scene_path: str | Path, combos: list[Combination], base_overrides=(), option: str = "--grid") -> list:
     """The validated Scene of every combination (the scene file, `--set` overrides, then the
-    combination's); a bad path or value is a SceneError naming the file and the --grid key."""
+    combination's); a bad path or value is a SceneError naming the file and the `option` key
+    (--grid; tune's --param)."""
     from ...scene.loader import load_scene
 
     scenes = []
@@ -121,7 +122,7 @@ def validate(scene_path: str | Path, combos: list[Combination], base_overrides=(
             grid_key = next((p for p in combo.values if err.path and tuple(map(str, err.path))[:len(p.split("."))]
                              == tuple(p.split("."))[:len(err.path)]), None)
             if grid_key is not None:
-                err.path = (f"--grid {grid_key}",) + tuple(err.path)[len(grid_key.split(".")):]
+                err.path = (f"{option} {grid_key}",) + tuple(err.path)[len(grid_key.split(".")):]
             err.message = err.message.replace("--set: ", "")
             raise
     return scenes

@@ -251,7 +251,7 @@ def run_sweep(scene_path, grid_options, out_dir, steps=None, metric_names=None, 
             files.append(out / "sheet.mp4")
         shown = names[0] if metric_names else metrics.plot_metric(metrics.plot_order(plan.scenes[0]), names, results)
         files.append(sheet.write_plot(sheet.plot_path(out, shown, plan.axes[0].path), plan.axes, plan.combos,
-                                      results, shown, metrics.METRICS[shown].unit, metrics.METRICS[shown].integer))
+                                      results, shown, metrics.known()[shown].unit, metrics.known()[shown].integer))
     except Interrupted as err:
         status, files = err.status, [out / "sweep.csv"]
         manifest.write(out / "sweep.csv", header, rows)

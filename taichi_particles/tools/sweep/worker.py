@@ -14,7 +14,7 @@ import numpy as np
 
 from ...errors import SceneError
 from . import compiles
-from .metrics import METRICS, RunRecord
+from .metrics import RunRecord, known
 
 
 @dataclass
@@ -177,10 +177,13 @@ def run_one(sim, meter_box, look, renderer, index: int, tunables, task: Task) ->
     status, message, values = "ok", "", {}
     try:
         sim.reset()
+        if sim.integrator.iterative:
+            sim.integrator.reset_counts()  # the cloth_cost metric counts this run's CG iterations
         for path, value in tunables:
             sim.set_param(path, value)
         execute(sim, RunPlan(steps, record_every=every, movie_every=film_every), on_frame=on_frame)
-        values = {name: METRICS[name].function(record) for name in task.metrics}
+        measures = known()
+        values = {name: measures[name].function(record) for name in task.metrics}
         meter_box[0] = record.meter
     except SimulationBlowUp as err:
         status, message = "blew_up", str(err)
