@@ -49,24 +49,35 @@ def add_parser(sub, whole_number, add_common, max_steps: int, i32_max: int):
     return sweep
 
 
-def sweep_job(args) -> int:
-    """Run the sweep the options describe; print what it wrote. Exit status 0 (blown-up runs
-    are rows of the manifest), 2 bad input, 130 / 143 interrupted (manifest of the runs done)."""
-    from .runner import run_sweep
-
-    names = [n.strip() for option in args.metric or [] for n in option.split(",") if n.strip()] or None
+def metric_names(args) -> list[str] | None:
+    """The names of the `--metric A,B` options (None: the defaults); `--ray` checked to be usable
+    (sweep and tune share both options)."""
     if args.ray:
         try:
             import ray  # noqa: F401
         except ImportError:
             raise OptionError(("--ray",), "needs Ray: pip install 'taichi_particles[ray]'") from None
+    return [n.strip() for option in args.metric or [] for n in option.split(",") if n.strip()] or None
+
+
+def unreachable(args, err: ConnectionError) -> OptionError:
+    """The one line for a Ray cluster that `--ray ADDRESS` does not reach."""
+    return OptionError(("--ray",), f"cannot reach the Ray cluster at {args.ray}: {str(err).splitlines()[0]}")
+
+
+def sweep_job(args) -> int:
+    """Run the sweep the options describe; print what it wrote. Exit status 0 (blown-up runs
+    are rows of the manifest), 2 bad input, 130 / 143 interrupted (manifest of the runs done)."""
+    from .runner import run_sweep
+
+    names = metric_names(args)
     try:
         sweep = run_sweep(args.scene, args.grid, args.out, steps=args.steps, metric_names=names, jobs=args.jobs,
                           ray_address=args.ray, overrides=args.set, every=args.every,
                           tile=None if args.no_sheet else args.tile, renderer=args.renderer or "software",
                           quiet=args.quiet)
     except ConnectionError as err:
-        raise OptionError(("--ray",), f"cannot reach the Ray cluster at {args.ray}: {str(err).splitlines()[0]}") from None
+        raise unreachable(args, err) from None
     st = sweep.stats
     if sweep.status:
         print(f"{args.scene}: interrupted after {st.runs} run{'s' * (st.runs != 1)}; {sweep.files[0]} has "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from ...errors import OptionError
+from ..sweep.command import metric_names, unreachable
 
 TUNE_HELP = "search a scene's parameters for goals on its metrics (Optuna TPE): trials.csv, best.toml, plots"
 
@@ -50,19 +50,14 @@ def tune_job(args) -> int:
     input, 130 / 143 interrupted (trials.csv has the trials done)."""
     from .search import describe, tune
 
-    names = [n.strip() for option in args.metric or [] for n in option.split(",") if n.strip()] or None
-    if args.ray:
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise OptionError(("--ray",), "needs Ray: pip install 'taichi_particles[ray]'") from None
+    names = metric_names(args)
     try:
         study = tune(args.scene, args.param or [], args.goal or [], args.trials, args.out, jobs=args.jobs,
                      ray_address=args.ray, seed=args.seed, pareto=args.pareto, overrides=args.set, steps=args.steps,
                      every=args.every, metric_names=names, stop_below=args.stop_below, sheet=args.sheet,
                      tile=args.tile, renderer=args.renderer or "software", quiet=args.quiet)
     except ConnectionError as err:
-        raise OptionError(("--ray",), f"cannot reach the Ray cluster at {args.ray}: {str(err).splitlines()[0]}") from None
+        raise unreachable(args, err) from None
     files = study.user_attrs["files"]
     if study.user_attrs["status"]:
         print(f"{args.scene}: interrupted after {len(study.trials)} trials; {files[0]} has their rows", file=sys.stderr)
