@@ -1,6 +1,6 @@
 """A flag in a gusty wind: a cloth pinned along its pole edge, pushed by air pressure on
 each of its triangles (the `aerodynamic` force) in a wind whose strength and heading
-change every frame.
+change every frame. The pole is a thin box collider standing on the ground.
 
 The gusts show live tuning: `gust(sim)` runs between frames and changes the
 wind's velocity with `sim.set_param` — no recompiling.
@@ -12,7 +12,8 @@ from taichi_particles import Scene, demo_main
 
 NX, NY = 30, 20  # particles along the flag, and down the pole
 NX_SMALL, NY_SMALL = 10, 7
-POLE = 21  # balls drawing the pole: a [[particles]] group, so global indices 0..20 (the flag's follow)
+POLE_TOP = 2.15  # [m] the pole's height; the flag's top edge is at 2 m
+POLE_HALF = 0.025  # [m] half its width, with a 1.5 cm gap to the flag's pinned edge at x = 0 (its radius is 1 cm)
 
 
 def build(small: bool = False) -> Scene:
@@ -25,12 +26,12 @@ def build(small: bool = False) -> Scene:
                     mass=0.3 / (nx * ny), stretch={"ks": 300.0, "kd": 0.3}, shear={"ks": 60.0, "kd": 0.1},
                     bend={"ks": 5.0, "kd": 0.02}, pinned=[j * nx for j in range(ny)],  # the column i = 0: the pole
                     color=[0.15, 0.35, 0.8], back_color=[0.95, 0.95, 0.95], radius=0.01)
-    scene.add_particles(position=[[0.0, 2.05 - k * 0.1, 0.0] for k in range(POLE)], pinned=list(range(POLE)),
-                        color=[0.6, 0.6, 0.6], radius=0.02)  # the pole, drawn as a column of balls
     scene.add_force("gravity")
     scene.add_force("aerodynamic", velocity=[6.0, 0.0, 0.0], density=1.2, drag=1.2)  # pressure on each triangle
     scene.add_collider("plane", restitution=0.0, friction=1.0)
-    scene.render.camera = {"position": [1.6, 1.7, 3.2], "lookat": [0.75, 1.45, 0.0], "fov": 40.0}
+    scene.add_collider("box", center=[-POLE_HALF - 0.015, POLE_TOP / 2, 0.0], half_extents=[POLE_HALF, POLE_TOP / 2,
+                       POLE_HALF], restitution=0.0, friction=0.5)  # the pole, from the ground up, drawn solid
+    scene.render.camera = {"position": [1.8, 1.4, 3.9], "lookat": [0.65, 1.1, 0.0], "fov": 38.0}  # pole foot to tip
     return scene
 
 

@@ -1,6 +1,7 @@
-"""A rope bridge: a deck (a cloth strip) pinned at its four corners, two slack hand
-ropes above it, suspender springs from the ropes down to the deck's edges, and a
-lantern hung under the middle of the deck.
+"""A rope bridge: a deck (a cloth strip) pinned at its four corners to four posts, two
+slack hand ropes above it tied to the posts' tops, suspender springs from the ropes down
+to the deck's edges, and a lantern hung under the middle of the deck. The posts are box
+colliders standing on the ground (drawn solid, and the deck cannot pass through them).
 
 The suspenders are plain [[springs]] between particles of different meshes, so
 the script shows the global index layout: the [[particles]] groups first, then
@@ -12,6 +13,8 @@ from taichi_particles import Scene, demo_main
 
 SPAN, ROWS = 3.0, 4  # [m], deck particles across
 DECK_Y, ROPE_Y = 1.0, 1.7  # [m]
+POST_HALF = 0.05  # [m] half the width of a post; 2 cm from the deck's and ropes' pinned ends
+LANTERN_MASS = 0.5  # [kg]: 2 kg pulled the deck's middle into a V
 
 
 def build(small: bool = False) -> Scene:
@@ -20,7 +23,7 @@ def build(small: bool = False) -> Scene:
     spacing = SPAN / (n - 1)
     z0 = -(ROWS - 1) * spacing / 2  # the deck is centred on z = 0
     scene = Scene.create(dt=1 / 120, duration=0.5 if small else 5.0, integrator="implicit_euler")
-    scene.add_particles(position=[[0.0, DECK_Y - 0.3, 0.0]], mass=2.0, color=[1.0, 0.8, 0.3], radius=0.07)
+    scene.add_particles(position=[[0.0, DECK_Y - 0.3, 0.0]], mass=LANTERN_MASS, color=[1.0, 0.8, 0.3], radius=0.07)
     lantern = 0  # global index of the lantern: the [[particles]] groups come first
     scene.add_cloth(resolution=[n, ROWS], spacing=spacing, plane="xz",
                     origin=[-SPAN / 2, DECK_Y, z0], mass=0.05, stretch={"ks": 3000.0, "kd": 2.0},
@@ -42,6 +45,11 @@ def build(small: bool = False) -> Scene:
     scene.add_force("gravity")
     scene.add_force("drag", kd=0.01)
     scene.add_collider("plane", restitution=0.2, friction=0.5)  # the valley floor, far below
+    top = ROPE_Y + 0.1
+    for x in (-SPAN / 2 - 0.02 - POST_HALF, SPAN / 2 + 0.02 + POST_HALF):
+        for z in (z0, -z0):  # a post at each corner, from the ground to just above its rope's end
+            scene.add_collider("box", center=[x, top / 2, z], half_extents=[POST_HALF, top / 2, POST_HALF],
+                               restitution=0.2, friction=0.5)
     scene.render.camera = {"position": [1.7, 1.9, 2.9], "lookat": [0.0, 1.1, 0.0], "fov": 45.0}
     return scene
 

@@ -57,11 +57,14 @@ def test_cloth_over_sphere_rests_on_the_sphere_not_inside_it(tmp_path):
 def test_flag_stays_on_its_pole_and_the_wind_lifts_it(tmp_path):
     module, traj = run_small("flag_in_wind", tmp_path)
     nx, ny = module.NX_SMALL, module.NY_SMALL
-    x = traj["x"][:, module.POLE:]  # the flag's particles come after the pole's [[particles]] group
+    x = traj["x"]  # the flag's particles (the pole is a box collider)
     edge = [j * nx for j in range(ny)]
     assert np.array_equal(x[-1, edge], x[0, edge])  # the pinned edge never moves
     assert np.isfinite(x).all()
     assert x[-1, :, 0].max() > 0.75  # blown out from the pole (the flag is 1.5 m long), not hanging down
+    c, h = -module.POLE_HALF - 0.015, module.POLE_HALF
+    inside = (np.abs(x[..., 0] - c) < h) & (np.abs(x[..., 2]) < h) & (x[..., 1] < module.POLE_TOP)
+    assert not inside.any()  # no particle inside the pole (a box collider)
 
 
 def test_soft_body_lands_on_the_floor_and_keeps_its_volume_roughly(tmp_path):
