@@ -1,4 +1,4 @@
-"""Cloth draped over a sphere: a square sheet falls onto a ball and slides to rest on the floor.
+"""Cloth draped over a sphere: a square sheet falls onto a ball and drapes over it, its hem on the floor.
 
 Implicit Euler (Baraff & Witkin 1998) takes one step per frame at stiffnesses
 where explicit methods would need dozens of substeps; friction on the sphere
