@@ -22,6 +22,18 @@ def registry(attribute: str):
     return table, register
 
 
+def checked(add, decorator: str, bases, what: str):
+    """The class decorator `add` (a table's `register(name)`), first checking that the class derives
+    from `bases`: otherwise a TypeError "<decorator>: 'Cls' is not <what>" (the engine's
+    register_force, register_collider, register_integrator and register_emitter_shape)."""
+    def register(cls):
+        if not (isinstance(cls, type) and issubclass(cls, bases)):
+            raise TypeError(f"{decorator}: {getattr(cls, '__name__', cls)!r} is not {what}")
+        return add(cls)
+
+    return register
+
+
 FORCES, register_force = registry("type_name")
 """Force types usable in `[[forces]]` entries, by name; `@register_force("name")` adds one."""
 COLLIDERS, register_collider = registry("type_name")

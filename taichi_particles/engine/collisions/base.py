@@ -130,12 +130,5 @@ class SurfaceCollider(Collider):
 def register_collider(name: str):
     """Class decorator: make `cls`, a Collider subclass, usable as `[[colliders]] type = name`
     (registry.py keeps the table)."""
-    add = registry.register_collider(name)
-
-    def checked(cls):
-        if not (isinstance(cls, type) and issubclass(cls, Collider)):
-            raise TypeError(f'@register_collider("{name}"): {getattr(cls, "__name__", cls)!r} is not a collider: '
-                            f"derive it from Collider or SurfaceCollider")
-        return add(cls)
-
-    return checked
+    return registry.checked(registry.register_collider(name), f'@register_collider("{name}")', Collider,
+                            "a collider: derive it from Collider or SurfaceCollider")

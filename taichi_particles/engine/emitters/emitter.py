@@ -171,7 +171,7 @@ class Emitter(Part):
         self.overflow = OVERFLOW[spec.overflow]
         self.shape = EMITTER_SHAPES[spec.shape.type]()
         """the shape's sampler (engine/emitters/shapes/); its numbers are in `values` as shape.NAME"""
-        self.shape_f32, self.shape_f64 = (ShapeValues(self.values, self.layout, real) for real in (ti.f32, ti.f64))
+        self.shape_f32, self.shape_f64 = (ShapeValues(self, real) for real in (ti.f32, ti.f64))
         """the shape's numbers as its sampler reads them, in an f32 or an f64 scene"""
         self.bursts, self.keyframes = len(spec.bursts), len(spec.keyframes)
         self.stops = {name: len(getattr(spec, name) or ()) for name in CURVES}

@@ -184,15 +184,8 @@ class NaryForce(Parametric):
 def register_force(name: str):
     """Class decorator: make `cls`, a UnaryForce or NaryForce subclass, usable as
     `[[forces]] type = name` (registry.py keeps the table)."""
-    add = registry.register_force(name)
-
-    def checked(cls):
-        if not (isinstance(cls, type) and issubclass(cls, (UnaryForce, NaryForce))):
-            raise TypeError(f'@register_force("{name}"): {getattr(cls, "__name__", cls)!r} is not a force: derive it '
-                            f"from UnaryForce or NaryForce")
-        return add(cls)
-
-    return checked
+    return registry.checked(registry.register_force(name), f'@register_force("{name}")', (UnaryForce, NaryForce),
+                            "a force: derive it from UnaryForce or NaryForce")
 
 
 def grouped(keys, n: int):

@@ -165,12 +165,5 @@ class StagedIntegrator(Integrator):
 def register_integrator(name: str):
     """Class decorator: make `cls`, an Integrator subclass, usable as `integrator = name` (registry.py
     keeps the table)."""
-    add = registry.register_integrator(name)
-
-    def checked(cls):
-        if not (isinstance(cls, type) and issubclass(cls, Integrator)):
-            raise TypeError(f'@register_integrator("{name}"): {getattr(cls, "__name__", cls)!r} is not an integrator: '
-                            f"derive it from StagedIntegrator or Integrator")
-        return add(cls)
-
-    return checked
+    return registry.checked(registry.register_integrator(name), f'@register_integrator("{name}")', Integrator,
+                            "an integrator: derive it from StagedIntegrator or Integrator")

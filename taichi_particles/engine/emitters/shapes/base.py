@@ -52,33 +52,25 @@ class EmitterShape:
 def register_emitter_shape(name: str):
     """Class decorator: make `cls`, an EmitterShape subclass whose `Params` has `type: Literal[name]`,
     usable as `[[emitters]] shape = { type = name, ... }` (registry.py keeps the table)."""
-    add = registry.register_emitter_shape(name)
-
-    def checked(cls):
-        if not (isinstance(cls, type) and issubclass(cls, EmitterShape)):
-            raise TypeError(f'@register_emitter_shape("{name}"): {getattr(cls, "__name__", cls)!r} is not an '
-                            f"emitter shape: derive it from EmitterShape")
-        return add(cls)
-
-    return checked
+    return registry.checked(registry.register_emitter_shape(name), f'@register_emitter_shape("{name}")',
+                            EmitterShape, "an emitter shape: derive it from EmitterShape")
 
 
 @ti.data_oriented
 class ShapeValues:
-    """A shape's live parameters as the emitter holds them: `values` (f64 field) at `layout`'s
-    offsets under "shape.NAME", read in float type `real`."""
+    """A shape's live parameters, its emitter's numbers "shape.NAME" (Emitter.val / vec), read in
+    float type `real`."""
 
-    def __init__(self, values, layout: dict, real):
-        self.values, self.layout, self.real = values, layout, real
+    def __init__(self, emitter, real):
+        self.emitter, self.real = emitter, real
 
     @ti.func
     def scalar(self, name: ti.template()):
-        return ti.cast(self.values[ti.static(self.layout["shape." + name][0])], self.real)
+        return ti.cast(self.emitter.val("shape." + name), self.real)
 
     @ti.func
     def vector(self, name: ti.template()):
-        o = ti.static(self.layout["shape." + name][0])
-        return ti.Vector([self.values[o], self.values[o + 1], self.values[o + 2]], dt=self.real)
+        return ti.cast(self.emitter.vec("shape." + name, 0), self.real)
 
 
 @ti.func
