@@ -92,11 +92,15 @@ def parse_grid(options: list[str]) -> list[Axis]:
     if not options:
         raise OptionError(("--grid",), "give at least one --grid PATH=V1,V2,...")
     axes = [parse_axis(o) for o in options]
-    paths = [a.path for a in axes]
+    each_once([a.path for a in axes], "--grid", ": put all its values in one --grid")
+    return axes
+
+
+def each_once(paths: list[str], option: str, advice: str = "") -> None:
+    """An OptionError "<option> PATH: is given twice<advice>" for the first path given in two options."""
     for path in paths:
         if paths.count(path) > 1:
-            raise OptionError(("--grid " + path,), "is given twice: put all its values in one --grid")
-    return axes
+            raise OptionError((f"{option} {path}",), "is given twice" + advice)
 
 
 def expand(axes: list[Axis]) -> list[Combination]:

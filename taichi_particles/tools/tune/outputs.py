@@ -11,6 +11,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+from ...io.paths import atomic_output
 from ..sweep import manifest
 from ..sweep.worker import RunResult
 
@@ -34,9 +35,8 @@ def write_best(path: Path, table: dict) -> Path:
     import tomli_w
 
     text = tomli_w.dumps({k: v for k, v in table.items() if v != []})
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text("# written by taichi-particles tune: the scene with the best trial's values\n" + text)
-    partial.replace(path)
+    with atomic_output(path, fsync=False) as partial:
+        partial.write_text("# written by taichi-particles tune: the scene with the best trial's values\n" + text)
     return path
 
 

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from ...errors import OptionError
+from ..sweep.grid import each_once
 
 FLAGS = ("int", "log")
 
@@ -78,8 +79,5 @@ def parse_space(options: list[str]) -> list[Param]:
     if not options:
         raise OptionError(("--param",), "give at least one --param PATH=LO:HI")
     params = [parse_param(o) for o in options]
-    paths = [p.path for p in params]
-    for path in paths:
-        if paths.count(path) > 1:
-            raise OptionError((f"--param {path}",), "is given twice")
+    each_once([p.path for p in params], "--param")
     return params
