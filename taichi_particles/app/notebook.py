@@ -119,38 +119,16 @@ def trajectory_mp4(traj, width: int = VIDEO_SIZE[0], height: int = VIDEO_SIZE[1]
     times, speed = video_plan(data.t, look.spec.fps, max_frames)
     with tempfile.TemporaryDirectory(prefix="taichi_particles_show_") as folder:
         path = Path(folder) / "video.mp4"
-        if look.camera_mode == "fixed":
-            _write_video(look, data, times, path)
-        else:  # an orbiting camera: the Movie moves it (and makes its own renderer)
-            _write_movie(look, data, times, speed, path)
+        _write_movie(look, data, times, speed, path)
         return path.read_bytes()
 
 
-def _write_video(look, data, times, path: Path) -> None:
-    """Draw the shown frames (times: repeats per recorded frame) with a kept renderer into an mp4."""
-    from ..render import overlays
-    from ..render.draw import draw_frame
-    from ..render.frame_writer import FrameWriter
-
-    extras = overlays.Overlays(look.spec, len(look.radius), look.mass)
-    extras = extras if extras.active else None
-    renderer = renderer_for(look.spec)
-    with FrameWriter(path, fps=look.spec.fps) as writer:
-        for shown, t, frame in zip(times, data.t, data.frames()):
-            if shown:
-                image = draw_frame(renderer, look, frame, overlays=extras, t=float(t))
-                if extras is not None:
-                    extras.advance()
-                for _ in range(int(shown)):
-                    writer.write(image)
-
-
 def _write_movie(look, data, times, speed: float, path: Path) -> None:
+    """Draw the shown frames (times: repeats per recorded frame) into an mp4 with the kept renderer
+    (a following or orbiting camera moved by the Movie)."""
     from ..render.movie import Movie
-    from ..runtime import init
 
-    init("cpu")
-    movie = Movie(look, [str(path)], "software", "trajectory")
+    movie = Movie(look, [str(path)], "software", "trajectory", renderer=renderer_for(look.spec))
     movie.speed = speed
     try:
         for shown, t, frame in zip(times, data.t, data.frames()):

@@ -39,7 +39,9 @@ class Movie:
     draws a frame once and writes it to each. Output paths are checked here,
     before any simulating, so a bad path loses no work."""
 
-    def __init__(self, look: Look, outs: list[str], renderer_kind: str, where: str = ""):
+    def __init__(self, look: Look, outs: list[str], renderer_kind: str, where: str = "", renderer=None):
+        """renderer: one made already for this look's size and shading, of kind `renderer_kind`, to
+        draw with and leave open (a notebook keeps one); default: a new one, closed with the Movie."""
         self.look, self.where = look, where
         self.speed = 1.0
         """simulated seconds per second of video (for the report)"""
@@ -56,8 +58,11 @@ class Movie:
         self.cameras: list[Camera] = []
         """the camera of each frame written"""
         self.writers = [FrameWriter(out, fps=look.spec.fps) for out in outs]
-        self.renderer, self.renderer_name = make_renderer(renderer_kind, look.spec.width, look.spec.height,
-                                                            **shading_options(look.spec))
+        self.owns_renderer = renderer is None
+        if renderer is None:
+            renderer, renderer_kind = make_renderer(renderer_kind, look.spec.width, look.spec.height,
+                                                    **shading_options(look.spec))
+        self.renderer, self.renderer_name = renderer, renderer_kind
         self.render_s = 0.0
         """seconds spent drawing frames"""
         self.write_s = 0.0
@@ -111,7 +116,7 @@ class Movie:
                 writer.close()
             except OutputError as err:
                 failure = failure or err
-        self.renderer.close()
+        self.close_renderer()
         if failure is not None:
             raise failure
 
@@ -119,7 +124,11 @@ class Movie:
         """Discard the outputs (nothing half-written is left behind)."""
         for writer in self.writers:
             writer.abort()
-        self.renderer.close()
+        self.close_renderer()
+
+    def close_renderer(self) -> None:
+        if self.owns_renderer:
+            self.renderer.close()
 
     def __enter__(self):
         return self
